@@ -1,0 +1,27 @@
+//! Command-line parsing and dispatch. Each subcommand lives in its own file and only turns
+//! arguments into library calls and results into files and tables.
+
+mod config_cmd;
+
+use clap::{Parser, Subcommand};
+
+/// Multi-object tracking for a spinning 3D LiDAR on a moving ground vehicle.
+#[derive(Debug, Parser)]
+#[command(name = "lidartrack", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print or check the configuration.
+    Config(config_cmd::ConfigArgs),
+}
+
+/// Runs the parsed command.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Config(args) => config_cmd::run(args),
+    }
+}

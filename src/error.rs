@@ -1,0 +1,64 @@
+//! The library's error type. Every error names where it happened (a file, and where useful a byte
+//! offset, line or message index) and what was wrong, so a user can find the bad input.
+
+use std::path::{Path, PathBuf};
+
+/// Errors of the lidartrack library.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The operating system refused a read or write.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// File or folder involved.
+        path: PathBuf,
+        /// What the OS said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Input that does not follow its format. `location` names the file and, where known, the
+    /// byte offset, line or record (for example `scan.pcd: byte 1234` or `gt.csv: line 7`).
+    #[error("{location}: {message}")]
+    Format {
+        /// File and position.
+        location: String,
+        /// What was wrong.
+        message: String,
+    },
+    /// A value that is well-formed but not acceptable (a negative radius, an empty pose list).
+    #[error("{what}: {message}")]
+    Invalid {
+        /// Which parameter or input.
+        what: String,
+        /// Why it was refused.
+        message: String,
+    },
+}
+
+impl Error {
+    /// An I/O error on `path`.
+    pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.as_ref().to_path_buf(),
+            source,
+        }
+    }
+
+    /// A format error at `location` (file plus offset or line).
+    pub fn format(location: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Format {
+            location: location.into(),
+            message: message.into(),
+        }
+    }
+
+    /// An invalid value for `what`.
+    pub fn invalid(what: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Invalid {
+            what: what.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Result with the library's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -1,0 +1,21 @@
+//! lidartrack: multi-object tracking for a spinning 3D LiDAR on a moving ground vehicle, after
+//! K. Cho, S.-H. Baeg, S. Park, "Object tracking with enhanced data association using a 3D range
+//! sensor for an unmanned ground vehicle", J. Mech. Sci. Tech. 28(11), 2014.
+//!
+//! The modules follow the pipeline; data flows one way, a scan in and tracks out:
+//!
+//! | stage | module | in → out |
+//! |---|---|---|
+//! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//!
+//! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
+
+pub mod config;
+pub mod error;
+pub mod sensor;
+pub mod types;
+
+#[doc(hidden)]
+pub mod testing;
+
+pub use error::{Error, Result};

@@ -1,0 +1,65 @@
+//! Sensor input: everything that turns files, captures or sockets into [`Scan`]s (points in the
+//! sensor frame) and ego [`crate::types::Pose`]s (vehicle in the world frame).
+//!
+//! Every reader sits behind one interface, [`ScanSource`], so the pipeline does not care whether
+//! scans come from a simulation folder, a pcap, a ROS 2 bag or a live socket.
+
+pub mod kitti_bin;
+
+use std::collections::BTreeMap;
+
+use crate::error::Result;
+use crate::types::Scan;
+
+/// Counts of input the reader skipped, by reason (for example `"truncated record"`), so a run
+/// can report what it could not use instead of dropping it silently.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SkipCounts {
+    counts: BTreeMap<String, u64>,
+}
+
+impl SkipCounts {
+    /// Counts one skipped item for `reason`.
+    pub fn add(&mut self, reason: &str) {
+        *self.counts.entry(reason.to_string()).or_insert(0) += 1;
+    }
+
+    /// Adds every count of `other`.
+    pub fn merge(&mut self, other: &SkipCounts) {
+        for (k, v) in &other.counts {
+            *self.counts.entry(k.clone()).or_insert(0) += v;
+        }
+    }
+
+    /// Total number of skipped items.
+    pub fn total(&self) -> u64 {
+        self.counts.values().sum()
+    }
+
+    /// `(reason, count)` pairs in reason order.
+    pub fn iter(&self) -> impl Iterator<Item = (&str, u64)> {
+        self.counts.iter().map(|(k, v)| (k.as_str(), *v))
+    }
+}
+
+impl std::fmt::Display for SkipCounts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.counts.is_empty() {
+            return f.write_str("nothing skipped");
+        }
+        let parts: Vec<String> = self.iter().map(|(k, v)| format!("{v} {k}")).collect();
+        f.write_str(&parts.join(", "))
+    }
+}
+
+/// A source of scans, one revolution at a time, in time order.
+pub trait ScanSource {
+    /// The next scan, `None` at the end. An `Err` is fatal for this source; recoverable problems
+    /// (a malformed packet) are counted in [`ScanSource::skipped`] instead.
+    fn next_scan(&mut self) -> Option<Result<Scan>>;
+
+    /// What the source skipped so far.
+    fn skipped(&self) -> SkipCounts {
+        SkipCounts::default()
+    }
+}
