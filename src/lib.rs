@@ -8,10 +8,13 @@
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
 //!
+//! | output | [`output`] | tracks, segments, poses → SVG pictures, track files, recordings |
+//!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
 pub mod config;
 pub mod error;
+pub mod output;
 pub mod sensor;
 pub mod types;
 
