@@ -7,11 +7,13 @@
 //! | stage | module | in → out |
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
 pub mod config;
 pub mod error;
+pub mod eval;
 pub mod sensor;
 pub mod types;
 

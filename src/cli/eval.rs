@@ -1,0 +1,89 @@
+//! `lidartrack eval`: reads ground truth and tracks (`frame,id,x,y` CSV), prints the metrics as a
+//! table or as one JSON object.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use lidartrack::eval::{self, HotaSimilarity, Metrics, MetricsOptions};
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Sim {
+    /// sim = max(0, 1 - d / (2·max_dist)) (default; TrackEval MOT-3D, kitti-score's CLI)
+    Half,
+    /// sim = max(0, 1 - d / max_dist)
+    Full,
+}
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  lidartrack eval --gt out/sim/gt.csv --tracks out/run/tracks.csv\n  \
+                        lidartrack eval --gt gt.csv --tracks tracks.csv --max-dist 2.0 --json\n\n\
+Both CSV files need a header naming frame,id,x,y (extra columns are ignored); x, y in metres.\n\
+Definitions of every metric: docs/evaluation.md."
+)]
+pub struct EvalArgs {
+    /// Ground truth CSV (frame,id,x,y; metres).
+    #[arg(long, value_name = "GT.csv")]
+    gt: PathBuf,
+    /// Tracker output CSV (frame,id,x,y; metres).
+    #[arg(long, value_name = "TRACKS.csv")]
+    tracks: PathBuf,
+    /// Matching distance on the ground plane, metres (pairs match iff d <= max-dist).
+    #[arg(long, default_value_t = 1.0, value_name = "METRES")]
+    max_dist: f64,
+    /// Scale of HOTA's similarity.
+    #[arg(long, value_enum, default_value = "half")]
+    hota_sim: Sim,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: EvalArgs) -> anyhow::Result<()> {
+    let gt = eval::csv::read_rows(&args.gt)?;
+    let tracks = eval::csv::read_rows(&args.tracks)?;
+    let opts = MetricsOptions {
+        max_dist_m: args.max_dist,
+        hota_similarity: match args.hota_sim {
+            Sim::Half => HotaSimilarity::Half,
+            Sim::Full => HotaSimilarity::Full,
+        },
+    };
+    let m = eval::evaluate(&gt, &tracks, &opts)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&m)?);
+    } else {
+        print!("{}", table(&m));
+    }
+    Ok(())
+}
+
+/// A two-column table: metric and value (ratios in percent, MOTP in metres).
+pub fn table(m: &Metrics) -> String {
+    let pct = |v: f64| format!("{:.2} %", 100.0 * v);
+    let rows: Vec<(&str, String)> = vec![
+        ("MOTA", pct(m.mota)),
+        ("MOTP (m)", format!("{:.3}", m.motp)),
+        ("IDF1", pct(m.idf1)),
+        ("IDP", pct(m.idp)),
+        ("IDR", pct(m.idr)),
+        ("ID switches", m.idsw.to_string()),
+        ("fragmentations", m.frag.to_string()),
+        ("MT / PT / ML", format!("{} / {} / {}", m.mt, m.pt, m.ml)),
+        ("FP", m.fp.to_string()),
+        ("FN", m.fn_.to_string()),
+        ("HOTA", pct(m.hota)),
+        ("DetA", pct(m.deta)),
+        ("AssA", pct(m.assa)),
+        ("LocA", pct(m.loca)),
+        ("frames", m.num_frames.to_string()),
+        ("GT rows / ids", format!("{} / {}", m.gt, m.gt_ids)),
+        ("track rows / ids", format!("{} / {}", m.hyp, m.hyp_ids)),
+        ("gate (m)", format!("{}", m.max_dist_m)),
+    ];
+    let mut out = String::new();
+    for (k, v) in rows {
+        out.push_str(&format!("{k:<18} {v:>14}\n"));
+    }
+    out
+}
