@@ -186,7 +186,7 @@ fn hand_cases() -> Vec<(&'static str, Vec<Row>, Vec<Row>)> {
     let gt = two_walkers(9);
     let hyp: Vec<Row> = gt
         .iter()
-        .filter(|r| !(r.id == 2 && (3..=4).contains(&r.frame)) && !(r.id == 1 && r.frame >= 7))
+        .filter(|r| !((r.id == 2 && (3..=4).contains(&r.frame)) || (r.id == 1 && r.frame >= 7)))
         .map(|r| row(r.frame, r.id + 30, r.x_m - 0.21, r.y_m + 0.11))
         .collect();
     cases.push(("fragmentation", gt, hyp));
@@ -342,11 +342,11 @@ fn random_case(seed: u64, frames: i64, objects: usize) -> (Vec<Row>, Vec<Row>) {
         if a == b {
             continue;
         }
-        for t in k..frames as usize {
-            let (ha, hb) = (hyp_of[a][t], hyp_of[b][t]);
+        let (lo, hi) = (a.min(b), a.max(b));
+        let (head, tail) = hyp_of.split_at_mut(hi);
+        for (ha, hb) in head[lo][k..].iter_mut().zip(&mut tail[0][k..]) {
             if ha.is_some() && hb.is_some() {
-                hyp_of[a][t] = hb;
-                hyp_of[b][t] = ha;
+                std::mem::swap(ha, hb);
             }
         }
     }
