@@ -7,12 +7,14 @@
 //! | stage | module | in → out |
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//! | simulation | [`sim`] | scenario + seed → scans with per-point labels, poses, ground truth |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
 pub mod config;
 pub mod error;
 pub mod sensor;
+pub mod sim;
 pub mod types;
 
 #[doc(hidden)]

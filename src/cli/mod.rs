@@ -2,6 +2,7 @@
 //! arguments into library calls and results into files and tables.
 
 mod config_cmd;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -17,11 +18,14 @@ pub struct Cli {
 enum Command {
     /// Print or check the configuration.
     Config(config_cmd::ConfigArgs),
+    /// Simulate an HDL-32E on a moving vehicle in a scenario; write scans, poses, ground truth.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Config(args) => config_cmd::run(args),
+        Command::Simulate(args) => simulate::run(args),
     }
 }

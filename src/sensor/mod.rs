@@ -4,6 +4,7 @@
 //! Every reader sits behind one interface, [`ScanSource`], so the pipeline does not care whether
 //! scans come from a simulation folder, a pcap, a ROS 2 bag or a live socket.
 
+pub mod folder;
 pub mod kitti_bin;
 
 use std::collections::BTreeMap;

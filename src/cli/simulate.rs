@@ -1,0 +1,93 @@
+//! `lidartrack simulate`: run a scenario through the HDL-32E simulator and write the folder
+//! described in `docs/simulator.md`; with `--occlusions`, also print when each person was hidden.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use lidartrack::sim::{self, Scenario};
+
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  lidartrack simulate --out out/sim\n  \
+    lidartrack simulate --scenario crowd --seed 7 --frames 50 --out out/crowd\n  \
+    lidartrack simulate --scenario my_scene.toml --out out/mine\n  \
+    lidartrack simulate --list\n\n\
+    Built-in scenarios: paper-crossing (default), side-by-side, behind-pole, crowd.")]
+pub struct SimulateArgs {
+    /// A built-in scenario name or a scenario TOML file.
+    #[arg(long, default_value = "paper-crossing", value_name = "NAME|FILE")]
+    scenario: String,
+    /// Random seed; the same seed gives byte-identical output.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Number of frames (default: the scenario's whole duration).
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Output folder (created if missing).
+    #[arg(long, value_name = "DIR", required_unless_present_any = ["list", "print"])]
+    out: Option<PathBuf>,
+    /// Print the occlusion intervals of each person (at most this many points, within 40 m).
+    #[arg(long, value_name = "MAX_POINTS")]
+    occlusions: Option<u32>,
+    /// List the built-in scenarios and exit.
+    #[arg(long)]
+    list: bool,
+    /// Print the scenario as TOML and exit.
+    #[arg(long)]
+    print: bool,
+}
+
+pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
+    if args.list {
+        for name in sim::scenario::BUILTIN_NAMES {
+            let s = Scenario::builtin(name)?;
+            println!("{name}: {}\n", s.description.replace('\n', " "));
+        }
+        return Ok(());
+    }
+    let scenario = Scenario::load(&args.scenario)?;
+    if args.print {
+        print!("{}", scenario.to_toml()?);
+        return Ok(());
+    }
+    let out = args.out.context("--out DIR is required")?;
+    let mut run = sim::run(&scenario, args.seed)?;
+    if let Some(n) = args.frames {
+        run = run.with_frames(n);
+    }
+    let mut truth = Vec::new();
+    let mut poses = Vec::new();
+    let want_occ = args.occlusions.is_some();
+    let frames = run.inspect(|f| {
+        if want_occ {
+            truth.extend_from_slice(&f.ground_truth);
+            poses.push(f.true_pose);
+        }
+    });
+    let start = std::time::Instant::now();
+    let summary = sim::write_folder(&out, &scenario, args.seed, frames, |i| {
+        if i % 100 == 99 {
+            eprintln!("simulate: {} frames", i + 1);
+        }
+    })
+    .with_context(|| format!("writing {}", out.display()))?;
+    eprintln!(
+        "simulate: {} frames, {} points of scenario '{}' (seed {}) written to {} in {:.1} s",
+        summary.frames,
+        summary.points,
+        scenario.name,
+        args.seed,
+        out.display(),
+        start.elapsed().as_secs_f64()
+    );
+    if let Some(max_points) = args.occlusions {
+        println!("person,first_frame,last_frame,start_s,end_s,min_points");
+        for iv in sim::occlusion_intervals(&truth, &poses, max_points, 40.0) {
+            println!(
+                "{},{},{},{:.1},{:.1},{}",
+                iv.id, iv.frames.0, iv.frames.1, iv.time_s.0, iv.time_s.1, iv.min_points
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,464 @@
+//! A folder of scan files as a [`ScanSource`], and ego poses from a text file.
+//!
+//! In: a folder with one point-cloud file per revolution (read in file-name order; which files
+//! count and how each is read is decided by its extension through a pluggable table of reader
+//! functions, KITTI `.bin` by default), frame times (a list, or a start time and frame rate for
+//! formats without times), and optionally a pose file. Out: [`Scan`]s and [`Pose`]s.
+//!
+//! Pose files ([`read_poses`]):
+//! - CSV (comma, or whitespace separated) with columns time, x, y, yaw and optionally z, in
+//!   that order when there is no header. A header may name them in any order, with or without
+//!   units: `time_s,x_m,y_m,yaw_rad`, `t,x,y,heading`, `time [ms],x (m),y (m),yaw (deg)`.
+//!   Recognised units: s, ms, us, ns; m; rad, deg. Lines starting with `#` are comments.
+//! - KITTI odometry poses: 12 numbers per line, the row-major 3×4 matrix `[R | t]` of camera 0
+//!   (x right, y down, z forward) in the first camera frame. Converted to the planar world frame
+//!   x forward = `t_z`, y left = `−t_x`, z up = `−t_y`, yaw = `atan2(−R₀₂, R₂₂)`. Rows carry no
+//!   time, so a [`FrameTiming`] must be given.
+
+use std::path::{Path, PathBuf};
+
+use super::{kitti_bin, ScanSource, SkipCounts};
+use crate::error::{Error, Result};
+use crate::types::{Point, Pose, Scan, SensorModel};
+
+/// Reads one scan file into points (sensor frame).
+pub type PointReader = fn(&Path) -> Result<Vec<Point>>;
+
+/// Times of the frames of a folder.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FrameTiming {
+    /// Frame `i` at `start_s + i / rate_hz`, seconds.
+    Rate {
+        /// Time of the first frame, seconds.
+        start_s: f64,
+        /// Frames per second, hertz.
+        rate_hz: f64,
+    },
+    /// One time per frame, seconds.
+    Times(Vec<f64>),
+}
+
+impl FrameTiming {
+    /// Time of frame `i`, seconds, if known.
+    pub fn time_s(&self, i: usize) -> Option<f64> {
+        match self {
+            FrameTiming::Rate { start_s, rate_hz } => Some(start_s + i as f64 / rate_hz),
+            FrameTiming::Times(t) => t.get(i).copied(),
+        }
+    }
+}
+
+/// The readers used by [`FolderSource::open`]: `.bin` as KITTI.
+pub fn default_readers() -> Vec<(String, PointReader)> {
+    vec![("bin".to_string(), kitti_bin::read as PointReader)]
+}
+
+/// Scans from a folder of files, one file per revolution, in file-name order.
+pub struct FolderSource {
+    files: Vec<PathBuf>,
+    readers: Vec<(String, PointReader)>,
+    timing: FrameTiming,
+    sensor: SensorModel,
+    next: usize,
+    skipped: SkipCounts,
+    errors: Vec<String>,
+}
+
+impl FolderSource {
+    /// Opens `dir` with the [`default_readers`].
+    pub fn open(dir: &Path, timing: FrameTiming) -> Result<Self> {
+        Self::open_with(dir, timing, default_readers())
+    }
+
+    /// Opens `dir` reading files whose extension (case-insensitive, without the dot) is in
+    /// `readers` with that reader; other files are ignored.
+    pub fn open_with(
+        dir: &Path,
+        timing: FrameTiming,
+        readers: Vec<(String, PointReader)>,
+    ) -> Result<Self> {
+        if let FrameTiming::Rate { rate_hz, .. } = timing {
+            if !(rate_hz > 0.0 && rate_hz.is_finite()) {
+                return Err(Error::invalid("frame rate", "must be positive"));
+            }
+        }
+        let mut files = Vec::new();
+        for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+            let path = entry.map_err(|e| Error::io(dir, e))?.path();
+            if path.is_file() && reader_for(&readers, &path).is_some() {
+                files.push(path);
+            }
+        }
+        files.sort();
+        if let FrameTiming::Times(t) = &timing {
+            if t.len() != files.len() {
+                return Err(Error::invalid(
+                    dir.display().to_string(),
+                    format!("{} scan files but {} frame times", files.len(), t.len()),
+                ));
+            }
+        }
+        Ok(Self {
+            files,
+            readers,
+            timing,
+            sensor: SensorModel::Unknown,
+            next: 0,
+            skipped: SkipCounts::default(),
+            errors: Vec::new(),
+        })
+    }
+
+    /// Sets the sensor model the scans are tagged with (default unknown).
+    pub fn with_sensor(mut self, sensor: SensorModel) -> Self {
+        self.sensor = sensor;
+        self
+    }
+
+    /// The scan files in reading order.
+    pub fn files(&self) -> &[PathBuf] {
+        &self.files
+    }
+
+    /// Messages of the files that could not be read (each also counted in `skipped`).
+    pub fn errors(&self) -> &[String] {
+        &self.errors
+    }
+}
+
+fn reader_for(readers: &[(String, PointReader)], path: &Path) -> Option<PointReader> {
+    let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+    readers
+        .iter()
+        .find(|(e, _)| e.eq_ignore_ascii_case(&ext))
+        .map(|(_, r)| *r)
+}
+
+impl ScanSource for FolderSource {
+    fn next_scan(&mut self) -> Option<Result<Scan>> {
+        while self.next < self.files.len() {
+            let i = self.next;
+            self.next += 1;
+            let path = &self.files[i];
+            let reader = reader_for(&self.readers, path)?;
+            match reader(path) {
+                Ok(points) => {
+                    return Some(Ok(Scan {
+                        timestamp_s: self.timing.time_s(i).unwrap_or(f64::NAN),
+                        sensor: self.sensor,
+                        points,
+                        partial: false,
+                    }))
+                }
+                Err(e) => {
+                    // A bad file is skipped and reported, the others are still read.
+                    self.skipped.add("unreadable scan file");
+                    self.errors.push(e.to_string());
+                }
+            }
+        }
+        None
+    }
+
+    fn skipped(&self) -> SkipCounts {
+        self.skipped.clone()
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Col {
+    Time,
+    X,
+    Y,
+    Z,
+    Yaw,
+}
+
+fn parse_header_field(field: &str) -> Option<(Col, f64)> {
+    let f = field.trim().to_ascii_lowercase();
+    let (name, unit) = if let Some(i) = f.find(['[', '(']) {
+        let unit = f[i + 1..].trim_end_matches([']', ')']).trim().to_string();
+        (f[..i].trim().to_string(), unit)
+    } else if let Some(i) = f.rfind('_') {
+        (f[..i].to_string(), f[i + 1..].to_string())
+    } else {
+        (f.clone(), String::new())
+    };
+    let col = match name.as_str() {
+        "time" | "t" | "timestamp" | "stamp" => Col::Time,
+        "x" => Col::X,
+        "y" => Col::Y,
+        "z" => Col::Z,
+        "yaw" | "heading" | "theta" => Col::Yaw,
+        _ => return None,
+    };
+    let scale = match (col, unit.as_str()) {
+        (_, "") => 1.0,
+        (Col::Time, "s") => 1.0,
+        (Col::Time, "ms") => 1e-3,
+        (Col::Time, "us") => 1e-6,
+        (Col::Time, "ns") => 1e-9,
+        (Col::X | Col::Y | Col::Z, "m") => 1.0,
+        (Col::Yaw, "rad") => 1.0,
+        (Col::Yaw, "deg") => std::f64::consts::PI / 180.0,
+        _ => return None,
+    };
+    Some((col, scale))
+}
+
+/// Reads ego poses (vehicle → world) from a CSV or KITTI odometry file (see the module docs).
+/// `timing` gives the times of KITTI rows and is ignored for CSV.
+pub fn read_poses(path: &Path, timing: Option<&FrameTiming>) -> Result<Vec<Pose>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let loc = |line: usize| format!("{}: line {}", path.display(), line);
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim()))
+        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
+        .peekable();
+    let split = |l: &str| -> Vec<String> {
+        if l.contains(',') {
+            l.split(',').map(|s| s.trim().to_string()).collect()
+        } else {
+            l.split_whitespace().map(str::to_string).collect()
+        }
+    };
+    let Some(&(first_no, first)) = lines.peek() else {
+        return Err(Error::format(
+            path.display().to_string(),
+            "no poses in file",
+        ));
+    };
+    let first_fields = split(first);
+    let numeric = first_fields.iter().all(|f| f.parse::<f64>().is_ok());
+    let mut out = Vec::new();
+    if numeric && first_fields.len() == 12 {
+        let timing = timing.ok_or_else(|| {
+            Error::format(
+                loc(first_no),
+                "KITTI pose rows carry no time: give a frame rate or frame times",
+            )
+        })?;
+        for (i, (no, line)) in lines.enumerate() {
+            let v: Vec<f64> = split(line)
+                .iter()
+                .map(|f| f.parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| Error::format(loc(no), "a field is not a number"))?;
+            if v.len() != 12 {
+                return Err(Error::format(
+                    loc(no),
+                    format!("expected 12 numbers of a 3×4 pose, got {}", v.len()),
+                ));
+            }
+            let time_s = timing
+                .time_s(i)
+                .ok_or_else(|| Error::format(loc(no), "more pose rows than frame times"))?;
+            out.push(Pose {
+                time_s,
+                x_m: v[11],
+                y_m: -v[3],
+                z_m: -v[7],
+                yaw_rad: (-v[2]).atan2(v[10]),
+            });
+        }
+        return Ok(out);
+    }
+    // CSV: columns from the header or positional.
+    let (cols, scales): (Vec<Col>, Vec<f64>) = if numeric {
+        let cols = match first_fields.len() {
+            4 => vec![Col::Time, Col::X, Col::Y, Col::Yaw],
+            5 => vec![Col::Time, Col::X, Col::Y, Col::Z, Col::Yaw],
+            n => {
+                return Err(Error::format(
+                    loc(first_no),
+                    format!(
+                        "{n} columns without a header: expected time,x,y,yaw (4), \
+                         time,x,y,z,yaw (5) or a 3×4 KITTI pose (12)"
+                    ),
+                ))
+            }
+        };
+        let n = cols.len();
+        (cols, vec![1.0; n])
+    } else {
+        lines.next();
+        let mut cols = Vec::new();
+        let mut scales = Vec::new();
+        for f in &first_fields {
+            let (c, s) = parse_header_field(f).ok_or_else(|| {
+                Error::format(
+                    loc(first_no),
+                    format!("unknown column '{f}' (expected time, x, y, z, yaw with units s/ms/us/ns, m, rad/deg)"),
+                )
+            })?;
+            cols.push(c);
+            scales.push(s);
+        }
+        for (name, want) in [("time", 0), ("x", 1), ("y", 2), ("yaw", 4)] {
+            let has = cols.iter().any(|c| *c as usize == want);
+            if !has {
+                return Err(Error::format(
+                    loc(first_no),
+                    format!("header has no {name} column"),
+                ));
+            }
+        }
+        (cols, scales)
+    };
+    for (no, line) in lines {
+        let fields = split(line);
+        if fields.len() != cols.len() {
+            return Err(Error::format(
+                loc(no),
+                format!("expected {} fields, got {}", cols.len(), fields.len()),
+            ));
+        }
+        let mut p = Pose::default();
+        for ((f, c), s) in fields.iter().zip(&cols).zip(&scales) {
+            let v: f64 = f
+                .parse()
+                .map_err(|_| Error::format(loc(no), format!("'{f}' is not a number")))?;
+            if !v.is_finite() {
+                return Err(Error::format(loc(no), format!("'{f}' is not finite")));
+            }
+            let v = v * s;
+            match c {
+                Col::Time => p.time_s = v,
+                Col::X => p.x_m = v,
+                Col::Y => p.y_m = v,
+                Col::Z => p.z_m = v,
+                Col::Yaw => p.yaw_rad = v,
+            }
+        }
+        out.push(p);
+    }
+    if out.is_empty() {
+        return Err(Error::format(
+            path.display().to_string(),
+            "no poses in file",
+        ));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn csv_poses_with_and_without_units() {
+        let d = tempfile::tempdir().unwrap();
+        let a = read_poses(
+            &write(d.path(), "a.csv", "time_s,x_m,y_m,yaw_rad\n0.5,1,2,0.1\n"),
+            None,
+        )
+        .unwrap();
+        assert_eq!(
+            a,
+            vec![Pose {
+                time_s: 0.5,
+                x_m: 1.0,
+                y_m: 2.0,
+                z_m: 0.0,
+                yaw_rad: 0.1
+            }]
+        );
+        let b = read_poses(
+            &write(
+                d.path(),
+                "b.csv",
+                "yaw (deg), time [ms], x, y\n90, 500, 1, 2\n",
+            ),
+            None,
+        )
+        .unwrap();
+        assert!((b[0].yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((b[0].time_s - 0.5).abs() < 1e-12);
+        let c = read_poses(
+            &write(d.path(), "c.txt", "# t x y yaw\n0.5 1 2 0.1\n"),
+            None,
+        )
+        .unwrap();
+        assert_eq!(c, a);
+        let err = read_poses(&write(d.path(), "e.csv", "t,x,y,yaw\n1,2,oops,3\n"), None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("e.csv: line 2") && err.contains("oops"),
+            "{err}"
+        );
+        let err = read_poses(&write(d.path(), "f.csv", "t,x,speed,yaw\n"), None)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("speed"), "{err}");
+    }
+
+    #[test]
+    fn kitti_pose_rows() {
+        let d = tempfile::tempdir().unwrap();
+        // Identity, then 2 m forward (camera z) and turned left by 90°: the camera's z axis
+        // now points along its −x (left), so R₀₂ = −1, R₂₂ = 0.
+        let text = "1 0 0 0 0 1 0 0 0 0 1 0\n0 0 -1 0 0 1 0 0 1 0 0 2\n";
+        let p = write(d.path(), "poses.txt", text);
+        assert!(read_poses(&p, None).is_err());
+        let timing = FrameTiming::Rate {
+            start_s: 1.0,
+            rate_hz: 10.0,
+        };
+        let poses = read_poses(&p, Some(&timing)).unwrap();
+        assert_eq!(poses.len(), 2);
+        assert!((poses[1].time_s - 1.1).abs() < 1e-12);
+        assert!((poses[1].x_m - 2.0).abs() < 1e-12);
+        assert!((poses[1].yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn folder_in_name_order_with_pluggable_reader_and_skips() {
+        let d = tempfile::tempdir().unwrap();
+        for (name, n) in [("b.bin", 2), ("a.bin", 1), ("c.BIN", 3)] {
+            let pts: Vec<Point> = (0..n)
+                .map(|i| Point::from_xyz(i as f32 + 1.0, 0.0, 0.0, 0.0))
+                .collect();
+            kitti_bin::write(&d.path().join(name), &pts).unwrap();
+        }
+        std::fs::write(d.path().join("bad.bin"), [1u8, 2, 3]).unwrap();
+        std::fs::write(d.path().join("notes.txt"), "x").unwrap();
+        let mut src = FolderSource::open(
+            d.path(),
+            FrameTiming::Rate {
+                start_s: 0.0,
+                rate_hz: 10.0,
+            },
+        )
+        .unwrap();
+        let mut got = Vec::new();
+        while let Some(s) = src.next_scan() {
+            let s = s.unwrap();
+            got.push((s.points.len(), s.timestamp_s));
+        }
+        // a, b, bad (skipped, but it keeps its frame slot), c.
+        assert_eq!(got, vec![(1, 0.0), (2, 0.1), (3, 0.3)]);
+        assert_eq!(src.skipped().total(), 1);
+        assert!(src.errors()[0].contains("bad.bin"));
+
+        fn fake(_: &Path) -> Result<Vec<Point>> {
+            Ok(vec![Point::default(); 7])
+        }
+        let mut txt = FolderSource::open_with(
+            d.path(),
+            FrameTiming::Times(vec![5.0]),
+            vec![("txt".into(), fake)],
+        )
+        .unwrap();
+        assert_eq!(txt.next_scan().unwrap().unwrap().points.len(), 7);
+        assert!(txt.next_scan().is_none());
+    }
+}
