@@ -9,6 +9,7 @@
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
 //! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
 //! | output | [`output`] | tracks, segments, poses → SVG pictures, track files, recordings |
+//! | simulation | [`sim`] | scenario + seed → scans with per-point labels, poses, ground truth |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
@@ -17,6 +18,7 @@ pub mod error;
 pub mod eval;
 pub mod output;
 pub mod sensor;
+pub mod sim;
 pub mod types;
 
 #[doc(hidden)]

@@ -3,6 +3,7 @@
 
 mod config_cmd;
 mod eval;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -20,6 +21,8 @@ enum Command {
     Config(config_cmd::ConfigArgs),
     /// Score tracks against ground truth (CLEAR-MOT, IDF1, HOTA).
     Eval(eval::EvalArgs),
+    /// Simulate an HDL-32E on a moving vehicle in a scenario; write scans, poses, ground truth.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Runs the parsed command.
@@ -27,5 +30,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Config(args) => config_cmd::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::Simulate(args) => simulate::run(args),
     }
 }
