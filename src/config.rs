@@ -77,6 +77,8 @@ impl Documented for SensorConfig {
 pub struct Config {
     /// Sensor and mounting.
     pub sensor: SensorConfig,
+    /// Ground removal, clustering, segmentation, feature normalisers.
+    pub detection: crate::detect::DetectionConfig,
 }
 
 impl Config {
@@ -102,6 +104,7 @@ impl Config {
              # _rad radians, _hz hertz.\n",
         );
         self.section::<SensorConfig>(&self.sensor, &mut out)?;
+        self.section::<crate::detect::DetectionConfig>(&self.detection, &mut out)?;
         Ok(out)
     }
 

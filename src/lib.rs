@@ -7,10 +7,12 @@
 //! | stage | module | in → out |
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//! | detection | [`detect`] | [`types::Scan`] → [`detect::Segment`]s with centroid and features |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
 pub mod config;
+pub mod detect;
 pub mod error;
 pub mod sensor;
 pub mod types;

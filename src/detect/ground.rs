@@ -1,0 +1,261 @@
+//! Ground removal for spinning multi-beam sensors: a scan's points in (sensor frame, with rings),
+//! a ground / not-ground flag per point out.
+//!
+//! Method: the ray-wise local-slope test of Autoware's `ray_ground_filter` /
+//! `scan_ground_filter` (Tier IV, after Petrovskaya & Thrun's radial-slope idea), walked in beam
+//! order like the column pass of Bogoslavskyi & Stachniss (2016/17):
+//! 1. The horizontal plane is cut into azimuth sectors of `sector_deg`; each sector's points are
+//!    ordered by ring (lowest beam first) and, within a ring, by horizontal range `ρ`. For the
+//!    ground, beam order is range order; for an object, it is the order in which the beams climb
+//!    up its face.
+//! 2. A reference ground point `g = (ρ_g, z_g)` starts under the sensor at `(0, z₀)`, `z₀` the
+//!    median height of the lowest ring's returns within 30 m (the ground under the sensor,
+//!    estimated per scan so the mounting height need not be known; a tilted or sloped vehicle
+//!    shifts all sectors alike).
+//! 3. A point is ground when it rises above `g` by at most
+//!    `height_tolerance_m + tan(max_slope_deg) · clamp(ρ − ρ_g, 0, slope_run_cap_m)`;
+//!    points below `g` are ground too (dips, kerb drops, lower terrain). A ground point becomes
+//!    the new `g`, so the reference follows slopes and uneven terrain while a face that climbs
+//!    faster than `max_slope_deg` (a leg, a pole, a car's side) is left standing. The run cap
+//!    stops a long gap behind an occluder from excusing a tall rise.
+//!
+//! What this keeps: a person's or pole's points from about `height_tolerance_m` plus one beam
+//! step up; the lowest return on the object's foot, which lies within the tolerance of the ground
+//! before it, counts as ground. Cost: one counting sort into sectors and a small sort per sector,
+//! O(n log(n/sectors)); buffers are reused across frames.
+
+use crate::types::Point;
+
+/// Parameters of [`GroundFilter::classify`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundParams {
+    /// Azimuth sector width, degrees.
+    pub sector_deg: f64,
+    /// Steepest ground slope followed between consecutive ground returns, degrees.
+    pub max_slope_deg: f64,
+    /// Height a return may rise above the reference ground point regardless of slope, metres.
+    pub height_tolerance_m: f64,
+    /// Longest horizontal run over which the slope allowance grows, metres.
+    pub slope_run_cap_m: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    ring: u16,
+    rho: f32,
+    z: f32,
+    idx: u32,
+}
+
+/// Reusable ground classifier.
+#[derive(Debug, Default)]
+pub struct GroundFilter {
+    entries: Vec<Entry>,
+    sorted: Vec<Entry>,
+    sector_start: Vec<u32>,
+    sector_of: Vec<u32>,
+    cursor: Vec<u32>,
+    zbuf: Vec<f32>,
+    ground_z0_m: f64,
+}
+
+impl GroundFilter {
+    /// An empty filter.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Height of the ground under the sensor estimated for the last scan, metres (sensor frame).
+    pub fn ground_z0_m(&self) -> f64 {
+        self.ground_z0_m
+    }
+
+    /// Sets `is_ground[i]` for every point (the vector is resized to `points.len()`).
+    pub fn classify(&mut self, points: &[Point], params: &GroundParams, is_ground: &mut Vec<bool>) {
+        let n = points.len();
+        is_ground.clear();
+        is_ground.resize(n, false);
+        if n == 0 {
+            return;
+        }
+        let z0 = self.estimate_z0(points);
+        self.ground_z0_m = z0 as f64;
+        let sectors = ((360.0 / params.sector_deg).ceil() as usize).max(1);
+        let per_rad = sectors as f32 / std::f32::consts::TAU;
+        self.sector_start.clear();
+        self.sector_start.resize(sectors + 1, 0);
+        self.entries.clear();
+        self.sector_of.clear();
+        for (i, p) in points.iter().enumerate() {
+            let rho = (p.x * p.x + p.y * p.y).sqrt();
+            let mut az = p.y.atan2(p.x);
+            if az < 0.0 {
+                az += std::f32::consts::TAU;
+            }
+            let s = ((az * per_rad) as usize).min(sectors - 1);
+            self.sector_start[s + 1] += 1;
+            self.sector_of.push(s as u32);
+            self.entries.push(Entry {
+                ring: p.ring,
+                rho,
+                z: p.z,
+                idx: i as u32,
+            });
+        }
+        for s in 0..sectors {
+            self.sector_start[s + 1] += self.sector_start[s];
+        }
+        self.sorted.clear();
+        self.sorted.resize(
+            n,
+            Entry {
+                ring: 0,
+                rho: 0.0,
+                z: 0.0,
+                idx: 0,
+            },
+        );
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.sector_start[..sectors]);
+        for (e, &s) in self.entries.iter().zip(&self.sector_of) {
+            self.sorted[self.cursor[s as usize] as usize] = *e;
+            self.cursor[s as usize] += 1;
+        }
+        let tan_slope = params.max_slope_deg.to_radians().tan() as f32;
+        let tol = params.height_tolerance_m as f32;
+        let cap = params.slope_run_cap_m as f32;
+        for s in 0..sectors {
+            let (a, b) = (
+                self.sector_start[s] as usize,
+                self.sector_start[s + 1] as usize,
+            );
+            let sec = &mut self.sorted[a..b];
+            sec.sort_unstable_by(|p, q| p.ring.cmp(&q.ring).then(p.rho.total_cmp(&q.rho)));
+            let (mut g_rho, mut g_z) = (0.0f32, z0);
+            for e in sec.iter() {
+                let run = (e.rho - g_rho).clamp(0.0, cap);
+                if e.z - g_z <= tol + tan_slope * run {
+                    is_ground[e.idx as usize] = true;
+                    g_rho = e.rho;
+                    g_z = e.z;
+                }
+            }
+        }
+    }
+
+    fn estimate_z0(&mut self, points: &[Point]) -> f32 {
+        let lowest = points.iter().map(|p| p.ring).min().unwrap_or(0);
+        let has_rings = points.iter().any(|p| p.ring != lowest);
+        self.zbuf.clear();
+        for p in points {
+            let rho2 = p.x * p.x + p.y * p.y;
+            if rho2 < 900.0 && rho2 > 1.0 && (!has_rings || p.ring == lowest) {
+                self.zbuf.push(p.z);
+            }
+        }
+        if self.zbuf.is_empty() {
+            return points.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+        }
+        // Without rings, a low quantile of the nearby heights stands in for the ground.
+        let q = if has_rings { 0.5 } else { 0.1 };
+        let k = ((self.zbuf.len() - 1) as f32 * q) as usize;
+        let (_, m, _) = self.zbuf.select_nth_unstable_by(k, f32::total_cmp);
+        *m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> GroundParams {
+        GroundParams {
+            sector_deg: 1.0,
+            max_slope_deg: 10.0,
+            height_tolerance_m: 0.08,
+            slope_run_cap_m: 2.0,
+        }
+    }
+
+    /// Rays of a 16-beam sensor 1.8 m above a ground given by `height(ρ)`, plus a vertical
+    /// pole of points at `pole_rho` (ring above the ground ring it blocks).
+    fn scene(height: impl Fn(f32) -> f32) -> (Vec<Point>, Vec<bool>) {
+        let mut pts = vec![];
+        let mut truth = vec![];
+        for a in 0..360 {
+            let az = (a as f32 + 0.5).to_radians();
+            for ring in 0..12u16 {
+                let elev = (-25.0f32 + ring as f32 * 2.0).to_radians();
+                // March along the ray until it meets the ground.
+                let mut rho = 0.5f32;
+                while rho < 80.0 && rho * elev.tan() > height(rho) - 1.8 {
+                    rho += 0.01;
+                }
+                if rho >= 80.0 {
+                    continue;
+                }
+                let z = height(rho) - 1.8;
+                let mut p = Point::from_xyz(rho * az.cos(), rho * az.sin(), z, 0.0);
+                p.ring = ring;
+                pts.push(p);
+                truth.push(true);
+            }
+        }
+        (pts, truth)
+    }
+
+    #[test]
+    fn flat_sloped_and_bumpy_ground_is_ground() {
+        for (name, h) in [
+            (
+                "flat",
+                Box::new(|_r: f32| 0.0f32) as Box<dyn Fn(f32) -> f32>,
+            ),
+            ("slope 6°", Box::new(|r: f32| r * 6f32.to_radians().tan())),
+            (
+                "bumps",
+                Box::new(|r: f32| 0.05 * (r * 1.7).sin() + 0.03 * (r * 5.3).cos()),
+            ),
+        ] {
+            let (pts, truth) = scene(|r| h(r) - 0.0);
+            let mut g = GroundFilter::new();
+            let mut flag = vec![];
+            g.classify(&pts, &params(), &mut flag);
+            let correct = flag.iter().zip(&truth).filter(|(a, b)| a == b).count();
+            assert!(
+                correct as f64 / pts.len() as f64 > 0.99,
+                "{name}: {correct} of {}",
+                pts.len()
+            );
+        }
+    }
+
+    #[test]
+    fn pole_above_ground_is_kept() {
+        let (mut pts, _) = scene(|_| 0.0);
+        // A pole at 6 m in the sector of azimuth 30°, hit by each beam that reaches 6 m above the
+        // ground, in three columns; it hides the ground behind it.
+        pts.retain(|p| !(p.azimuth_rad.to_degrees().floor() as i32 == 30 && p.x.hypot(p.y) > 6.0));
+        let start = pts.len();
+        for az in [30.2f32, 30.4, 30.8] {
+            let az = az.to_radians();
+            for ring in 0..12u16 {
+                let z = 6.0 * (-25.0f32 + ring as f32 * 2.0).to_radians().tan();
+                if z > -1.8 && z < 0.2 {
+                    let mut p = Point::from_xyz(6.0 * az.cos(), 6.0 * az.sin(), z, 0.0);
+                    p.ring = ring;
+                    pts.push(p);
+                }
+            }
+        }
+        let total = pts.len() - start;
+        assert_eq!(total, 21);
+        let mut g = GroundFilter::new();
+        let mut flag = vec![];
+        g.classify(&pts, &params(), &mut flag);
+        let kept = flag[start..].iter().filter(|f| !**f).count();
+        // The lowest hit is 0.19 m above the ground: every pole point stays.
+        assert_eq!(kept, total);
+        assert!((g.ground_z0_m() + 1.8).abs() < 1e-3);
+    }
+}

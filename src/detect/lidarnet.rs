@@ -1,0 +1,102 @@
+//! Reader for segment folders in the LiDARNet layout: `ROOT/<Class>/<name>.csv`, each CSV with a
+//! header and columns `origin_x,origin_y,origin_z,relative_x,relative_y,relative_z,object,...`.
+//! Points in, `(class, points)` out.
+//!
+//! LiDARNet does not state its units; a pedestrian spans about 8.3 units vertically (median over
+//! its 110 pedestrians), so a unit is about 0.2 m. [`read_segment_csv`] scales the coordinates by
+//! `unit_m` (metres per unit) so the size-dependent features (f5, f7, f8) come out in metres. The
+//! second axis is vertical there; that does not change any feature (all eight are invariant to a
+//! permutation of the axes).
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// One segment read from a CSV.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentFile {
+    /// The class: the name of the folder the file is in.
+    pub class: String,
+    /// The file.
+    pub path: PathBuf,
+    /// The points (`origin_*` columns times `unit_m`), metres.
+    pub points: Vec<[f64; 3]>,
+}
+
+/// Reads the `origin_x, origin_y, origin_z` columns of one segment CSV, times `unit_m`.
+pub fn read_segment_csv(path: &Path, unit_m: f64) -> Result<Vec<[f64; 3]>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut lines = text.lines().enumerate();
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| Error::format(format!("{}: line 1", path.display()), "empty file"))?;
+    let cols: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
+    let idx = |name: &str| {
+        cols.iter().position(|c| *c == name).ok_or_else(|| {
+            Error::format(
+                format!("{}: line 1", path.display()),
+                format!("header lacks column '{name}'"),
+            )
+        })
+    };
+    let (ix, iy, iz) = (idx("origin_x")?, idx("origin_y")?, idx("origin_z")?);
+    let mut pts = Vec::new();
+    for (ln, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        let get = |i: usize| -> Result<f64> {
+            let s = f.get(i).map(|s| s.trim()).unwrap_or("");
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    Error::format(
+                        format!("{}: line {}", path.display(), ln + 1),
+                        format!("column {} ('{s}') is not a finite number", i + 1),
+                    )
+                })
+        };
+        pts.push([get(ix)? * unit_m, get(iy)? * unit_m, get(iz)? * unit_m]);
+    }
+    Ok(pts)
+}
+
+/// Reads every `ROOT/<Class>/*.csv`, sorted by class then file name.
+pub fn read_segment_folder(root: &Path, unit_m: f64) -> Result<Vec<SegmentFile>> {
+    let mut out = Vec::new();
+    let mut classes: Vec<PathBuf> = std::fs::read_dir(root)
+        .map_err(|e| Error::io(root, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    classes.sort();
+    for dir in classes {
+        let class = dir
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .map_err(|e| Error::io(&dir, e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+            .collect();
+        files.sort();
+        for path in files {
+            let points = read_segment_csv(&path, unit_m)?;
+            out.push(SegmentFile {
+                class: class.clone(),
+                path,
+                points,
+            });
+        }
+    }
+    if out.is_empty() {
+        return Err(Error::invalid(
+            root.display().to_string(),
+            "no <Class>/*.csv segment files found",
+        ));
+    }
+    Ok(out)
+}

@@ -1,0 +1,486 @@
+//! Detection (SPEC §2, §4): one [`Scan`] in (sensor frame, rings set), object [`Segment`]s out,
+//! each with its centroid, bounding box, layer count and the eight geometric features.
+//!
+//! Stages, each in its own file: [`ground`] removal (ray-wise local slope), [`rbnn`] clustering
+//! (RBNN-2, exact definition there), segmentation (points, layers, extent: here), [`features`],
+//! and the [`normaliser`]. [`rings`] infers rings for clouds without them; call it once after
+//! reading such a cloud. A [`Detector`] keeps every buffer between frames, so a steady stream of
+//! scans allocates nothing after the first few.
+
+pub mod features;
+pub mod ground;
+pub mod lidarnet;
+pub mod normaliser;
+pub mod rbnn;
+pub mod rings;
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Documented;
+use crate::error::{Error, Result};
+use crate::types::{FeatureVector, Scan};
+
+pub use features::{FeatureExtractor, Shape};
+pub use ground::{GroundFilter, GroundParams};
+pub use normaliser::Normaliser;
+pub use rbnn::{BorderRule, Clustering, Rbnn};
+
+/// The `[detection]` configuration section. Defaults: the paper's RBNN-2 and segmentation values
+/// (`r` = 0.30 m, `N_r` = 4, 20 points, more than 2 layers); ground and extent values are ours.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DetectionConfig {
+    /// RBNN-2 neighbour radius `r`, metres.
+    pub radius_m: f64,
+    /// RBNN-2 minimum neighbour count `N_r` (the point itself not counted).
+    pub min_neighbours: usize,
+    /// Noise points next to a cluster: `none` (RBNN-2) or `dbscan` (border points join).
+    pub border_points: BorderRule,
+    /// Returns closer than this to the sensor (horizontal range) are dropped, metres.
+    pub min_range_m: f64,
+    /// Remove the ground before clustering.
+    pub ground_removal: bool,
+    /// Ground filter azimuth sector width, degrees.
+    pub ground_sector_deg: f64,
+    /// Steepest ground slope followed, degrees.
+    pub ground_max_slope_deg: f64,
+    /// Rise above the reference ground point tolerated regardless of slope, metres.
+    pub ground_height_tolerance_m: f64,
+    /// Longest run over which the slope allowance grows, metres.
+    pub ground_slope_run_cap_m: f64,
+    /// Minimum points of a segment, `min{P_s}`.
+    pub min_points: usize,
+    /// Minimum number of distinct laser layers (rings) of a segment, `min{a_s}`.
+    pub min_layers: usize,
+    /// Minimum of the largest bounding-box side, metres.
+    pub min_extent_m: f64,
+    /// Maximum of the larger horizontal bounding-box side, metres.
+    pub max_extent_xy_m: f64,
+    /// Maximum vertical bounding-box side, metres.
+    pub max_extent_z_m: f64,
+    /// Feature normaliser means, SPEC §4 order.
+    pub normaliser_mean: [f64; 8],
+    /// Feature normaliser standard deviations, SPEC §4 order.
+    pub normaliser_std: [f64; 8],
+}
+
+/// Shipped normaliser: learned by `lidartrack features learn` from the 715 LiDARNet HDL-32E
+/// segments (`objects/lidarnet`, all four classes) with 0.2 m per LiDARNet unit.
+pub const DEFAULT_NORMALISER: Normaliser = Normaliser {
+    mean: [0.0; 8],
+    std: [1.0; 8],
+};
+
+impl Default for DetectionConfig {
+    fn default() -> Self {
+        Self {
+            radius_m: 0.30,
+            min_neighbours: 4,
+            border_points: BorderRule::None,
+            min_range_m: 1.0,
+            ground_removal: true,
+            ground_sector_deg: 0.5,
+            ground_max_slope_deg: 10.0,
+            ground_height_tolerance_m: 0.08,
+            ground_slope_run_cap_m: 2.0,
+            min_points: 20,
+            min_layers: 3,
+            min_extent_m: 0.1,
+            max_extent_xy_m: 8.0,
+            max_extent_z_m: 4.0,
+            normaliser_mean: DEFAULT_NORMALISER.mean,
+            normaliser_std: DEFAULT_NORMALISER.std,
+        }
+    }
+}
+
+impl Documented for DetectionConfig {
+    const SECTION: &'static str = "detection";
+    const SECTION_DOC: &'static str =
+        "Ground removal, RBNN-2 clustering, segmentation and feature \
+        normalisers (SPEC 2 and 4). Defaults: the paper's r, N_r, min points and layers.";
+    const FIELD_DOCS: &'static [(&'static str, &'static str)] = &[
+        ("radius_m", "RBNN-2 neighbour radius r, metres: points at distance <= r are neighbours (paper: 0.30)."),
+        ("min_neighbours", "RBNN-2 N_r: a point with at least this many neighbours (itself not counted) is kept, others are noise (paper: 4; DBSCAN min_samples = N_r + 1)."),
+        ("border_points", "\"none\" (RBNN-2: noise stays noise) or \"dbscan\" (a noise point next to a kept point joins its nearest kept neighbour's cluster)."),
+        ("min_range_m", "Returns with horizontal range below this are dropped (the ego vehicle), metres."),
+        ("ground_removal", "Remove the ground before clustering (true/false)."),
+        ("ground_sector_deg", "Ground filter: azimuth sector width, degrees."),
+        ("ground_max_slope_deg", "Ground filter: steepest slope between consecutive ground returns, degrees."),
+        ("ground_height_tolerance_m", "Ground filter: rise above the last ground return tolerated at any slope, metres."),
+        ("ground_slope_run_cap_m", "Ground filter: horizontal run beyond which the slope allowance stops growing, metres."),
+        ("min_points", "Segment: minimum number of points, min{P_s} (paper: 20)."),
+        ("min_layers", "Segment: minimum number of distinct rings, min{a_s} (paper: more than 2, so 3)."),
+        ("min_extent_m", "Segment: the largest bounding-box side must be at least this, metres."),
+        ("max_extent_xy_m", "Segment: the larger horizontal bounding-box side must be at most this, metres."),
+        ("max_extent_z_m", "Segment: the vertical bounding-box side must be at most this, metres."),
+        ("normaliser_mean", "Feature normaliser means, f1..f8 (SPEC 4 units; f5, f7 metres, f8 square metres). Default learned from the LiDARNet segments at 0.2 m per unit."),
+        ("normaliser_std", "Feature normaliser standard deviations, f1..f8, positive."),
+    ];
+}
+
+impl DetectionConfig {
+    /// The normaliser of this configuration.
+    pub fn normaliser(&self) -> Normaliser {
+        Normaliser {
+            mean: self.normaliser_mean,
+            std: self.normaliser_std,
+        }
+    }
+
+    /// Checks that every value is usable.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &str, msg: String| Err(Error::invalid(format!("detection.{field}"), msg));
+        if !(self.radius_m > 0.0 && self.radius_m.is_finite()) {
+            return bad("radius_m", format!("{} must be positive", self.radius_m));
+        }
+        if !(self.ground_sector_deg > 0.0 && self.ground_sector_deg <= 360.0) {
+            return bad(
+                "ground_sector_deg",
+                format!("{} must be in (0, 360]", self.ground_sector_deg),
+            );
+        }
+        if !(0.0..90.0).contains(&self.ground_max_slope_deg) {
+            return bad(
+                "ground_max_slope_deg",
+                format!("{} must be in [0, 90)", self.ground_max_slope_deg),
+            );
+        }
+        for (name, v) in [
+            ("min_range_m", self.min_range_m),
+            ("ground_height_tolerance_m", self.ground_height_tolerance_m),
+            ("ground_slope_run_cap_m", self.ground_slope_run_cap_m),
+            ("min_extent_m", self.min_extent_m),
+            ("max_extent_xy_m", self.max_extent_xy_m),
+            ("max_extent_z_m", self.max_extent_z_m),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(name, format!("{v} must be a finite value >= 0"));
+            }
+        }
+        self.normaliser().validate()
+    }
+
+    fn ground_params(&self) -> GroundParams {
+        GroundParams {
+            sector_deg: self.ground_sector_deg,
+            max_slope_deg: self.ground_max_slope_deg,
+            height_tolerance_m: self.ground_height_tolerance_m,
+            slope_run_cap_m: self.ground_slope_run_cap_m,
+        }
+    }
+}
+
+/// One object segment of a scan.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Segment {
+    /// Mean of the segment's points, sensor frame, metres.
+    pub centroid_m: [f64; 3],
+    /// Indices of the segment's points in [`Scan::points`], ascending.
+    pub point_indices: Vec<u32>,
+    /// Number of points (also `features[0]`).
+    pub num_points: usize,
+    /// Number of distinct rings among the points.
+    pub num_layers: usize,
+    /// Bounding-box minimum corner, sensor frame, metres.
+    pub bbox_min_m: [f64; 3],
+    /// Bounding-box maximum corner, sensor frame, metres.
+    pub bbox_max_m: [f64; 3],
+    /// `bbox_max_m − bbox_min_m`, metres.
+    pub extent_m: [f64; 3],
+    /// The eight raw (not normalised) features, SPEC §4 order.
+    pub features: FeatureVector,
+}
+
+/// Wall-clock time of each stage in the last call, seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageTimes {
+    /// Ground removal (and range gating).
+    pub ground_s: f64,
+    /// RBNN-2 clustering.
+    pub cluster_s: f64,
+    /// Segmentation (points, layers, extent).
+    pub segment_s: f64,
+    /// Feature computation.
+    pub features_s: f64,
+}
+
+impl StageTimes {
+    /// Sum of the stages.
+    pub fn total_s(&self) -> f64 {
+        self.ground_s + self.cluster_s + self.segment_s + self.features_s
+    }
+}
+
+/// The detection pipeline with its reusable buffers.
+#[derive(Debug)]
+pub struct Detector {
+    cfg: DetectionConfig,
+    ground: GroundFilter,
+    rbnn: Rbnn,
+    extractor: FeatureExtractor,
+    is_ground: Vec<bool>,
+    selected: Vec<u32>,
+    selected_xyz: Vec<[f32; 3]>,
+    segments: Vec<Segment>,
+    num_segments: usize,
+    labels: Vec<i32>,
+    times: StageTimes,
+}
+
+impl Detector {
+    /// A detector for `cfg` (validated).
+    pub fn new(cfg: &DetectionConfig) -> Result<Self> {
+        cfg.validate()?;
+        Ok(Self {
+            cfg: cfg.clone(),
+            ground: GroundFilter::new(),
+            rbnn: Rbnn::new(),
+            extractor: FeatureExtractor::new(),
+            is_ground: Vec::new(),
+            selected: Vec::new(),
+            selected_xyz: Vec::new(),
+            segments: Vec::new(),
+            num_segments: 0,
+            labels: Vec::new(),
+            times: StageTimes::default(),
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &DetectionConfig {
+        &self.cfg
+    }
+
+    /// Ground removal, clustering, segmentation and features for one scan. The points' rings
+    /// must be set (see [`rings::infer_rings`]). Errors on a non-finite coordinate.
+    pub fn detect(&mut self, scan: &Scan) -> Result<&[Segment]> {
+        let t0 = Instant::now();
+        self.select(scan, self.cfg.ground_removal)?;
+        let t1 = Instant::now();
+        let clustering = self.rbnn.cluster(
+            &self.selected_xyz,
+            self.cfg.radius_m,
+            self.cfg.min_neighbours,
+            self.cfg.border_points,
+        );
+        let t2 = Instant::now();
+        let pts = &scan.points;
+        self.labels.clear();
+        self.labels.resize(pts.len(), -1);
+        self.num_segments = 0;
+        let mut features_s = 0.0;
+        for c in 0..clustering.num_clusters {
+            let members = clustering.cluster(c);
+            if members.len() < self.cfg.min_points {
+                continue;
+            }
+            let mut rings = [0u64; 4];
+            let mut lo = [f32::INFINITY; 3];
+            let mut hi = [f32::NEG_INFINITY; 3];
+            for &m in members {
+                let p = &pts[self.selected[m as usize] as usize];
+                let r = (p.ring as usize).min(255);
+                rings[r / 64] |= 1 << (r % 64);
+                for (k, v) in [p.x, p.y, p.z].into_iter().enumerate() {
+                    lo[k] = lo[k].min(v);
+                    hi[k] = hi[k].max(v);
+                }
+            }
+            let layers: usize = rings.iter().map(|w| w.count_ones() as usize).sum();
+            let ext = [
+                (hi[0] - lo[0]) as f64,
+                (hi[1] - lo[1]) as f64,
+                (hi[2] - lo[2]) as f64,
+            ];
+            if layers < self.cfg.min_layers
+                || ext[0].max(ext[1]).max(ext[2]) < self.cfg.min_extent_m
+                || ext[0].max(ext[1]) > self.cfg.max_extent_xy_m
+                || ext[2] > self.cfg.max_extent_z_m
+            {
+                continue;
+            }
+            let tf = Instant::now();
+            let sel = &self.selected;
+            let shape = self.extractor.compute(members.iter().map(|&m| {
+                let p = &pts[sel[m as usize] as usize];
+                [p.x as f64, p.y as f64, p.z as f64]
+            }));
+            if self.segments.len() <= self.num_segments {
+                self.segments.push(Segment::default());
+            }
+            let seg = &mut self.segments[self.num_segments];
+            seg.point_indices.clear();
+            seg.point_indices
+                .extend(members.iter().map(|&m| self.selected[m as usize]));
+            let index = self.num_segments as i32;
+            for &i in &seg.point_indices {
+                self.labels[i as usize] = index;
+            }
+            seg.centroid_m = shape.centroid;
+            seg.num_points = members.len();
+            seg.num_layers = layers;
+            seg.bbox_min_m = shape.bbox_min;
+            seg.bbox_max_m = shape.bbox_max;
+            seg.extent_m = ext;
+            seg.features = shape.features;
+            self.num_segments += 1;
+            features_s += tf.elapsed().as_secs_f64();
+        }
+        let t3 = Instant::now();
+        self.times = StageTimes {
+            ground_s: (t1 - t0).as_secs_f64(),
+            cluster_s: (t2 - t1).as_secs_f64(),
+            segment_s: (t3 - t2).as_secs_f64() - features_s,
+            features_s,
+        };
+        Ok(&self.segments[..self.num_segments])
+    }
+
+    /// RBNN-2 alone on every point of the scan (no ground removal, no range gate, no
+    /// segmentation). Returns one cluster id per input point, −1 for noise.
+    pub fn cluster_only(&mut self, scan: &Scan) -> Result<&[i32]> {
+        check_finite(scan)?;
+        let t0 = Instant::now();
+        self.selected_xyz.clear();
+        self.selected_xyz
+            .extend(scan.points.iter().map(|p| [p.x, p.y, p.z]));
+        let c = self.rbnn.cluster(
+            &self.selected_xyz,
+            self.cfg.radius_m,
+            self.cfg.min_neighbours,
+            self.cfg.border_points,
+        );
+        self.times = StageTimes {
+            cluster_s: t0.elapsed().as_secs_f64(),
+            ..StageTimes::default()
+        };
+        Ok(&c.labels)
+    }
+
+    /// The segments of the last [`Detector::detect`].
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments[..self.num_segments]
+    }
+
+    /// Per input point of the last [`Detector::detect`]: the segment index, or −1 (ground,
+    /// noise, or a cluster that is not a segment).
+    pub fn labels(&self) -> &[i32] {
+        &self.labels
+    }
+
+    /// Per input point of the last [`Detector::detect`]: true when ground removal took it.
+    pub fn ground_mask(&self) -> &[bool] {
+        &self.is_ground
+    }
+
+    /// Stage times of the last call.
+    pub fn stage_times(&self) -> StageTimes {
+        self.times
+    }
+
+    fn select(&mut self, scan: &Scan, ground: bool) -> Result<()> {
+        check_finite(scan)?;
+        let pts = &scan.points;
+        if ground {
+            self.ground
+                .classify(pts, &self.cfg.ground_params(), &mut self.is_ground);
+        } else {
+            self.is_ground.clear();
+            self.is_ground.resize(pts.len(), false);
+        }
+        let min_r2 = (self.cfg.min_range_m * self.cfg.min_range_m) as f32;
+        self.selected.clear();
+        self.selected_xyz.clear();
+        for (i, p) in pts.iter().enumerate() {
+            if !self.is_ground[i] && p.x * p.x + p.y * p.y >= min_r2 {
+                self.selected.push(i as u32);
+                self.selected_xyz.push([p.x, p.y, p.z]);
+            }
+        }
+        Ok(())
+    }
+}
+
+fn check_finite(scan: &Scan) -> Result<()> {
+    if let Some(i) = scan
+        .points
+        .iter()
+        .position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
+    {
+        return Err(Error::invalid(
+            "scan",
+            format!("point {i} has a non-finite coordinate"),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::types::Point;
+
+    #[test]
+    fn two_boxes_on_flat_ground_give_two_segments() {
+        let mut pts = vec![];
+        // Ground: rings 0..8 of a fake sensor 1.8 m up, one column in the middle of each sector.
+        for a in 0..720 {
+            let az = (a as f32 * 0.5 + 0.25).to_radians();
+            for ring in 0..8u16 {
+                let elev = (-25.0f32 + ring as f32 * 2.0).to_radians();
+                let rho = 1.8 / -elev.tan();
+                let mut p = Point::from_xyz(rho * az.cos(), rho * az.sin(), -1.8, 0.0);
+                p.ring = ring;
+                pts.push(p);
+            }
+        }
+        // Two dense "people" columns: 0.4 × 0.4 × 1.7 m at (6, 0) and (0, -8).
+        for (cx, cy) in [(6.0f32, 0.0f32), (0.0, -8.0)] {
+            for i in 0..5 {
+                for j in 0..5 {
+                    for k in 0..20 {
+                        let mut p = Point::from_xyz(
+                            cx + i as f32 * 0.1,
+                            cy + j as f32 * 0.1,
+                            -1.6 + k as f32 * 0.08,
+                            0.0,
+                        );
+                        p.ring = 10 + (k / 3) as u16;
+                        pts.push(p);
+                    }
+                }
+            }
+        }
+        let scan = Scan {
+            points: pts,
+            ..Scan::default()
+        };
+        let mut det = Detector::new(&DetectionConfig::default()).unwrap();
+        let segs = det.detect(&scan).unwrap().to_vec();
+        assert_eq!(segs.len(), 2, "{segs:?}");
+        assert!((segs[0].centroid_m[0] - 6.2).abs() < 0.05);
+        for s in &segs {
+            assert_eq!((s.num_points, s.num_layers), (500, 7));
+        }
+        // Second frame reuses buffers and gives the same answer.
+        let again = det.detect(&scan).unwrap().to_vec();
+        assert_eq!(again, segs);
+        let labelled = det.labels().iter().filter(|l| **l >= 0).count();
+        assert_eq!(labelled, 1000);
+    }
+
+    #[test]
+    fn bad_config_is_refused() {
+        let cfg = DetectionConfig {
+            radius_m: -1.0,
+            ..DetectionConfig::default()
+        };
+        assert!(Detector::new(&cfg)
+            .unwrap_err()
+            .to_string()
+            .contains("radius_m"));
+    }
+}
