@@ -1,7 +1,10 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own file and only turns
 //! arguments into library calls and results into files and tables.
 
+mod bench;
 mod config_cmd;
+mod detect;
+mod features;
 
 use clap::{Parser, Subcommand};
 
@@ -17,11 +20,20 @@ pub struct Cli {
 enum Command {
     /// Print or check the configuration.
     Config(config_cmd::ConfigArgs),
+    /// Detect object segments in one scan file (ground removal, RBNN-2, features).
+    Detect(detect::DetectArgs),
+    /// Learn feature normalisers or report feature separation from labelled segments.
+    Features(features::FeaturesArgs),
+    /// Time pipeline stages on real files (per-stage medians).
+    Bench(bench::BenchArgs),
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Config(args) => config_cmd::run(args),
+        Command::Detect(args) => detect::run(args),
+        Command::Features(args) => features::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }

@@ -9,6 +9,7 @@
 
 pub mod features;
 pub mod ground;
+pub mod input;
 pub mod lidarnet;
 pub mod normaliser;
 pub mod rbnn;

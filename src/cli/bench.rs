@@ -1,0 +1,134 @@
+//! `lidartrack bench ...`: timing of pipeline stages on real files, medians over repeated runs
+//! (one thread). A subcommand group: each stage adds its own `bench <stage>`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::{Args, Subcommand};
+use lidartrack::config::Config;
+use lidartrack::detect::input::{read_scan_file, resample};
+use lidartrack::detect::Detector;
+use lidartrack::types::{Scan, SensorModel};
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    what: BenchCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// Ground removal, clustering, segmentation and features on one scan.
+    Detect(BenchDetectArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  \
+    lidartrack bench detect --input ../shared/data/pcd/hdl32e/251370668.pcd\n  \
+    lidartrack bench detect --input ../shared/data/pcd/kitti-drive/0000000000.pcd --sensor hdl64e\n  \
+    lidartrack bench detect --input scan.pcd --scales 0.5,1,2,4 --repeat 30\n\n\
+    Scales other than 1 thin the scan (every k-th point) or densify it (points interpolated\n\
+    between neighbours of the same ring).")]
+struct BenchDetectArgs {
+    /// Scan file (.pcd or KITTI .bin).
+    #[arg(long, value_name = "SCAN")]
+    input: PathBuf,
+    /// Sensor model, for ring inference.
+    #[arg(long, default_value = "hdl32e")]
+    sensor: SensorModel,
+    /// Configuration file ([detection] section); defaults otherwise.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Timed runs per measurement (after 3 warm-up runs).
+    #[arg(long, default_value_t = 50)]
+    repeat: usize,
+    /// Point-count factors to measure, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    scales: Vec<f64>,
+}
+
+pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    match args.what {
+        BenchCommand::Detect(a) => bench_detect(a),
+    }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
+    let cfg = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    let file = read_scan_file(&args.input, args.sensor)?;
+    let repeat = args.repeat.max(1);
+    println!(
+        "{} ({} points, rings {}), median of {repeat} runs, milliseconds",
+        args.input.display(),
+        file.scan.points.len(),
+        if file.rings_inferred {
+            "inferred"
+        } else {
+            "from file"
+        }
+    );
+    println!(
+        "| scale | points | ground | cluster | segment | features | total | Mpoints/s | segments | cluster only (all points) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for &scale in &args.scales {
+        let scan = Scan {
+            points: resample(&file.scan.points, scale),
+            ..file.scan.clone()
+        };
+        let mut det = Detector::new(&cfg.detection)?;
+        let mut t = [vec![], vec![], vec![], vec![], vec![]];
+        let mut nseg = 0;
+        for run in 0..repeat + 3 {
+            let t0 = Instant::now();
+            nseg = det.detect(&scan)?.len();
+            let total = t0.elapsed().as_secs_f64();
+            if run >= 3 {
+                let s = det.stage_times();
+                for (k, v) in [s.ground_s, s.cluster_s, s.segment_s, s.features_s, total]
+                    .into_iter()
+                    .enumerate()
+                {
+                    t[k].push(v * 1e3);
+                }
+            }
+        }
+        let mut c = vec![];
+        for run in 0..repeat + 3 {
+            let t0 = Instant::now();
+            det.cluster_only(&scan)?;
+            if run >= 3 {
+                c.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        let m: Vec<f64> = t.iter_mut().map(|v| median(v)).collect();
+        let n = scan.points.len();
+        println!(
+            "| {scale} | {n} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {nseg} | {:.3} |",
+            m[0],
+            m[1],
+            m[2],
+            m[3],
+            m[4],
+            n as f64 / (m[4] * 1e-3) / 1e6,
+            median(&mut c)
+        );
+    }
+    Ok(())
+}
