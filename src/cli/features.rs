@@ -102,11 +102,8 @@ fn learn(args: LearnArgs) -> anyhow::Result<()> {
         args.out.display()
     );
     println!("| feature | mean | std |\n|---|---|---|");
-    for k in 0..8 {
-        println!(
-            "| {} | {:.6e} | {:.6e} |",
-            FEATURE_NAMES[k], norm.mean[k], norm.std[k]
-        );
+    for (k, name) in FEATURE_NAMES.iter().enumerate() {
+        println!("| {name} | {:.6e} | {:.6e} |", norm.mean[k], norm.std[k]);
     }
     Ok(())
 }
