@@ -10,10 +10,12 @@
 //! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
 //! | output | [`output`] | tracks, segments, poses → SVG pictures, track files, recordings |
 //! | simulation | [`sim`] | scenario + seed → scans with per-point labels, poses, ground truth |
+//! | detection | [`detect`] | [`types::Scan`] → [`detect::Segment`]s with centroid and features |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
 pub mod config;
+pub mod detect;
 pub mod error;
 pub mod eval;
 pub mod output;

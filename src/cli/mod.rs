@@ -1,9 +1,12 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own file and only turns
 //! arguments into library calls and results into files and tables.
 
+mod bench;
 mod config_cmd;
 mod eval;
 mod simulate;
+mod detect;
+mod features;
 
 use clap::{Parser, Subcommand};
 
@@ -23,6 +26,12 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Simulate an HDL-32E on a moving vehicle in a scenario; write scans, poses, ground truth.
     Simulate(simulate::SimulateArgs),
+    /// Detect object segments in one scan file (ground removal, RBNN-2, features).
+    Detect(detect::DetectArgs),
+    /// Learn feature normalisers or report feature separation from labelled segments.
+    Features(features::FeaturesArgs),
+    /// Time pipeline stages on real files (per-stage medians).
+    Bench(bench::BenchArgs),
 }
 
 /// Runs the parsed command.
@@ -31,5 +40,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Config(args) => config_cmd::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Simulate(args) => simulate::run(args),
+        Command::Detect(args) => detect::run(args),
+        Command::Features(args) => features::run(args),
+        Command::Bench(args) => bench::run(args),
     }
 }

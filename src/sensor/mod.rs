@@ -6,6 +6,7 @@
 
 pub mod folder;
 pub mod kitti_bin;
+pub mod pcd;
 
 use std::collections::BTreeMap;
 
