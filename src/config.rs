@@ -77,6 +77,8 @@ impl Documented for SensorConfig {
 pub struct Config {
     /// Sensor and mounting.
     pub sensor: SensorConfig,
+    /// Tracking (Kalman filter, association, life cycle).
+    pub tracking: crate::track::TrackingConfig,
 }
 
 impl Config {
@@ -102,6 +104,7 @@ impl Config {
              # _rad radians, _hz hertz.\n",
         );
         self.section::<SensorConfig>(&self.sensor, &mut out)?;
+        self.section::<crate::track::TrackingConfig>(&self.tracking, &mut out)?;
         Ok(out)
     }
 

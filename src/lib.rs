@@ -7,12 +7,14 @@
 //! | stage | module | in → out |
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//! | tracking | [`track`] | observations (vehicle frame) + ego pose → [`track::Track`]s (world frame) |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
 pub mod config;
 pub mod error;
 pub mod sensor;
+pub mod track;
 pub mod types;
 
 #[doc(hidden)]

@@ -1,0 +1,555 @@
+//! The streaming tracker: one frame of observations and the ego pose in, the current tracks out.
+//!
+//! Per [`Tracker::update`]: predict every track to the frame's time (Δt from timestamps); move the
+//! observations from the vehicle frame into the world frame with the ego pose (SPEC §3); gate
+//! through the spatial grid; assign per independent group (conventional or enhanced); update the
+//! assigned tracks (Kalman, geometric model, hits); coast, occlude or delete the others; start
+//! tentative tracks from the unassigned observations; merge duplicates; set the moving flags.
+//! All buffers are kept between frames, so a steady scene allocates nothing per frame except for
+//! new tracks.
+
+use nalgebra::Matrix2;
+
+use super::assignment::{AssociationStats, Associator, Edge};
+use super::gating::{gate_pairs, GatedPair, Grid};
+use super::geometric::{GeometricModel, GeometricParams};
+use super::kalman::{self, Covariance, Innovation, State};
+use super::lifecycle::{self, OcclusionIndex};
+use super::{Observation, TrackingConfig};
+use crate::error::{Error, Result};
+use crate::types::Pose;
+
+/// Where a track is in its life cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TrackStatus {
+    /// Not yet confirmed (fewer than M hits in the last N scans).
+    Tentative,
+    /// Confirmed and observed in this frame.
+    Confirmed,
+    /// Confirmed, not observed in this frame, coasting on its prediction.
+    Coasting,
+    /// Confirmed, not observed, and merged with or shadowed by another observation of this frame;
+    /// may coast for `occluded_max_coast_s`.
+    Occluded,
+}
+
+/// One tracked object, in the world frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    /// Stable identity, unique over the tracker's life, starting at 1.
+    pub id: u64,
+    /// `[x, y, ẋ, ẏ]`, world frame, m and m/s, at the last update's time.
+    pub state: State,
+    /// Covariance of `state`.
+    pub covariance: Covariance,
+    /// Life-cycle status after this frame.
+    pub status: TrackStatus,
+    /// Whether the object moves (velocity test with hysteresis).
+    pub moving: bool,
+    /// Time since the track was created, seconds.
+    pub age_s: f64,
+    /// Frames since the track was created (0 in its first frame).
+    pub age_frames: u64,
+    /// Frames in which the track was observed.
+    pub hits: u64,
+    /// Consecutive frames without an observation.
+    pub misses: u64,
+    /// Time since the last observation, seconds.
+    pub time_since_update_s: f64,
+    /// `source_index` of the observation assigned in this frame.
+    pub last_observation: Option<usize>,
+    geometric: GeometricModel,
+    history: u32,
+}
+
+impl Track {
+    /// The track's geometric model (last K feature vectors or sizes).
+    pub fn geometric(&self) -> &GeometricModel {
+        &self.geometric
+    }
+
+    /// Position `(x, y)`, world frame, metres.
+    pub fn position_m(&self) -> [f64; 2] {
+        [self.state[0], self.state[1]]
+    }
+
+    /// Velocity `(ẋ, ẏ)`, world frame, m/s.
+    pub fn velocity_mps(&self) -> [f64; 2] {
+        [self.state[2], self.state[3]]
+    }
+
+    /// True once confirmed (confirmed, coasting or occluded).
+    pub fn is_confirmed(&self) -> bool {
+        self.status != TrackStatus::Tentative
+    }
+}
+
+/// Kalman-filter GNN tracker with the paper's enhanced association.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    cfg: TrackingConfig,
+    geo: GeometricParams,
+    tracks: Vec<Track>,
+    next_id: u64,
+    last_time_s: Option<f64>,
+    stats: AssociationStats,
+    // Reused per-frame buffers.
+    obs_world: Vec<[f64; 2]>,
+    innovations: Vec<Option<Innovation>>,
+    pairs: Vec<GatedPair>,
+    edges: Vec<Edge>,
+    grid: Grid,
+    assoc: Associator,
+    track_to_obs: Vec<Option<usize>>,
+    obs_used: Vec<bool>,
+    obs_gates: Vec<u32>,
+    occlusion: OcclusionIndex,
+    keep: Vec<bool>,
+    merge_grid: Grid,
+    updated: Vec<usize>,
+    updated_pos: Vec<[f64; 2]>,
+}
+
+impl Tracker {
+    /// A tracker with no tracks. Fails when the configuration is out of range.
+    pub fn new(cfg: TrackingConfig) -> Result<Self> {
+        cfg.validate()?;
+        let geo = GeometricParams {
+            feature_floor: cfg.feature_spread_floor,
+            size_floor_m: cfg.size_spread_floor_m,
+            size_prior_m: cfg.size_prior_spread_m,
+        };
+        Ok(Self {
+            cfg,
+            geo,
+            tracks: Vec::new(),
+            next_id: 1,
+            last_time_s: None,
+            stats: AssociationStats::default(),
+            obs_world: Vec::new(),
+            innovations: Vec::new(),
+            pairs: Vec::new(),
+            edges: Vec::new(),
+            grid: Grid::default(),
+            assoc: Associator::default(),
+            track_to_obs: Vec::new(),
+            obs_used: Vec::new(),
+            obs_gates: Vec::new(),
+            occlusion: OcclusionIndex::default(),
+            keep: Vec::new(),
+            merge_grid: Grid::default(),
+            updated: Vec::new(),
+            updated_pos: Vec::new(),
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &TrackingConfig {
+        &self.cfg
+    }
+
+    /// The current tracks (all statuses; filter with [`Track::is_confirmed`] for output).
+    pub fn tracks(&self) -> &[Track] {
+        &self.tracks
+    }
+
+    /// Group statistics of the last frame's association.
+    pub fn last_association_stats(&self) -> AssociationStats {
+        self.stats
+    }
+
+    /// Processes one frame taken at `time_s` (seconds, strictly after the previous frame's) with
+    /// the ego pose `ego` (vehicle → world, at `time_s`) and the frame's observations (vehicle
+    /// frame). Returns the tracks after the frame.
+    pub fn update(
+        &mut self,
+        time_s: f64,
+        ego: &Pose,
+        observations: &[Observation],
+    ) -> Result<&[Track]> {
+        self.validate_input(time_s, ego, observations)?;
+        let dt = self.last_time_s.map_or(0.0, |t0| time_s - t0);
+        let cfg = self.cfg.clone();
+        let r = cfg.measurement_noise_m2;
+
+        // Predict.
+        self.innovations.clear();
+        for t in &mut self.tracks {
+            if dt > 0.0 {
+                kalman::predict(
+                    &mut t.state,
+                    &mut t.covariance,
+                    dt,
+                    cfg.process_noise_psd_m2_s3,
+                );
+            }
+            t.age_s += dt;
+            t.age_frames += 1;
+            t.last_observation = None;
+            self.innovations
+                .push(Innovation::new(&t.state, &t.covariance, r));
+        }
+
+        // Observations into the world frame.
+        self.obs_world.clear();
+        self.obs_world.extend(observations.iter().map(|o| {
+            let (x, y) = ego.vehicle_to_world(o.position_vehicle_m[0], o.position_vehicle_m[1]);
+            [x, y]
+        }));
+
+        // Gate and associate.
+        self.grid
+            .rebuild(cfg.grid_cell_m, self.obs_world.iter().copied());
+        self.pairs.clear();
+        gate_pairs(
+            &self.innovations,
+            &self.obs_world,
+            &self.grid,
+            cfg.gate_chi2,
+            &mut self.pairs,
+        );
+        self.edges.clear();
+        self.obs_gates.clear();
+        self.obs_gates.resize(observations.len(), 0);
+        for p in &self.pairs {
+            let ln_det = self.innovations[p.track].map_or(0.0, |i| i.ln_det_s);
+            self.edges.push(Edge {
+                track: p.track,
+                obs: p.obs,
+                kinematic: p.mahalanobis2 + ln_det,
+            });
+            self.obs_gates[p.obs] += 1;
+        }
+        let tracks = &self.tracks;
+        let geo = self.geo;
+        self.stats = self.assoc.solve(
+            self.tracks.len(),
+            observations.len(),
+            &self.edges,
+            cfg.association,
+            cfg.enhanced_kinematic_weight,
+            |t, o| {
+                // An observation or model without comparable geometry scores the expected value
+                // of a matching one (1), so kinematics (the weighted term) decides those pairs.
+                tracks[t]
+                    .geometric
+                    .score(&observations[o], &geo)
+                    .unwrap_or(1.0)
+            },
+            &mut self.track_to_obs,
+        )?;
+
+        // An observation that lay in several gates while one of those tracks went without one may
+        // be a merged segment of two objects: it updates the winner's position but not its shape
+        // model, which it does not describe.
+        let mut possibly_merged = std::mem::take(&mut self.obs_used);
+        possibly_merged.clear();
+        possibly_merged.resize(observations.len(), false);
+        for p in &self.pairs {
+            if self.track_to_obs[p.track].is_none() {
+                possibly_merged[p.obs] = true;
+            }
+        }
+
+        // Update the assigned tracks, coast the others.
+        self.occlusion.rebuild(
+            [ego.x_m, ego.y_m],
+            &self.obs_world,
+            cfg.occluder_half_width_m,
+            cfg.occlusion_near_m,
+        );
+        self.keep.clear();
+        for (ti, t) in self.tracks.iter_mut().enumerate() {
+            let mut keep = true;
+            match self.track_to_obs[ti] {
+                Some(o) => {
+                    kalman::update(&mut t.state, &mut t.covariance, self.obs_world[o], r);
+                    if !(possibly_merged[o] && self.obs_gates[o] > 1) {
+                        t.geometric.push(&observations[o]);
+                    }
+                    t.hits += 1;
+                    t.misses = 0;
+                    t.time_since_update_s = 0.0;
+                    t.last_observation = Some(observations[o].source_index);
+                    t.history = lifecycle::record_scan(t.history, true);
+                    if t.status != TrackStatus::Tentative
+                        || lifecycle::hits_in_window(t.history, cfg.confirm_window)
+                            >= cfg.confirm_hits
+                    {
+                        t.status = TrackStatus::Confirmed;
+                    }
+                }
+                None => {
+                    t.misses += 1;
+                    t.time_since_update_s += dt;
+                    t.history = lifecycle::record_scan(t.history, false);
+                    if t.status == TrackStatus::Tentative {
+                        keep = !lifecycle::tentative_expired(
+                            t.misses.min(u32::MAX as u64) as u32,
+                            cfg.confirm_hits,
+                            cfg.confirm_window,
+                        );
+                    } else {
+                        let occluded = self.occlusion.is_occluded([t.state[0], t.state[1]]);
+                        t.status = if occluded {
+                            TrackStatus::Occluded
+                        } else {
+                            TrackStatus::Coasting
+                        };
+                        let limit = if occluded {
+                            cfg.occluded_max_coast_s
+                        } else {
+                            cfg.max_coast_s
+                        };
+                        keep = t.time_since_update_s <= limit;
+                    }
+                }
+            }
+            self.keep.push(keep);
+        }
+        self.obs_used = possibly_merged;
+
+        // New tentative tracks from unassigned observations.
+        self.obs_used.clear();
+        self.obs_used.resize(observations.len(), false);
+        for o in self.track_to_obs.iter().flatten() {
+            self.obs_used[*o] = true;
+        }
+        for (o, obs) in observations.iter().enumerate() {
+            if self.obs_used[o] {
+                continue;
+            }
+            let z = self.obs_world[o];
+            let mut cov = Covariance::zeros();
+            cov[(0, 0)] = r;
+            cov[(1, 1)] = r;
+            cov[(2, 2)] = cfg.initial_velocity_variance_m2_s2;
+            cov[(3, 3)] = cfg.initial_velocity_variance_m2_s2;
+            let mut geometric = GeometricModel::new(cfg.geometric_window);
+            geometric.push(obs);
+            let status = if cfg.confirm_hits <= 1 {
+                TrackStatus::Confirmed
+            } else {
+                TrackStatus::Tentative
+            };
+            self.tracks.push(Track {
+                id: self.next_id,
+                state: State::new(z[0], z[1], 0.0, 0.0),
+                covariance: cov,
+                status,
+                moving: false,
+                age_s: 0.0,
+                age_frames: 0,
+                hits: 1,
+                misses: 0,
+                time_since_update_s: 0.0,
+                last_observation: Some(obs.source_index),
+                geometric,
+                history: 1,
+            });
+            self.next_id += 1;
+            self.keep.push(true);
+        }
+
+        self.merge_duplicates();
+
+        for t in &mut self.tracks {
+            let vcov = Matrix2::new(
+                t.covariance[(2, 2)],
+                t.covariance[(2, 3)],
+                t.covariance[(3, 2)],
+                t.covariance[(3, 3)],
+            );
+            t.moving = lifecycle::update_moving(
+                t.moving,
+                [t.state[2], t.state[3]],
+                &vcov,
+                cfg.moving_speed_on_mps,
+                cfg.moving_speed_off_mps,
+                cfg.moving_confidence_sigmas,
+            );
+        }
+
+        let mut i = 0;
+        let keep = &self.keep;
+        self.tracks.retain(|_| {
+            i += 1;
+            keep[i - 1]
+        });
+        self.last_time_s = Some(time_s);
+        Ok(&self.tracks)
+    }
+
+    /// Two tracks both observed in this frame and closer than the merge distance follow one object
+    /// (a segment split in two): the one with fewer hits (then the younger) is dropped.
+    fn merge_duplicates(&mut self) {
+        let d = self.cfg.duplicate_merge_distance_m;
+        if d <= 0.0 {
+            return;
+        }
+        self.updated.clear();
+        self.updated_pos.clear();
+        for (i, t) in self.tracks.iter().enumerate() {
+            if self.keep[i] && t.last_observation.is_some() {
+                self.updated.push(i);
+                self.updated_pos.push([t.state[0], t.state[1]]);
+            }
+        }
+        self.merge_grid.rebuild(d, self.updated_pos.iter().copied());
+        for a in 0..self.updated.len() {
+            let ia = self.updated[a];
+            if !self.keep[ia] {
+                continue;
+            }
+            let p = self.updated_pos[a];
+            let mut drop_a = false;
+            let (tracks, keep, updated, updated_pos) = (
+                &self.tracks,
+                &mut self.keep,
+                &self.updated,
+                &self.updated_pos,
+            );
+            self.merge_grid
+                .for_each_in_box([p[0] - d, p[1] - d], [p[0] + d, p[1] + d], |b| {
+                    let ib = updated[b];
+                    if ib == ia || !keep[ib] || drop_a {
+                        return;
+                    }
+                    let q = updated_pos[b];
+                    if (p[0] - q[0]).hypot(p[1] - q[1]) >= d {
+                        return;
+                    }
+                    let (ta, tb) = (&tracks[ia], &tracks[ib]);
+                    if (ta.hits, std::cmp::Reverse(ta.id)) >= (tb.hits, std::cmp::Reverse(tb.id)) {
+                        keep[ib] = false;
+                    } else {
+                        drop_a = true;
+                    }
+                });
+            if drop_a {
+                self.keep[ia] = false;
+            }
+        }
+    }
+
+    fn validate_input(&self, time_s: f64, ego: &Pose, observations: &[Observation]) -> Result<()> {
+        if !time_s.is_finite() {
+            return Err(Error::invalid(
+                "tracker update",
+                format!("time {time_s} s is not finite"),
+            ));
+        }
+        if let Some(t0) = self.last_time_s {
+            if time_s <= t0 {
+                return Err(Error::invalid(
+                    "tracker update",
+                    format!("time {time_s} s is not after the previous frame's {t0} s"),
+                ));
+            }
+        }
+        if !(ego.x_m.is_finite() && ego.y_m.is_finite() && ego.yaw_rad.is_finite()) {
+            return Err(Error::invalid(
+                "tracker update",
+                format!("ego pose at {time_s} s has a non-finite value: {ego:?}"),
+            ));
+        }
+        for (i, o) in observations.iter().enumerate() {
+            let bad_pos = o.position_vehicle_m.iter().any(|v| !v.is_finite());
+            let bad_feat = o.features.is_some_and(|f| f.iter().any(|v| !v.is_finite()));
+            let bad_size = o
+                .size_m
+                .is_some_and(|s| s.iter().any(|v| !(v.is_finite() && *v >= 0.0)));
+            if bad_pos || bad_feat || bad_size {
+                return Err(Error::invalid(
+                    "tracker update",
+                    format!(
+                        "observation {i} (source index {}) at {time_s} s has a non-finite {}",
+                        o.source_index,
+                        if bad_pos {
+                            "position"
+                        } else if bad_feat {
+                            "feature"
+                        } else {
+                            "or negative size"
+                        }
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_non_increasing_time_and_bad_input() {
+        let mut tr = Tracker::new(TrackingConfig::default()).unwrap();
+        let ego = Pose::default();
+        tr.update(1.0, &ego, &[Observation::at(1.0, 2.0, 0)])
+            .unwrap();
+        let err = tr.update(1.0, &ego, &[]).unwrap_err().to_string();
+        assert!(err.contains("not after"), "{err}");
+        assert!(tr.update(0.5, &ego, &[]).is_err());
+        let err = tr
+            .update(1.1, &ego, &[Observation::at(f64::NAN, 0.0, 7)])
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("source index 7"), "{err}");
+        // A refused frame changes nothing: the next good frame still works.
+        assert_eq!(
+            tr.update(1.1, &ego, &[Observation::at(1.0, 2.0, 0)])
+                .unwrap()
+                .len(),
+            1
+        );
+        let bad = TrackingConfig {
+            gate_chi2: -1.0,
+            ..TrackingConfig::default()
+        };
+        assert!(Tracker::new(bad)
+            .unwrap_err()
+            .to_string()
+            .contains("gate_chi2"));
+    }
+
+    #[test]
+    fn tentative_confirms_after_m_hits_and_expires_without() {
+        let mut tr = Tracker::new(TrackingConfig::default()).unwrap();
+        let ego = Pose::default();
+        let obs = [Observation::at(5.0, 0.0, 0)];
+        let t = tr.update(0.0, &ego, &obs).unwrap();
+        assert_eq!(t[0].status, TrackStatus::Tentative);
+        let t = tr.update(0.1, &ego, &obs).unwrap();
+        assert_eq!(t[0].status, TrackStatus::Confirmed);
+        assert_eq!(t[0].hits, 2);
+        // A one-off observation elsewhere dies after N − M + 1 = 2 misses.
+        tr.update(0.2, &ego, &[obs[0].clone(), Observation::at(-20.0, 0.0, 1)])
+            .unwrap();
+        assert_eq!(tr.tracks().len(), 2);
+        tr.update(0.3, &ego, &obs).unwrap();
+        assert_eq!(tr.tracks().len(), 2);
+        tr.update(0.4, &ego, &obs).unwrap();
+        assert_eq!(tr.tracks().len(), 1);
+    }
+
+    #[test]
+    fn duplicates_observed_together_are_merged() {
+        let mut tr = Tracker::new(TrackingConfig::default()).unwrap();
+        let ego = Pose::default();
+        let one = [Observation::at(5.0, 0.0, 0)];
+        for k in 0..5 {
+            tr.update(k as f64 * 0.1, &ego, &one).unwrap();
+        }
+        let id = tr.tracks()[0].id;
+        // The object's segment splits in two, 0.2 m apart, for a few frames.
+        let split = [Observation::at(5.0, 0.1, 0), Observation::at(5.0, -0.1, 1)];
+        for k in 5..8 {
+            tr.update(k as f64 * 0.1, &ego, &split).unwrap();
+        }
+        assert_eq!(tr.tracks().len(), 1);
+        assert_eq!(tr.tracks()[0].id, id);
+    }
+}
