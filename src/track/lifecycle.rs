@@ -11,7 +11,9 @@
 //!   closer to it than `occlusion_near_m` (the paper's merged segment: two people seen as one), or
 //!   lies in front of it from the sensor within the angular half-width `atan(w / r_obs)` of an
 //!   occluder of half-width `w` (a person behind a pole or another person). Occluded tracks may
-//!   coast for `occluded_max_coast_s` instead of `max_coast_s`.
+//!   coast for `occluded_max_coast_s` instead of `max_coast_s`; the longer limit holds for the
+//!   rest of that coast, since a coasting track may leave the shadow before its object
+//!   reappears (its predicted position runs ahead or behind on an imperfect velocity).
 //! - **Moving**: a stationary track becomes moving when `|v| − k σ_|v| > v_on`; a moving one
 //!   becomes stationary when `|v| < v_off` (`v_off ≤ v_on`), so noise around a threshold does not
 //!   toggle the flag. `σ_|v|` is the velocity covariance projected on the velocity direction.

@@ -60,6 +60,9 @@ pub struct Track {
     pub last_observation: Option<usize>,
     geometric: GeometricModel,
     history: u32,
+    /// Occluded at some point since the last observation: keeps the longer coasting limit while
+    /// the track drifts out of the shadow on an imperfect velocity estimate.
+    occluded_this_coast: bool,
 }
 
 impl Track {
@@ -270,6 +273,7 @@ impl Tracker {
                     t.hits += 1;
                     t.misses = 0;
                     t.time_since_update_s = 0.0;
+                    t.occluded_this_coast = false;
                     t.last_observation = Some(observations[o].source_index);
                     t.history = lifecycle::record_scan(t.history, true);
                     if t.status != TrackStatus::Tentative
@@ -296,7 +300,8 @@ impl Tracker {
                         } else {
                             TrackStatus::Coasting
                         };
-                        let limit = if occluded {
+                        t.occluded_this_coast |= occluded;
+                        let limit = if t.occluded_this_coast {
                             cfg.occluded_max_coast_s
                         } else {
                             cfg.max_coast_s
@@ -346,6 +351,7 @@ impl Tracker {
                 last_observation: Some(obs.source_index),
                 geometric,
                 history: 1,
+                occluded_this_coast: false,
             });
             self.next_id += 1;
             self.keep.push(true);
@@ -380,8 +386,10 @@ impl Tracker {
         Ok(&self.tracks)
     }
 
-    /// Two tracks both observed in this frame and closer than the merge distance follow one object
-    /// (a segment split in two): the one with fewer hits (then the younger) is dropped.
+    /// A tentative track observed in this frame closer than the merge distance to another observed
+    /// track follows the same object (a segment split in two): the tentative one (of two
+    /// tentatives, the one with fewer hits, then the younger) is dropped. Two confirmed tracks are
+    /// never merged: both were observed by separate segments, so they are two objects.
     fn merge_duplicates(&mut self) {
         let d = self.cfg.duplicate_merge_distance_m;
         if d <= 0.0 {
@@ -420,7 +428,14 @@ impl Tracker {
                         return;
                     }
                     let (ta, tb) = (&tracks[ia], &tracks[ib]);
-                    if (ta.hits, std::cmp::Reverse(ta.id)) >= (tb.hits, std::cmp::Reverse(tb.id)) {
+                    // Two confirmed tracks with an observation each are two objects passing
+                    // close (people side by side); only a tentative newcomer is a duplicate.
+                    if ta.is_confirmed() && tb.is_confirmed() {
+                        return;
+                    }
+                    if (ta.is_confirmed(), ta.hits, std::cmp::Reverse(ta.id))
+                        >= (tb.is_confirmed(), tb.hits, std::cmp::Reverse(tb.id))
+                    {
                         keep[ib] = false;
                     } else {
                         drop_a = true;
