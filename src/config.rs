@@ -79,6 +79,8 @@ pub struct Config {
     pub sensor: SensorConfig,
     /// Ground removal, clustering, segmentation, feature normalisers.
     pub detection: crate::detect::DetectionConfig,
+    /// Tracking (Kalman filter, association, life cycle).
+    pub tracking: crate::track::TrackingConfig,
 }
 
 impl Config {
@@ -105,6 +107,7 @@ impl Config {
         );
         self.section::<SensorConfig>(&self.sensor, &mut out)?;
         self.section::<crate::detect::DetectionConfig>(&self.detection, &mut out)?;
+        self.section::<crate::track::TrackingConfig>(&self.tracking, &mut out)?;
         Ok(out)
     }
 

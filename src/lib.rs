@@ -11,6 +11,7 @@
 //! | output | [`output`] | tracks, segments, poses → SVG pictures, track files, recordings |
 //! | simulation | [`sim`] | scenario + seed → scans with per-point labels, poses, ground truth |
 //! | detection | [`detect`] | [`types::Scan`] → [`detect::Segment`]s with centroid and features |
+//! | tracking | [`track`] | observations (vehicle frame) + ego pose → [`track::Track`]s (world frame) |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
@@ -21,6 +22,7 @@ pub mod eval;
 pub mod output;
 pub mod sensor;
 pub mod sim;
+pub mod track;
 pub mod types;
 
 #[doc(hidden)]
