@@ -13,13 +13,18 @@
 //! | detection | [`detect`] | [`types::Scan`] → [`detect::Segment`]s with centroid and features |
 //! | tracking | [`track`] | observations (vehicle frame) + ego pose → [`track::Track`]s (world frame) |
 //!
+//! | pipeline | [`pipeline`] | a scan + ego poses → segments, observations, tracks |
+//! | experiment | [`experiment`] | a scenario → both association modes scored against its truth |
+//!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
 pub mod config;
 pub mod detect;
 pub mod error;
 pub mod eval;
+pub mod experiment;
 pub mod output;
+pub mod pipeline;
 pub mod sensor;
 pub mod sim;
 pub mod track;

@@ -3,6 +3,7 @@
 
 mod bench;
 mod config_cmd;
+mod demo;
 mod eval;
 mod simulate;
 mod detect;
@@ -20,6 +21,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The paper's experiment: simulate paper-crossing, track in both modes, score, draw.
+    Demo(demo::DemoArgs),
     /// Print or check the configuration.
     Config(config_cmd::ConfigArgs),
     /// Score tracks against ground truth (CLEAR-MOT, IDF1, HOTA).
@@ -37,6 +40,7 @@ enum Command {
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Demo(args) => demo::run(args),
         Command::Config(args) => config_cmd::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Simulate(args) => simulate::run(args),

@@ -3,3 +3,4 @@
 //! out: files.
 
 pub mod plots;
+pub mod tracks;

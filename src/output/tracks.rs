@@ -1,0 +1,162 @@
+//! Track files: what a run writes for each frame and each non-tentative track.
+//!
+//! In: [`TrackRow`]s (world frame). Out: `tracks.csv` (one row per track per frame; columns
+//! `frame,time_s,id,x,y,vx,vy,status,moving,hits,age_s`, metres, m/s, seconds; `frame,id,x,y`
+//! first, so `lidartrack eval` reads it directly) and `tracks.jsonl` (one JSON object per row
+//! with the full 4×4 state covariance, row-major, m² / m²/s / m²/s²).
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::track::{Track, TrackStatus};
+
+/// One track in one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrackRow {
+    /// Frame index.
+    pub frame: usize,
+    /// Frame time, seconds.
+    pub time_s: f64,
+    /// Track identity.
+    pub id: u64,
+    /// World x, metres.
+    pub x_m: f64,
+    /// World y, metres.
+    pub y_m: f64,
+    /// World velocity x, m/s.
+    pub vx_mps: f64,
+    /// World velocity y, m/s.
+    pub vy_mps: f64,
+    /// Life-cycle status.
+    #[serde(serialize_with = "status_name")]
+    pub status: TrackStatus,
+    /// Moving flag.
+    pub moving: bool,
+    /// Frames with an observation.
+    pub hits: u64,
+    /// Seconds since creation.
+    pub age_s: f64,
+    /// State covariance `[x, y, ẋ, ẏ]`, row-major.
+    pub covariance: [[f64; 4]; 4],
+}
+
+fn status_name<S: serde::Serializer>(s: &TrackStatus, ser: S) -> std::result::Result<S::Ok, S::Error> {
+    ser.serialize_str(status_str(*s))
+}
+
+/// Lower-case name of a status, as written in the files.
+pub fn status_str(s: TrackStatus) -> &'static str {
+    match s {
+        TrackStatus::Tentative => "tentative",
+        TrackStatus::Confirmed => "confirmed",
+        TrackStatus::Coasting => "coasting",
+        TrackStatus::Occluded => "occluded",
+    }
+}
+
+impl TrackRow {
+    /// The row of `track` in frame `frame` at `time_s`.
+    pub fn new(frame: usize, time_s: f64, track: &Track) -> Self {
+        let p = track.position_m();
+        let v = track.velocity_mps();
+        let mut covariance = [[0.0; 4]; 4];
+        for (r, row) in covariance.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = track.covariance[(r, c)];
+            }
+        }
+        Self {
+            frame,
+            time_s,
+            id: track.id,
+            x_m: p[0],
+            y_m: p[1],
+            vx_mps: v[0],
+            vy_mps: v[1],
+            status: track.status,
+            moving: track.moving,
+            hits: track.hits,
+            age_s: track.age_s,
+            covariance,
+        }
+    }
+}
+
+/// Writes `tracks.csv`.
+pub fn write_csv(path: &Path, rows: &[TrackRow]) -> Result<()> {
+    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+    let mut w = std::io::BufWriter::new(file);
+    let io = |e| Error::io(path, e);
+    writeln!(w, "frame,id,x,y,time_s,vx,vy,status,moving,hits,age_s").map_err(io)?;
+    for r in rows {
+        writeln!(
+            w,
+            "{},{},{:.4},{:.4},{:.6},{:.4},{:.4},{},{},{},{:.3}",
+            r.frame,
+            r.id,
+            r.x_m,
+            r.y_m,
+            r.time_s,
+            r.vx_mps,
+            r.vy_mps,
+            status_str(r.status),
+            u8::from(r.moving),
+            r.hits,
+            r.age_s
+        )
+        .map_err(io)?;
+    }
+    w.flush().map_err(io)
+}
+
+/// Writes `tracks.jsonl`, one object per row with the full state covariance.
+pub fn write_jsonl(path: &Path, rows: &[TrackRow]) -> Result<()> {
+    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+    let mut w = std::io::BufWriter::new(file);
+    for r in rows {
+        serde_json::to_writer(&mut w, r)
+            .map_err(|e| Error::invalid(path.display().to_string(), e.to_string()))?;
+        w.write_all(b"\n").map_err(|e| Error::io(path, e))?;
+    }
+    w.flush().map_err(|e| Error::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_is_readable_by_the_evaluator() {
+        let dir = tempfile::tempdir().unwrap();
+        let row = TrackRow {
+            frame: 3,
+            time_s: 0.3,
+            id: 7,
+            x_m: 1.25,
+            y_m: -2.5,
+            vx_mps: 0.0,
+            vy_mps: 1.0,
+            status: TrackStatus::Coasting,
+            moving: true,
+            hits: 4,
+            age_s: 0.3,
+            covariance: [[0.0; 4]; 4],
+        };
+        let path = dir.path().join("tracks.csv");
+        write_csv(&path, &[row]).unwrap();
+        let back = crate::eval::csv::read_rows(&path).unwrap();
+        assert_eq!(back.len(), 1);
+        assert_eq!((back[0].frame, back[0].id, back[0].x_m, back[0].y_m), (3, 7, 1.25, -2.5));
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains(",coasting,1,"));
+        let jl = dir.path().join("tracks.jsonl");
+        write_jsonl(&jl, &[row]).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(std::fs::read_to_string(&jl).unwrap().trim()).unwrap();
+        assert_eq!(v["status"], "coasting");
+        assert_eq!(v["covariance"][3][3], 0.0);
+    }
+}
