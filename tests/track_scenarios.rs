@@ -184,16 +184,26 @@ struct CrossingResult {
     occluded_during_merge: usize,
 }
 
+/// Scenario layouts of [`crossing`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Layout {
+    HeadOn,
+    Shallow,
+    SideBySide,
+}
+
 /// Two people cross, seen from a vehicle creeping forward; while they are close the detection
 /// sees one merged segment at their midpoint. Head-on: they walk towards each other on paths
 /// 0.6 m apart (merged below 0.7 m). Shallow: they walk the same way on paths crossing at 20°
 /// (merged below 0.5 m, about 2.2 s), where kinematics alone can hardly tell them apart after.
+/// Side by side: they walk the same way 0.55 m apart (every gate holds both), merged for 1 s in
+/// the middle and on every 7th frame after the first 3 s.
 /// Which track follows whom afterwards?
 fn crossing(
     mode: AssociationMode,
     seed: u64,
     with_features: bool,
-    shallow: bool,
+    layout: Layout,
 ) -> CrossingResult {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let cfg = TrackingConfig {
@@ -222,23 +232,31 @@ fn crossing(
         // A walks +x along y = 10, B −x along y = 10.6; they meet at t = 5 s at x = 0.
         // Shallow: both walk +x, converging and diverging at ±10° (an X in the same direction),
         // merged while closer than 0.5 m (about 2.2 s).
-        let (a, b, merge_gap) = if shallow {
-            let (vx, vy) = (
-                speed * 10f64.to_radians().cos(),
-                speed * 10f64.to_radians().sin(),
-            );
-            (
-                [-6.5 + vx * t, 10.0 + vy * (t - 5.0)],
-                [-6.5 + vx * t, 10.0 - vy * (t - 5.0)],
-                0.5,
-            )
-        } else {
-            ([-6.5 + speed * t, 10.0], [6.5 - speed * t, 10.6], 0.7)
+        let (a, b, merged) = match layout {
+            Layout::Shallow => {
+                let (vx, vy) = (
+                    speed * 10f64.to_radians().cos(),
+                    speed * 10f64.to_radians().sin(),
+                );
+                let (a, b) = (
+                    [-6.5 + vx * t, 10.0 + vy * (t - 5.0)],
+                    [-6.5 + vx * t, 10.0 - vy * (t - 5.0)],
+                );
+                (a, b, (a[0] - b[0]).hypot(a[1] - b[1]) < 0.5)
+            }
+            Layout::HeadOn => {
+                let (a, b) = ([-6.5 + speed * t, 10.0], [6.5 - speed * t, 10.6]);
+                (a, b, (a[0] - b[0]).hypot(a[1] - b[1]) < 0.7)
+            }
+            Layout::SideBySide => (
+                [-6.5 + speed * t, 10.0],
+                [-6.5 + speed * t, 10.55],
+                (40..50).contains(&k) || (k > 30 && k % 7 == 0),
+            ),
         };
-        let gap = (a[0] - b[0]).hypot(a[1] - b[1]);
         let (fa, sa) = shape(SHAPE_A, [0.5, 0.6, 1.85]);
         let (fb, sb) = shape(SHAPE_B, [0.4, 0.4, 1.2]);
-        let truths: Vec<Truth> = if gap < merge_gap {
+        let truths: Vec<Truth> = if merged {
             let (fm, sm) = shape(SHAPE_MERGED, [1.0, 0.8, 1.85]);
             vec![Truth {
                 world_m: [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0],
@@ -315,16 +333,16 @@ fn outcome(r: &CrossingResult) -> &'static str {
 /// on the same runs is printed (run with `--nocapture`), not asserted.
 #[test]
 fn crossing_with_merge_enhanced_keeps_identities() {
-    for shallow in [false, true] {
+    for layout in [Layout::HeadOn, Layout::Shallow, Layout::SideBySide] {
         for with_features in [true, false] {
             let mut conventional = std::collections::BTreeMap::new();
             for seed in 0..10 {
-                let e = crossing(AssociationMode::Enhanced, seed, with_features, shallow);
+                let e = crossing(AssociationMode::Enhanced, seed, with_features, layout);
                 assert!(e.merged_frames >= 3, "scenario must contain merged frames");
                 assert_eq!(
                     outcome(&e),
                     "kept",
-                    "enhanced, seed {seed}, features {with_features}, shallow {shallow}: \
+                    "enhanced, seed {seed}, features {with_features}, {layout:?}: \
                      before {:?} after {:?}",
                     e.before,
                     e.after
@@ -342,12 +360,12 @@ fn crossing_with_merge_enhanced_keeps_identities() {
                     e.occluded_during_merge,
                     e.merged_frames
                 );
-                let c = crossing(AssociationMode::Conventional, seed, with_features, shallow);
+                let c = crossing(AssociationMode::Conventional, seed, with_features, layout);
                 *conventional.entry(outcome(&c)).or_insert(0) += 1;
             }
             println!(
-                "crossing {} ({}): enhanced kept 10/10; conventional {conventional:?}",
-                if shallow { "shallow 20°" } else { "head-on" },
+                "crossing {:?} ({}): enhanced kept 10/10; conventional {conventional:?}",
+                layout,
                 if with_features { "features" } else { "sizes" }
             );
         }
