@@ -70,7 +70,7 @@ pub struct TrackingConfig {
     pub occluder_half_width_m: f64,
     /// An unobserved track this close to an observation counts as merged with it, metres.
     pub occlusion_near_m: f64,
-    /// Two tracks observed in the same scan closer than this are duplicates, metres.
+    /// A tentative track observed closer than this to another observed track is a duplicate, m.
     pub duplicate_merge_distance_m: f64,
     /// Number of recent feature vectors in a track's geometric model (paper: 20).
     pub geometric_window: usize,
@@ -254,7 +254,7 @@ impl Documented for TrackingConfig {
         ),
         (
             "duplicate_merge_distance_m",
-            "Tracks observed in the same scan closer than this are merged, metres.",
+            "A tentative track observed this close to another observed track is dropped, metres.",
         ),
         (
             "geometric_window",
@@ -320,5 +320,40 @@ impl Observation {
             source_index,
             ..Self::default()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+
+    #[test]
+    fn tracking_section_parses_and_validates() {
+        let cfg = Config::from_toml_str(
+            "[tracking]\nassociation = \"conventional\"\nmax_coast_s = 1.5\n",
+        )
+        .unwrap();
+        assert_eq!(cfg.tracking.association, AssociationMode::Conventional);
+        assert_eq!(cfg.tracking.max_coast_s, 1.5);
+        assert_eq!(cfg.tracking.gate_chi2, 9.21);
+        let err = Config::from_toml_str("[tracking]\nassociation = \"greedy\"\n").unwrap_err();
+        assert!(err.to_string().contains("greedy"), "{err}");
+        assert!(TrackingConfig::default().validate().is_ok());
+        let bad = TrackingConfig {
+            confirm_hits: 4,
+            confirm_window: 3,
+            ..TrackingConfig::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("confirm_hits"));
+        let bad = TrackingConfig {
+            occluded_max_coast_s: 1.0,
+            ..TrackingConfig::default()
+        };
+        assert!(bad.validate().is_err());
     }
 }
