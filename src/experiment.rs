@@ -21,7 +21,7 @@ use crate::error::{Error, Result};
 use crate::eval::{evaluate, Metrics, MetricsOptions, Row};
 use crate::output::tracks::TrackRow;
 use crate::pipeline::observations_from_segments;
-use crate::sim::{self, ObjectClass, Scenario};
+use crate::sim::{self, GroundTruth, ObjectClass, Scenario};
 use crate::track::{AssociationMode, Observation, TrackStatus, Tracker};
 use crate::types::{FeatureVector, Pose, PoseTrack};
 
@@ -99,9 +99,7 @@ pub fn run_experiment(
     if let Some(n) = opts.frames {
         run = run.with_frames(n);
     }
-    let total = opts
-        .frames
-        .unwrap_or_else(|| run.simulator().num_frames());
+    let total = opts.frames.unwrap_or_else(|| run.simulator().num_frames());
     let mut detector = Detector::new(&cfg.detection)?;
     let normaliser = cfg.detection.normaliser();
     let mut trackers = modes
@@ -114,11 +112,12 @@ pub fn run_experiment(
         .collect::<Result<Vec<_>>>()?;
     let mut rows: Vec<Vec<TrackRow>> = vec![Vec::new(); modes.len()];
     let mut update_times: Vec<Vec<f64>> = vec![Vec::new(); modes.len()];
-    let mut stationary: Vec<std::collections::BTreeSet<u64>> = vec![Default::default(); modes.len()];
+    let mut stationary: Vec<std::collections::BTreeSet<u64>> =
+        vec![Default::default(); modes.len()];
     let mut models: BTreeMap<u64, VecDeque<FeatureVector>> = BTreeMap::new();
     let window = cfg.tracking.geometric_window.max(1);
 
-    let mut person_frames: BTreeMap<u32, Vec<(usize, f64, f64, u32)>> = BTreeMap::new();
+    let mut person_truth: Vec<GroundTruth> = Vec::new();
     let mut observations_world = Vec::new();
     let mut vehicle_path = Vec::new();
     let mut frame_times_s = Vec::new();
@@ -139,14 +138,12 @@ pub fn run_experiment(
         for (done, frame) in rx.into_iter().enumerate() {
             let t = frame.scan.timestamp_s;
             frame_times_s.push(t);
-            for g in &frame.ground_truth {
-                if g.class == ObjectClass::Person {
-                    person_frames
-                        .entry(g.id)
-                        .or_default()
-                        .push((frame.index, g.x_m, g.y_m, g.visible_points));
-                }
-            }
+            person_truth.extend(
+                frame
+                    .ground_truth
+                    .iter()
+                    .filter(|g| g.class == ObjectClass::Person),
+            );
             // The tracker sees the GPS/INS pose (noisy, at its own rate), never the true one.
             gps_history.extend(frame.gps_samples.iter().copied());
             if gps_history.is_empty() {
@@ -203,7 +200,7 @@ pub fn run_experiment(
     });
     result?;
 
-    let truth = people_truth(&person_frames, cfg.detection.min_points as u32);
+    let truth = people_truth(&person_truth, cfg.detection.min_points as u32);
     let metric_opts = MetricsOptions {
         max_dist_m: opts.max_dist_m,
         ..MetricsOptions::default()
@@ -258,26 +255,30 @@ pub fn run_experiment(
 
 /// Ground-truth rows of the people: each person from the first to the last frame in which at
 /// least `min_points` of their points were seen (occluded frames in between included).
-fn people_truth(
-    person_frames: &BTreeMap<u32, Vec<(usize, f64, f64, u32)>>,
-    min_points: u32,
-) -> Vec<Row> {
+/// Objects of other classes are ignored.
+pub fn people_truth(truth: &[GroundTruth], min_points: u32) -> Vec<Row> {
+    let mut by_person: BTreeMap<u32, Vec<&GroundTruth>> = BTreeMap::new();
+    for g in truth.iter().filter(|g| g.class == ObjectClass::Person) {
+        by_person.entry(g.id).or_default().push(g);
+    }
     let mut rows = Vec::new();
-    for (&id, frames) in person_frames {
-        let seen = |f: &&(usize, f64, f64, u32)| f.3 >= min_points;
+    for (id, mut frames) in by_person {
+        frames.sort_by_key(|g| g.frame);
+        let seen = |g: &&&GroundTruth| g.visible_points >= min_points;
         let (Some(first), Some(last)) = (frames.iter().find(seen), frames.iter().rev().find(seen))
         else {
             continue;
         };
+        let (first, last) = (first.frame, last.frame);
         rows.extend(
             frames
                 .iter()
-                .filter(|f| f.0 >= first.0 && f.0 <= last.0)
-                .map(|f| Row {
-                    frame: f.0 as i64,
+                .filter(|g| g.frame >= first && g.frame <= last)
+                .map(|g| Row {
+                    frame: g.frame as i64,
                     id: i64::from(id),
-                    x_m: f.1,
-                    y_m: f.2,
+                    x_m: g.x_m,
+                    y_m: g.y_m,
                 }),
         );
     }
@@ -299,21 +300,29 @@ mod tests {
 
     #[test]
     fn truth_spans_occlusions_between_first_and_last_sighting() {
-        let mut m = BTreeMap::new();
-        // Person 1: unseen at frame 0, seen 1, hidden 2, seen 3, unseen 4 → frames 1..=3.
-        m.insert(
-            1,
-            vec![
-                (0, 0.0, 0.0, 0),
-                (1, 1.0, 0.0, 50),
-                (2, 2.0, 0.0, 0),
-                (3, 3.0, 0.0, 30),
-                (4, 4.0, 0.0, 5),
-            ],
-        );
-        // Person 2: never seen enough → no rows.
-        m.insert(2, vec![(0, 0.0, 0.0, 10)]);
-        let rows = people_truth(&m, 20);
+        let g = |frame: usize, id: u32, class: ObjectClass, visible_points: u32| GroundTruth {
+            frame,
+            time_s: frame as f64 * 0.1,
+            id,
+            class,
+            x_m: frame as f64,
+            y_m: 0.0,
+            z_m: 0.9,
+            visible_points,
+        };
+        let p = ObjectClass::Person;
+        // Person 1: unseen at frame 0, seen 1, hidden 2, seen 3, too few points 4 → frames 1..=3.
+        // Person 2 is never seen enough; the pole is not a person.
+        let truth = vec![
+            g(0, 1, p, 0),
+            g(1, 1, p, 50),
+            g(2, 1, p, 0),
+            g(3, 1, p, 30),
+            g(4, 1, p, 5),
+            g(0, 2, p, 10),
+            g(1, 1001, ObjectClass::Pole, 500),
+        ];
+        let rows = people_truth(&truth, 20);
         let frames: Vec<i64> = rows.iter().map(|r| r.frame).collect();
         assert_eq!(frames, vec![1, 2, 3]);
         assert!(rows.iter().all(|r| r.id == 1));

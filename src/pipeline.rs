@@ -171,7 +171,11 @@ mod tests {
         let ego = observations_from_segments(&scan, &[seg], &poses, &sensor, &norm, &mut out);
         assert_eq!(ego.x_m, 0.0);
         assert_eq!(out.len(), 1);
-        assert!((out[0].position_vehicle_m[0] - 5.75).abs() < 1e-9, "{:?}", out[0]);
+        assert!(
+            (out[0].position_vehicle_m[0] - 5.75).abs() < 1e-9,
+            "{:?}",
+            out[0]
+        );
         assert!((out[0].position_vehicle_m[1] - 1.0).abs() < 1e-9);
     }
 }

@@ -83,13 +83,18 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         exp.scenario,
         exp.seed,
         exp.frames,
-        exp.frame_times_s.last().copied().unwrap_or(0.0) - exp.frame_times_s.first().copied().unwrap_or(0.0),
+        exp.frame_times_s.last().copied().unwrap_or(0.0)
+            - exp.frame_times_s.first().copied().unwrap_or(0.0),
         elapsed
     );
     println!(
         "people scored: {} ground-truth rows of {} people; match distance 1.0 m\n",
         exp.truth.len(),
-        exp.truth.iter().map(|r| r.id).collect::<std::collections::BTreeSet<_>>().len()
+        exp.truth
+            .iter()
+            .map(|r| r.id)
+            .collect::<std::collections::BTreeSet<_>>()
+            .len()
     );
     print!("{}", side_by_side(&exp));
     write_outputs(&args.out, &exp)?;
@@ -153,12 +158,18 @@ fn side_by_side(exp: &Experiment) -> String {
     out.push('\n');
     out.push_str(&format!("{:<10}", ""));
     for m in &exp.modes {
-        out.push_str(&format!("{:>14}", format!("{} static", m.stationary_tracks)));
+        out.push_str(&format!(
+            "{:>14}",
+            format!("{} static", m.stationary_tracks)
+        ));
     }
     out.push('\n');
     out.push_str(&format!("{:<10}", "update ms"));
     for m in &exp.modes {
-        out.push_str(&format!("{:>14}", format!("{:.3}", 1e3 * m.median_update_s)));
+        out.push_str(&format!(
+            "{:>14}",
+            format!("{:.3}", 1e3 * m.median_update_s)
+        ));
     }
     out.push('\n');
     out
@@ -174,8 +185,14 @@ fn mode_name(m: AssociationMode) -> &'static str {
 fn write_outputs(dir: &Path, exp: &Experiment) -> anyhow::Result<()> {
     let mut metrics = serde_json::Map::new();
     for m in &exp.modes {
-        metrics.insert(mode_name(m.mode).to_string(), serde_json::to_value(m.metrics)?);
-        tracks::write_csv(&dir.join(format!("tracks_{}.csv", mode_name(m.mode))), &m.rows)?;
+        metrics.insert(
+            mode_name(m.mode).to_string(),
+            serde_json::to_value(m.metrics)?,
+        );
+        tracks::write_csv(
+            &dir.join(format!("tracks_{}.csv", mode_name(m.mode))),
+            &m.rows,
+        )?;
     }
     let path = dir.join("metrics.json");
     std::fs::write(&path, serde_json::to_string_pretty(&metrics)? + "\n")
@@ -192,10 +209,18 @@ fn write_outputs(dir: &Path, exp: &Experiment) -> anyhow::Result<()> {
         &exp.vehicle_path,
     )?;
 
-    let time_of = |frame: i64| exp.frame_times_s.get(frame as usize).copied().unwrap_or(0.0);
+    let time_of = |frame: i64| {
+        exp.frame_times_s
+            .get(frame as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
     let mut truth: BTreeMap<i64, plots::Path2> = BTreeMap::new();
     for r in &exp.truth {
-        truth.entry(r.id).or_default().push((time_of(r.frame), r.x_m, r.y_m));
+        truth
+            .entry(r.id)
+            .or_default()
+            .push((time_of(r.frame), r.x_m, r.y_m));
     }
     let per_mode: Vec<BTreeMap<i64, plots::Path2>> = exp
         .modes
@@ -203,7 +228,10 @@ fn write_outputs(dir: &Path, exp: &Experiment) -> anyhow::Result<()> {
         .map(|m| {
             let mut paths: BTreeMap<i64, plots::Path2> = BTreeMap::new();
             for r in m.rows.iter().filter(|r| r.moving) {
-                paths.entry(r.id as i64).or_default().push((r.time_s, r.x_m, r.y_m));
+                paths
+                    .entry(r.id as i64)
+                    .or_default()
+                    .push((r.time_s, r.x_m, r.y_m));
             }
             paths
         })
@@ -214,7 +242,10 @@ fn write_outputs(dir: &Path, exp: &Experiment) -> anyhow::Result<()> {
     }
     plots::tracks_svg(
         &dir.join("tracks.svg"),
-        &format!("{}: people's identities over time (one colour per identity)", exp.scenario),
+        &format!(
+            "{}: people's identities over time (one colour per identity)",
+            exp.scenario
+        ),
         &panels,
         &exp.vehicle_path,
     )?;

@@ -4,10 +4,11 @@
 mod bench;
 mod config_cmd;
 mod demo;
-mod eval;
-mod simulate;
 mod detect;
+mod eval;
 mod features;
+mod run;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -23,6 +24,8 @@ pub struct Cli {
 enum Command {
     /// The paper's experiment: simulate paper-crossing, track in both modes, score, draw.
     Demo(demo::DemoArgs),
+    /// Track any supported input: detection and tracking to track files (and metrics).
+    Run(run::RunArgs),
     /// Print or check the configuration.
     Config(config_cmd::ConfigArgs),
     /// Score tracks against ground truth (CLEAR-MOT, IDF1, HOTA).
@@ -41,6 +44,7 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Demo(args) => demo::run(args),
+        Command::Run(args) => run::run(args),
         Command::Config(args) => config_cmd::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Simulate(args) => simulate::run(args),

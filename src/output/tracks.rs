@@ -43,7 +43,10 @@ pub struct TrackRow {
     pub covariance: [[f64; 4]; 4],
 }
 
-fn status_name<S: serde::Serializer>(s: &TrackStatus, ser: S) -> std::result::Result<S::Ok, S::Error> {
+fn status_name<S: serde::Serializer>(
+    s: &TrackStatus,
+    ser: S,
+) -> std::result::Result<S::Ok, S::Error> {
     ser.serialize_str(status_str(*s))
 }
 
@@ -149,7 +152,10 @@ mod tests {
         write_csv(&path, &[row]).unwrap();
         let back = crate::eval::csv::read_rows(&path).unwrap();
         assert_eq!(back.len(), 1);
-        assert_eq!((back[0].frame, back[0].id, back[0].x_m, back[0].y_m), (3, 7, 1.25, -2.5));
+        assert_eq!(
+            (back[0].frame, back[0].id, back[0].x_m, back[0].y_m),
+            (3, 7, 1.25, -2.5)
+        );
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.contains(",coasting,1,"));
         let jl = dir.path().join("tracks.jsonl");
