@@ -2,6 +2,7 @@
 //! arguments into library calls and results into files and tables.
 
 mod config_cmd;
+mod info;
 
 use clap::{Parser, Subcommand};
 
@@ -17,11 +18,14 @@ pub struct Cli {
 enum Command {
     /// Print or check the configuration.
     Config(config_cmd::ConfigArgs),
+    /// List the topics, types and message counts of a ROS 2 bag.
+    Info(info::InfoArgs),
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Config(args) => config_cmd::run(args),
+        Command::Info(args) => info::run(args),
     }
 }

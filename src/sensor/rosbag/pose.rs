@@ -1,0 +1,174 @@
+//! Ego pose from a bag: Odometry, PoseStamped or `/tf` messages in, a [`PoseTrack`] (vehicle →
+//! world, planar yaw plus height) out.
+//!
+//! For `/tf` the chain from the vehicle frame up to the world frame is followed through every
+//! transform seen so far (`/tf_static` included), so `map → odom → base_link` works; a pose is
+//! emitted whenever a message updates a link of that chain.
+
+use std::collections::HashMap;
+
+use super::cdr::{self, Quaternion, Transform, Vector3};
+use super::{Bag, MessageContext, ODOMETRY, POSE_STAMPED, TF_MESSAGE};
+use crate::error::{Error, Result};
+use crate::sensor::SkipCounts;
+use crate::types::{Pose, PoseTrack};
+
+/// Which pose to read from a bag. Every field is optional: with no topic, the first Odometry
+/// topic is used, else the first PoseStamped topic, else `/tf`. Frame names filter Odometry and
+/// PoseStamped messages (`header.frame_id` = world, `child_frame_id` = vehicle) and pick the
+/// chain for `/tf` (default world `map`, falling back to `odom`; default vehicle `base_link`).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct PoseSelector {
+    /// Topic to read.
+    pub topic: Option<String>,
+    /// Fixed world frame name.
+    pub world_frame: Option<String>,
+    /// Vehicle (body) frame name.
+    pub vehicle_frame: Option<String>,
+}
+
+fn to_pose(time_s: f64, t: &Vector3, q: &Quaternion) -> Pose {
+    Pose {
+        time_s,
+        x_m: t.x,
+        y_m: t.y,
+        z_m: t.z,
+        yaw_rad: q.yaw_rad(),
+    }
+}
+
+/// `a ∘ b`: first `b` (child → middle), then `a` (middle → parent).
+fn compose(a: &Transform, b: &Transform) -> Transform {
+    let r = a.rotation.rotate(&b.translation);
+    Transform {
+        translation: Vector3 {
+            x: a.translation.x + r.x,
+            y: a.translation.y + r.y,
+            z: a.translation.z + r.z,
+        },
+        rotation: a.rotation.mul(&b.rotation),
+    }
+}
+
+pub(super) fn read_poses(bag: &Bag, sel: &PoseSelector) -> Result<(PoseTrack, SkipCounts)> {
+    let bag_name = format!("bag {}", bag.path().display());
+    let topic = match &sel.topic {
+        Some(t) => bag.topic_of_type(t, &[ODOMETRY, POSE_STAMPED, TF_MESSAGE])?.clone(),
+        None => [ODOMETRY, POSE_STAMPED, TF_MESSAGE]
+            .iter()
+            .find_map(|ty| bag.topics().iter().find(|t| t.type_name == *ty))
+            .cloned()
+            .ok_or_else(|| {
+                Error::invalid(
+                    bag_name.clone(),
+                    "no pose topic (nav_msgs/msg/Odometry, geometry_msgs/msg/PoseStamped or tf2_msgs/msg/TFMessage)",
+                )
+            })?,
+    };
+    let mut skipped = SkipCounts::default();
+    let mut poses = Vec::new();
+    let mut ctx = MessageContext::new(bag.path(), &topic.name);
+    let frame_ok = |want: &Option<String>, got: &str| want.as_deref().is_none_or(|w| w == got);
+    if topic.type_name == TF_MESSAGE {
+        let static_topic = bag
+            .topics()
+            .iter()
+            .find(|t| t.name == "/tf_static" && t.type_name == TF_MESSAGE && t.name != topic.name)
+            .map(|t| t.name.clone());
+        let mut names = vec![topic.name.as_str()];
+        if let Some(s) = &static_topic {
+            names.push(s.as_str());
+        }
+        let vehicle = sel
+            .vehicle_frame
+            .clone()
+            .unwrap_or_else(|| "base_link".into());
+        let mut edges: HashMap<String, (String, Transform)> = HashMap::new();
+        for raw in bag.messages(&names) {
+            let raw = raw.map_err(|e| ctx.storage_error(e))?;
+            ctx.index += 1;
+            let msg: cdr::TfMessage = match cdr::decode(&raw.data) {
+                Ok(m) => m,
+                Err(_) => {
+                    skipped.add("corrupt TFMessage");
+                    continue;
+                }
+            };
+            let mut stamp = None;
+            for t in &msg.transforms {
+                edges.insert(
+                    t.child_frame_id.clone(),
+                    (t.header.frame_id.clone(), t.transform),
+                );
+            }
+            // Walk from the vehicle up; the pose changes if any updated link is on the chain.
+            let worlds: Vec<String> = match &sel.world_frame {
+                Some(w) => vec![w.clone()],
+                None => vec!["map".into(), "odom".into()],
+            };
+            let mut cur = vehicle.clone();
+            let mut total = Transform::default();
+            let mut reached = false;
+            for _ in 0..64 {
+                if worlds.contains(&cur) {
+                    reached = true;
+                    break;
+                }
+                let Some((parent, tr)) = edges.get(&cur) else {
+                    break;
+                };
+                if let Some(t) = msg.transforms.iter().find(|t| t.child_frame_id == cur) {
+                    let s = t.header.stamp.as_secs_f64();
+                    stamp = Some(stamp.map_or(s, |x: f64| x.max(s)));
+                }
+                total = compose(tr, &total);
+                cur = parent.clone();
+            }
+            if let (true, Some(s)) = (reached, stamp) {
+                poses.push(to_pose(s, &total.translation, &total.rotation));
+            }
+        }
+        if poses.is_empty() {
+            return Err(Error::invalid(
+                format!("{bag_name}: topic {}", topic.name),
+                format!(
+                    "no transform chain from vehicle frame '{vehicle}' to world frame {} (set the frame names)",
+                    sel.world_frame.as_deref().unwrap_or("'map' or 'odom'")
+                ),
+            ));
+        }
+    } else {
+        for raw in bag.messages(&[topic.name.as_str()]) {
+            let raw = raw.map_err(|e| ctx.storage_error(e))?;
+            ctx.index += 1;
+            let decoded = if topic.type_name == ODOMETRY {
+                cdr::decode::<cdr::OdometryPose>(&raw.data)
+                    .map(|m| (m.header, Some(m.child_frame_id), m.pose))
+            } else {
+                cdr::decode::<cdr::PoseStamped>(&raw.data).map(|m| (m.header, None, m.pose))
+            };
+            let (header, child, pose) = match decoded {
+                Ok(x) => x,
+                Err(_) => {
+                    skipped.add("corrupt pose message");
+                    continue;
+                }
+            };
+            if !frame_ok(&sel.world_frame, &header.frame_id)
+                || child
+                    .as_deref()
+                    .is_some_and(|c| !frame_ok(&sel.vehicle_frame, c))
+            {
+                continue;
+            }
+            poses.push(to_pose(
+                header.stamp.as_secs_f64(),
+                &pose.position,
+                &pose.orientation,
+            ));
+        }
+    }
+    let track = PoseTrack::new(poses)
+        .map_err(|e| Error::invalid(format!("{bag_name}: topic {}", topic.name), e.to_string()))?;
+    Ok((track, skipped))
+}
