@@ -77,6 +77,8 @@ impl Documented for SensorConfig {
 pub struct Config {
     /// Sensor and mounting.
     pub sensor: SensorConfig,
+    /// Velodyne packet decoding.
+    pub velodyne: crate::sensor::velodyne::VelodyneConfig,
 }
 
 impl Config {
@@ -102,6 +104,7 @@ impl Config {
              # _rad radians, _hz hertz.\n",
         );
         self.section::<SensorConfig>(&self.sensor, &mut out)?;
+        self.section::<crate::sensor::velodyne::VelodyneConfig>(&self.velodyne, &mut out)?;
         Ok(out)
     }
 

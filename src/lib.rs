@@ -7,11 +7,13 @@
 //! | stage | module | in → out |
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//! | output files | [`output`] | scans → PCD files for other tools |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
 pub mod config;
 pub mod error;
+pub mod output;
 pub mod sensor;
 pub mod types;
 

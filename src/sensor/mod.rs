@@ -5,6 +5,9 @@
 //! scans come from a simulation folder, a pcap, a ROS 2 bag or a live socket.
 
 pub mod kitti_bin;
+pub mod pcap;
+pub mod udp;
+pub mod velodyne;
 
 use std::collections::BTreeMap;
 

@@ -1,0 +1,212 @@
+//! Live Velodyne input and capture replay over UDP.
+//!
+//! - [`UdpSource`] (a [`ScanSource`]): receives data packets on a bound socket and assembles
+//!   scans as the packets arrive; the receive time is the system clock (Unix seconds), which puts
+//!   the sensor's µs-past-the-hour timestamps into their hour. Lost packets are found from gaps in
+//!   the sensor timestamps and counted (`"lost packet (timestamp gap)"`), never fatal. With an
+//!   idle timeout the stream ends after that long without a packet (for tests and replays);
+//!   without one it waits for the sensor indefinitely.
+//! - [`replay`]: sends a capture's data packets to an address with their original spacing
+//!   (scaled by a rate factor), as a sensor would.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::path::Path;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use crate::error::{Error, Result};
+use crate::sensor::pcap::{CaptureFilter, PcapReader};
+use crate::sensor::velodyne::{DecodeOptions, ScanAssembler};
+use crate::sensor::{ScanSource, SkipCounts};
+use crate::types::{Scan, SensorModel};
+
+/// Scans from Velodyne data packets arriving on a UDP socket.
+pub struct UdpSource {
+    socket: UdpSocket,
+    asm: ScanAssembler,
+    source: Option<std::net::Ipv4Addr>,
+    idle_timeout: Option<Duration>,
+    last_packet: Instant,
+    buf: Vec<u8>,
+    received: u64,
+    skipped: SkipCounts,
+    finished: bool,
+}
+
+const POLL: Duration = Duration::from_millis(100);
+
+impl UdpSource {
+    /// Binds `addr` (for example `0.0.0.0:2368`; port 0 for an ephemeral port).
+    pub fn bind(addr: SocketAddr, options: DecodeOptions) -> Result<Self> {
+        let socket = UdpSocket::bind(addr).map_err(|e| Error::io(format!("udp {addr}"), e))?;
+        socket
+            .set_read_timeout(Some(POLL))
+            .map_err(|e| Error::io(format!("udp {addr}"), e))?;
+        Ok(Self {
+            socket,
+            asm: ScanAssembler::new(options),
+            source: None,
+            idle_timeout: None,
+            last_packet: Instant::now(),
+            buf: vec![0u8; 65536],
+            received: 0,
+            skipped: SkipCounts::default(),
+            finished: false,
+        })
+    }
+
+    /// Ends the stream after `timeout` without a packet (counted from the first packet, or from
+    /// this call before any arrives).
+    pub fn with_idle_timeout(mut self, timeout: Duration) -> Self {
+        self.idle_timeout = Some(timeout);
+        self.last_packet = Instant::now();
+        self
+    }
+
+    /// Only accepts packets from `source`.
+    pub fn with_source(mut self, source: std::net::Ipv4Addr) -> Self {
+        self.source = Some(source);
+        self
+    }
+
+    /// Applies the `[velodyne]` source filter (ports do not apply: the socket decides).
+    pub fn with_filter(mut self, filter: &CaptureFilter) -> Self {
+        self.source = filter.source;
+        self
+    }
+
+    /// The bound address (to learn an ephemeral port).
+    pub fn local_addr(&self) -> Result<SocketAddr> {
+        self.socket
+            .local_addr()
+            .map_err(|e| Error::io("udp socket", e))
+    }
+
+    /// Datagrams received so far.
+    pub fn received(&self) -> u64 {
+        self.received
+    }
+
+    /// Packets found missing from the sensor's timestamp sequence.
+    pub fn lost_packets(&self) -> u64 {
+        self.asm.lost_packets()
+    }
+
+    /// Decoder warnings.
+    pub fn warnings(&self) -> &[String] {
+        self.asm.warnings()
+    }
+
+    /// The model being decoded, once decided.
+    pub fn model(&self) -> Option<SensorModel> {
+        self.asm.model()
+    }
+}
+
+impl ScanSource for UdpSource {
+    fn next_scan(&mut self) -> Option<Result<Scan>> {
+        loop {
+            if let Some(s) = self.asm.pop_scan() {
+                return Some(Ok(s));
+            }
+            if self.finished {
+                return None;
+            }
+            match self.socket.recv_from(&mut self.buf) {
+                Ok((n, from)) => {
+                    self.last_packet = Instant::now();
+                    self.received += 1;
+                    let ok_source = match (self.source, from) {
+                        (None, _) => true,
+                        (Some(s), SocketAddr::V4(a)) => *a.ip() == s,
+                        (Some(_), SocketAddr::V6(_)) => false,
+                    };
+                    if !ok_source {
+                        self.skipped.add("packet from another source address");
+                        continue;
+                    }
+                    let now = SystemTime::now()
+                        .duration_since(UNIX_EPOCH)
+                        .map(|d| d.as_secs_f64())
+                        .unwrap_or(0.0);
+                    if let Err(e) = self.asm.push_packet(now, &self.buf[..n]) {
+                        self.finished = true;
+                        return Some(Err(e));
+                    }
+                }
+                Err(e)
+                    if e.kind() == std::io::ErrorKind::WouldBlock
+                        || e.kind() == std::io::ErrorKind::TimedOut =>
+                {
+                    if self
+                        .idle_timeout
+                        .is_some_and(|t| self.last_packet.elapsed() >= t)
+                    {
+                        self.finished = true;
+                        if let Err(e) = self.asm.finish() {
+                            return Some(Err(e));
+                        }
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    self.finished = true;
+                    return Some(Err(Error::io("udp socket", e)));
+                }
+            }
+        }
+    }
+
+    fn skipped(&self) -> SkipCounts {
+        let mut s = self.skipped.clone();
+        s.merge(self.asm.skipped());
+        s
+    }
+}
+
+/// What a replay sent.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayStats {
+    /// Datagrams sent.
+    pub sent: u64,
+    /// Datagrams of the capture not sent (other ports, undecodable frames), by reason.
+    pub skipped: SkipCounts,
+    /// Wall-clock duration of the replay, seconds.
+    pub duration_s: f64,
+}
+
+/// Sends the data packets (destination port `filter.data_port`, optional source filter) of the
+/// capture at `path` to `to`, spaced as recorded divided by `rate` (2.0 = twice as fast).
+pub fn replay(path: &Path, to: SocketAddr, rate: f64, filter: &CaptureFilter) -> Result<ReplayStats> {
+    if !(rate > 0.0 && rate.is_finite()) {
+        return Err(Error::invalid("replay rate", format!("{rate} must be a positive number")));
+    }
+    let mut reader = PcapReader::open(path)?;
+    let bind: SocketAddr = if to.is_ipv4() {
+        "0.0.0.0:0".parse().expect("literal")
+    } else {
+        "[::]:0".parse().expect("literal")
+    };
+    let socket = UdpSocket::bind(bind).map_err(|e| Error::io(format!("udp {bind}"), e))?;
+    let mut stats = ReplayStats::default();
+    let start = Instant::now();
+    let mut first: Option<f64> = None;
+    while let Some(d) = reader.next_datagram() {
+        if d.dst.port() != filter.data_port || filter.source.is_some_and(|s| s != *d.src.ip()) {
+            stats.skipped.add("not a data packet of the filter");
+            continue;
+        }
+        let t0 = *first.get_or_insert(d.time_s);
+        let due = Duration::from_secs_f64(((d.time_s - t0) / rate).max(0.0));
+        let now = start.elapsed();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
+        socket
+            .send_to(d.payload, to)
+            .map_err(|e| Error::io(format!("udp send to {to}"), e))?;
+        stats.sent += 1;
+    }
+    stats.skipped.merge(reader.skipped());
+    stats.duration_s = start.elapsed().as_secs_f64();
+    Ok(stats)
+}

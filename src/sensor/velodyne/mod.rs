@@ -1,0 +1,155 @@
+//! Velodyne HDL-32E, VLP-16 and VLP-32C input. In: raw UDP payloads (1206-byte data packets,
+//! 512-byte position packets) with their receive times, from a capture ([`crate::sensor::pcap`]),
+//! a socket ([`crate::sensor::udp`]) or a ROS bag (via [`decode_packets`]). Out: [`Scan`]s in the
+//! sensor frame (x forward, y left, z up, metres) whose points keep ring (0 = lowest beam),
+//! azimuth (radians, counter-clockwise from +x) and firing time; GPS fixes and a coarse pose track.
+//!
+//! - [`packet`]: packet layout, validation, per-model firing timing.
+//! - [`calibration`]: built-in tables and the ROS driver's YAML calibration.
+//! - [`frame`]: decoding and revolution assembly, model checks, loss counting.
+//! - [`position`]: position packets, `$GPRMC`, pose track.
+//! - [`encode`]: scans back into HDL-32E packets (for simulated captures).
+//!
+//! See `docs/velodyne.md` for the sensor facts and the choices made.
+
+pub mod calibration;
+pub mod encode;
+pub mod frame;
+pub mod packet;
+pub mod position;
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+pub use calibration::Calibration;
+pub use frame::{DecodeOptions, ModelChoice, ScanAssembler};
+
+use crate::config::{Config, Documented};
+use crate::error::Result;
+use crate::sensor::SkipCounts;
+use crate::types::{Scan, SensorModel};
+
+/// `[velodyne]`: how Velodyne packets are read.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VelodyneConfig {
+    /// Take the model from each capture's product byte (checked against the timing; a
+    /// contradiction is an error). When false, `[sensor] model` is used and contradictions warn.
+    pub use_product_byte: bool,
+    /// ROS velodyne driver calibration YAML; empty for the model's built-in table.
+    pub calibration: String,
+    /// A scan ends where the azimuth wraps past this angle: degrees, sensor convention
+    /// (clockwise seen from above, 0 = forward).
+    pub cut_azimuth_deg: f64,
+    /// UDP port of data packets.
+    pub data_port: u16,
+    /// UDP port of position (GPS) packets.
+    pub position_port: u16,
+    /// Only packets from this IPv4 source address; empty for any.
+    pub source_address: String,
+}
+
+impl Default for VelodyneConfig {
+    fn default() -> Self {
+        Self {
+            use_product_byte: true,
+            calibration: String::new(),
+            cut_azimuth_deg: 0.0,
+            data_port: 2368,
+            position_port: 8308,
+            source_address: String::new(),
+        }
+    }
+}
+
+impl Documented for VelodyneConfig {
+    const SECTION: &'static str = "velodyne";
+    const SECTION_DOC: &'static str =
+        "Velodyne packet decoding (captures, live UDP): model choice, calibration, scan cut, ports.";
+    const FIELD_DOCS: &'static [(&'static str, &'static str)] = &[
+        (
+            "use_product_byte",
+            "true: model from the packets' product byte, checked against their timing (a contradiction is an error); false: [sensor] model, contradictions only warn.",
+        ),
+        (
+            "calibration",
+            "Path of a ROS velodyne driver calibration YAML (radians, metres); empty = built-in table.",
+        ),
+        (
+            "cut_azimuth_deg",
+            "A scan ends where the azimuth wraps past this angle, degrees, sensor convention (clockwise from forward).",
+        ),
+        ("data_port", "UDP port of data packets (1206 bytes)."),
+        ("position_port", "UDP port of position packets (512 bytes, $GPRMC)."),
+        (
+            "source_address",
+            "Only read packets from this IPv4 source address; empty = any.",
+        ),
+    ];
+}
+
+impl DecodeOptions {
+    /// Decoder options from the configuration (reads the calibration file if one is named).
+    pub fn from_config(config: &Config) -> Result<Self> {
+        let v = &config.velodyne;
+        let model = if v.use_product_byte {
+            ModelChoice::Auto
+        } else {
+            ModelChoice::Fixed(config.sensor.model)
+        };
+        let calibration = if v.calibration.is_empty() {
+            None
+        } else {
+            Some(Calibration::from_ros_yaml(
+                &PathBuf::from(&v.calibration),
+                config.sensor.model,
+            )?)
+        };
+        Ok(Self {
+            model,
+            calibration,
+            cut_azimuth_deg: v.cut_azimuth_deg,
+        })
+    }
+}
+
+/// The result of decoding a packet sequence.
+#[derive(Debug, Clone, Default)]
+pub struct Decoded {
+    /// Scans in time order; the first and last are usually partial.
+    pub scans: Vec<Scan>,
+    /// What was skipped, by reason.
+    pub skipped: SkipCounts,
+    /// Warnings (model contradictions the configuration overrode, unchecked product bytes).
+    pub warnings: Vec<String>,
+    /// The model used.
+    pub model: Option<SensorModel>,
+}
+
+/// Decodes a sequence of raw data-packet payloads `(receive time s, bytes)` into scans: the
+/// entry point for readers that bring their own packets (ROS bags). Bytes that are not valid
+/// data packets are counted in [`Decoded::skipped`].
+pub fn decode_packets<'a, I>(options: &DecodeOptions, packets: I) -> Result<Decoded>
+where
+    I: IntoIterator<Item = (f64, &'a [u8])>,
+{
+    let mut asm = ScanAssembler::new(options.clone());
+    let mut scans = Vec::new();
+    for (t, bytes) in packets {
+        asm.push_packet(t, bytes)?;
+        while let Some(s) = asm.pop_scan() {
+            scans.push(s);
+        }
+    }
+    asm.finish()?;
+    while let Some(s) = asm.pop_scan() {
+        scans.push(s);
+    }
+    Ok(Decoded {
+        scans,
+        skipped: asm.skipped().clone(),
+        warnings: asm.warnings().to_vec(),
+        model: asm.model(),
+    })
+}

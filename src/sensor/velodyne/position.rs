@@ -1,0 +1,275 @@
+//! Velodyne position packets (UDP 8308, 512 bytes) and the `$GPRMC` sentence they carry.
+//! In: a UDP payload and its receive time. Out: a [`PositionFix`] (sensor timestamp, fix time,
+//! validity, latitude/longitude in degrees, speed in knots and m/s, course in degrees) and, from a
+//! series of fixes, a coarse ego [`PoseTrack`] in a local metric frame (x east, y north, metres,
+//! origin at the first valid fix; yaw from the course over ground).
+//!
+//! Layout (HDL-32E and VLP-16 manuals, as read by velodyne_decoder): timestamp u32 LE µs past
+//! the hour at byte 198, the NMEA sentence as NUL-terminated ASCII from byte 206.
+
+use crate::error::{Error, Result};
+use crate::types::{Pose, PoseTrack};
+
+use super::frame::packet_time_s;
+use super::packet::{HOUR_US, POSITION_PACKET_LEN};
+
+/// Knots to metres per second.
+pub const KNOT_M_S: f64 = 1852.0 / 3600.0;
+/// Mean Earth radius used for the local projection, metres.
+pub const EARTH_RADIUS_M: f64 = 6_371_000.0;
+
+/// A parsed `$GPRMC` sentence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gprmc {
+    /// UTC time of day of the fix, seconds.
+    pub utc_time_of_day_s: f64,
+    /// UTC date (year, month, day) if present.
+    pub date: Option<(i32, u32, u32)>,
+    /// Status `A` (valid fix) rather than `V`.
+    pub valid: bool,
+    /// Latitude, degrees, north positive.
+    pub latitude_deg: f64,
+    /// Longitude, degrees, east positive.
+    pub longitude_deg: f64,
+    /// Speed over ground, knots.
+    pub speed_knots: f64,
+    /// Course over ground, degrees clockwise from true north.
+    pub course_deg: f64,
+}
+
+impl Gprmc {
+    /// Unix time of the fix, seconds, if the sentence has a date.
+    pub fn unix_time_s(&self) -> Option<f64> {
+        let (y, m, d) = self.date?;
+        Some(days_from_civil(y, m, d) as f64 * 86400.0 + self.utc_time_of_day_s)
+    }
+
+    /// Speed over ground, m/s.
+    pub fn speed_m_s(&self) -> f64 {
+        self.speed_knots * KNOT_M_S
+    }
+}
+
+/// A position packet: sensor time and the sentence it carries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PositionFix {
+    /// µs past the hour from the packet.
+    pub toh_us: u32,
+    /// Packet time on the scans' clock (see [`packet_time_s`]), seconds.
+    pub time_s: f64,
+    /// The `$GPRMC` fields, if the packet holds a valid sentence.
+    pub gprmc: Option<Gprmc>,
+}
+
+/// Parses a position packet received at `recv_s`. `Err` (a message, the skip reason) for a
+/// wrong length or a timestamp of an hour or more; a missing or unparsable sentence gives a fix
+/// without `gprmc` (sensors without a GPS send zeros).
+pub fn parse_position_packet(payload: &[u8], recv_s: f64) -> std::result::Result<PositionFix, &'static str> {
+    if payload.len() != POSITION_PACKET_LEN {
+        return Err("wrong-length position packet");
+    }
+    let toh_us = u32::from_le_bytes([payload[198], payload[199], payload[200], payload[201]]);
+    if toh_us >= HOUR_US {
+        return Err("position packet timestamp out of range");
+    }
+    let nmea = &payload[206..];
+    let end = nmea.iter().position(|&b| b == 0).unwrap_or(nmea.len());
+    let gprmc = std::str::from_utf8(&nmea[..end])
+        .ok()
+        .and_then(|s| parse_gprmc(s.trim_end()).ok());
+    Ok(PositionFix {
+        toh_us,
+        time_s: packet_time_s(toh_us, recv_s),
+        gprmc,
+    })
+}
+
+fn field<'a>(fields: &[&'a str], i: usize, what: &str) -> Result<&'a str> {
+    fields
+        .get(i)
+        .copied()
+        .ok_or_else(|| Error::format("GPRMC", format!("missing field {i} ({what})")))
+}
+
+fn num(s: &str, what: &str) -> Result<f64> {
+    s.parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| Error::format("GPRMC", format!("{what} '{s}' is not a number")))
+}
+
+fn degrees_minutes(s: &str, deg_digits: usize, hemi: &str, pos: &str, neg: &str, what: &str) -> Result<f64> {
+    if s.len() < deg_digits + 2 || !s.is_char_boundary(deg_digits) {
+        return Err(Error::format("GPRMC", format!("{what} '{s}' is too short")));
+    }
+    let deg = num(&s[..deg_digits], what)?;
+    let min = num(&s[deg_digits..], what)?;
+    if min >= 60.0 || min < 0.0 {
+        return Err(Error::format("GPRMC", format!("{what} minutes {min} ≥ 60")));
+    }
+    let v = deg + min / 60.0;
+    if hemi == pos {
+        Ok(v)
+    } else if hemi == neg {
+        Ok(-v)
+    } else {
+        Err(Error::format("GPRMC", format!("{what} hemisphere '{hemi}'")))
+    }
+}
+
+/// Parses a `$GPRMC` (or `$GNRMC`) sentence; the checksum, when present, must match.
+pub fn parse_gprmc(sentence: &str) -> Result<Gprmc> {
+    let s = sentence.trim();
+    if !(s.starts_with("$GPRMC,") || s.starts_with("$GNRMC,")) {
+        return Err(Error::format("GPRMC", "not a $GPRMC sentence"));
+    }
+    let (body, checksum) = match s.rfind('*') {
+        Some(i) => (&s[1..i], Some(&s[i + 1..])),
+        None => (&s[1..], None),
+    };
+    if let Some(cs) = checksum {
+        let want = u8::from_str_radix(cs.trim(), 16)
+            .map_err(|_| Error::format("GPRMC", format!("checksum '{cs}' is not hex")))?;
+        let got = body.bytes().fold(0u8, |a, b| a ^ b);
+        if got != want {
+            return Err(Error::format(
+                "GPRMC",
+                format!("checksum {got:02X} does not match {want:02X}"),
+            ));
+        }
+    }
+    let f: Vec<&str> = body.split(',').collect();
+    let t = field(&f, 1, "time")?;
+    if t.len() < 6 || !t.is_char_boundary(2) || !t.is_char_boundary(4) {
+        return Err(Error::format("GPRMC", format!("time '{t}' is not hhmmss")));
+    }
+    let (h, m, sec) = (num(&t[..2], "hour")?, num(&t[2..4], "minute")?, num(&t[4..], "second")?);
+    if h >= 24.0 || m >= 60.0 || sec >= 61.0 {
+        return Err(Error::format("GPRMC", format!("time '{t}' out of range")));
+    }
+    let valid = field(&f, 2, "status")? == "A";
+    let lat = degrees_minutes(field(&f, 3, "latitude")?, 2, field(&f, 4, "N/S")?, "N", "S", "latitude")?;
+    let lon = degrees_minutes(field(&f, 5, "longitude")?, 3, field(&f, 6, "E/W")?, "E", "W", "longitude")?;
+    let speed = match field(&f, 7, "speed")? {
+        "" => 0.0,
+        v => num(v, "speed")?,
+    };
+    let course = match field(&f, 8, "course")? {
+        "" => 0.0,
+        v => num(v, "course")?,
+    };
+    let date = match f.get(9) {
+        Some(d) if d.len() == 6 && d.is_ascii() => {
+            let dd = num(&d[..2], "day")? as u32;
+            let mm = num(&d[2..4], "month")? as u32;
+            let yy = num(&d[4..], "year")? as i32;
+            ((1..=31).contains(&dd) && (1..=12).contains(&mm)).then_some((2000 + yy, mm, dd))
+        }
+        _ => None,
+    };
+    Ok(Gprmc {
+        utc_time_of_day_s: h * 3600.0 + m * 60.0 + sec,
+        date,
+        valid,
+        latitude_deg: lat,
+        longitude_deg: lon,
+        speed_knots: speed,
+        course_deg: course,
+    })
+}
+
+/// Days since 1970-01-01 of a proleptic Gregorian date.
+fn days_from_civil(y: i32, m: u32, d: u32) -> i64 {
+    let y = if m <= 2 { y - 1 } else { y } as i64;
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let mp = (m as i64 + 9) % 12;
+    let doy = (153 * mp + 2) / 5 + d as i64 - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    era * 146_097 + doe - 719_468
+}
+
+/// A coarse ego pose track from the valid fixes: one pose per distinct fix time, positioned by an
+/// equirectangular projection around the first valid fix (x east, y north, metres), heading from
+/// the course (`yaw = π/2 − course`, counter-clockwise from east). The pose time is the fix's
+/// UTC minute and second put on the scans' clock the same way packet timestamps are (so it is
+/// comparable with [`crate::types::Scan::timestamp_s`] of the same capture). `None` without a
+/// valid fix.
+pub fn pose_track(fixes: &[PositionFix]) -> Option<PoseTrack> {
+    let mut poses: Vec<Pose> = Vec::new();
+    let mut origin: Option<(f64, f64)> = None;
+    let mut last_fix_time = f64::NAN;
+    for fix in fixes {
+        let Some(g) = fix.gprmc.as_ref().filter(|g| g.valid) else {
+            continue;
+        };
+        if g.utc_time_of_day_s == last_fix_time {
+            continue; // the sensor repeats the sentence until the next fix
+        }
+        last_fix_time = g.utc_time_of_day_s;
+        let (lat0, lon0) = *origin.get_or_insert((g.latitude_deg, g.longitude_deg));
+        let x = EARTH_RADIUS_M * (g.longitude_deg - lon0).to_radians() * lat0.to_radians().cos();
+        let y = EARTH_RADIUS_M * (g.latitude_deg - lat0).to_radians();
+        let toh_us = ((g.utc_time_of_day_s % 3600.0) * 1e6).round() as u32 % HOUR_US;
+        poses.push(Pose {
+            time_s: packet_time_s(toh_us, fix.time_s),
+            x_m: x,
+            y_m: y,
+            z_m: 0.0,
+            yaw_rad: crate::types::wrap_angle(std::f64::consts::FRAC_PI_2 - g.course_deg.to_radians()),
+        });
+    }
+    PoseTrack::new(poses).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_the_capture_sentence_by_hand() {
+        let g = parse_gprmc("$GPRMC,220243,A,3708.5809,N,12139.7813,W,028.8,158.3,111212,013.8,E,D*03").unwrap();
+        assert!(g.valid);
+        assert!((g.latitude_deg - (37.0 + 8.5809 / 60.0)).abs() < 1e-12);
+        assert!((g.longitude_deg + (121.0 + 39.7813 / 60.0)).abs() < 1e-12);
+        assert_eq!(g.speed_knots, 28.8);
+        assert_eq!(g.course_deg, 158.3);
+        assert_eq!(g.date, Some((2012, 12, 11)));
+        // 2012-12-11 22:02:43 UTC = 1355263363 (date -u -d @1355263363)
+        assert_eq!(g.unix_time_s(), Some(1_355_263_363.0));
+        assert!((g.speed_m_s() - 14.816).abs() < 1e-3);
+    }
+
+    #[test]
+    fn rejects_bad_checksum_and_garbage() {
+        assert!(parse_gprmc("$GPRMC,220243,A,3708.5809,N,12139.7813,W,028.8,158.3,111212,013.8,E,D*04").is_err());
+        assert!(parse_gprmc("$GPRMC,,,,").is_err());
+        assert!(parse_gprmc("$GPRMC,2é0243,A").is_err());
+        assert!(parse_position_packet(&[0u8; 100], 0.0).is_err());
+        let zeros = parse_position_packet(&[0u8; 512], 0.0).unwrap();
+        assert!(zeros.gprmc.is_none());
+    }
+
+    #[test]
+    fn pose_heading_follows_course() {
+        let mk = |t: f64, lat: f64| PositionFix {
+            toh_us: 0,
+            time_s: t,
+            gprmc: Some(Gprmc {
+                utc_time_of_day_s: t,
+                date: None,
+                valid: true,
+                latitude_deg: lat,
+                longitude_deg: 10.0,
+                speed_knots: 1.0,
+                course_deg: 180.0,
+            }),
+        };
+        let track = pose_track(&[mk(1.0, 50.0), mk(2.0, 50.0 - 1e-4)]).unwrap();
+        let p = track.poses();
+        assert_eq!(p.len(), 2);
+        // 1e-4° of latitude south = 11.12 m; course 180° (south) = yaw −π/2.
+        assert!((p[1].y_m + 11.119).abs() < 0.01, "{}", p[1].y_m);
+        assert!((p[1].yaw_rad + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+}
