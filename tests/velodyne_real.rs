@@ -32,7 +32,10 @@ fn hdl32e_drive_rings_ground_rate_and_counts() {
         "scans {} full {} points {:?}",
         scans.len(),
         full.len(),
-        scans.iter().map(|s| (s.points.len(), s.partial)).collect::<Vec<_>>()
+        scans
+            .iter()
+            .map(|s| (s.points.len(), s.partial))
+            .collect::<Vec<_>>()
     );
     // ~5.5 revolutions: first and last partial, 4 complete ones between.
     assert!(scans.first().unwrap().partial && scans.last().unwrap().partial);
@@ -49,7 +52,11 @@ fn hdl32e_drive_rings_ground_rate_and_counts() {
     }
     // Within a complete scan the last firing time is one period after the first (±2 packets).
     for (s, p) in full.iter().zip(&periods) {
-        let span = s.points.iter().map(|q| q.time_offset_s).fold(0f32, f32::max) as f64;
+        let span = s
+            .points
+            .iter()
+            .map(|q| q.time_offset_s)
+            .fold(0f32, f32::max) as f64;
         assert!((span - p).abs() < 2.0 * 552.96e-6, "span {span} period {p}");
     }
     // Points per revolution: at most 32 lasers × (revolution time / 46.08 µs) firings; a street
@@ -71,7 +78,11 @@ fn hdl32e_drive_rings_ground_rate_and_counts() {
         seen[p.ring as usize] += 1;
         if p.range_m > 2.0 {
             let el = (p.elevation_rad() as f64).to_degrees();
-            assert!((el - table[p.ring as usize]).abs() < 0.01, "ring {} el {el}", p.ring);
+            assert!(
+                (el - table[p.ring as usize]).abs() < 0.01,
+                "ring {} el {el}",
+                p.ring
+            );
             let back = p.y.atan2(p.x).rem_euclid(std::f32::consts::TAU);
             let d = (back - p.azimuth_rad).abs();
             assert!(d < 1e-3 || (d - std::f32::consts::TAU).abs() < 1e-3);
@@ -80,16 +91,40 @@ fn hdl32e_drive_rings_ground_rate_and_counts() {
     assert!(seen.iter().all(|&c| c > 100), "{seen:?}");
     assert!(seen[..16].iter().all(|&c| c > 1000), "{seen:?}");
     // Ground: the lowest rings hit a road; their height below the sensor is a mount height.
-    let mut z: Vec<f32> = s
+    // Ground: the lowest rings hit the road. A plane fitted to them (least squares, refitted
+    // without points more than 0.15 m off, to drop cars and kerbs) must lie 1.5–2.3 m below the
+    // sensor's optical centre, the roof mount of a car; the sensor may be tilted on it.
+    let ground: Vec<[f64; 3]> = s
         .points
         .iter()
-        .filter(|p| p.ring < 4 && p.range_m < 8.0 && p.range_m > 2.5)
-        .map(|p| -p.z)
+        .filter(|p| p.ring < 8 && p.range_m > 2.5 && p.range_m < 15.0)
+        .map(|p| [p.x as f64, p.y as f64, p.z as f64])
         .collect();
-    z.sort_by(f32::total_cmp);
-    let median = z[z.len() / 2];
-    eprintln!("ground median height {median} from {} points", z.len());
-    assert!((1.5..2.0).contains(&median), "sensor height {median} m");
+    let mut keep = vec![true; ground.len()];
+    let mut plane = nalgebra::Vector3::zeros();
+    for _ in 0..5 {
+        let mut ata = nalgebra::Matrix3::<f64>::zeros();
+        let mut atb = nalgebra::Vector3::<f64>::zeros();
+        for (q, _) in ground.iter().zip(&keep).filter(|(_, k)| **k) {
+            let row = nalgebra::Vector3::new(q[0], q[1], 1.0);
+            ata += row * row.transpose();
+            atb += row * q[2];
+        }
+        plane = ata.lu().solve(&atb).unwrap();
+        for (q, k) in ground.iter().zip(keep.iter_mut()) {
+            *k = (q[2] - (plane[0] * q[0] + plane[1] * q[1] + plane[2])).abs() < 0.15;
+        }
+    }
+    let inliers = keep.iter().filter(|k| **k).count();
+    let height = -plane[2] / (1.0 + plane[0].powi(2) + plane[1].powi(2)).sqrt();
+    let tilt = (plane[0].hypot(plane[1])).atan().to_degrees();
+    eprintln!(
+        "ground plane: height {height:.3} m, tilt {tilt:.2}°, {inliers} of {} points",
+        ground.len()
+    );
+    assert!(inliers > ground.len() / 2);
+    assert!((1.5..2.3).contains(&height), "sensor height {height} m");
+    assert!(tilt < 8.0, "tilt {tilt}°");
 
     // GPS: the $GPRMC of a car at 28.8 kn.
     let fixes = src.positions();
@@ -103,7 +138,9 @@ fn hdl32e_drive_rings_ground_rate_and_counts() {
     // Position timestamps lie within the scans' time span, on the same clock.
     let t0 = scans[0].timestamp_s;
     let t1 = scans.last().unwrap().timestamp_s + 0.1;
-    assert!(fixes.iter().all(|f| f.time_s >= t0 - 0.01 && f.time_s <= t1));
+    assert!(fixes
+        .iter()
+        .all(|f| f.time_s >= t0 - 0.01 && f.time_s <= t1));
     let track = src.pose_track().unwrap();
     let p = track.poses()[0];
     assert!((p.yaw_rad - (90f64 - 158.3).to_radians()).abs() < 1e-9);
@@ -139,7 +176,8 @@ fn mislabelled_vlp16_fails_clearly_or_decodes_as_configured() {
         return;
     };
     // Product byte 0x21 says HDL-32E, the timing says VLP-16: auto mode refuses.
-    let mut src = CaptureSource::open(&path, DecodeOptions::default(), CaptureFilter::default()).unwrap();
+    let mut src =
+        CaptureSource::open(&path, DecodeOptions::default(), CaptureFilter::default()).unwrap();
     let err = loop {
         match src.next_scan() {
             Some(Err(e)) => break e.to_string(),
@@ -147,7 +185,10 @@ fn mislabelled_vlp16_fails_clearly_or_decodes_as_configured() {
             None => panic!("no error for a mislabelled capture"),
         }
     };
-    assert!(err.contains("0x21") && err.contains("VLP-16") || err.contains("vlp16"), "{err}");
+    assert!(
+        err.contains("0x21") && err.contains("VLP-16") || err.contains("vlp16"),
+        "{err}"
+    );
     assert!(err.contains("1327"), "{err}");
     // Configured as a VLP-16: a warning about the product byte, then a proper VLP-16 decode.
     let options = DecodeOptions {
@@ -165,7 +206,11 @@ fn mislabelled_vlp16_fails_clearly_or_decodes_as_configured() {
         ..DecodeOptions::default()
     };
     let (_, src) = read_all(&path, options);
-    assert!(src.warnings().iter().any(|w| w.contains("1327")), "{:?}", src.warnings());
+    assert!(
+        src.warnings().iter().any(|w| w.contains("1327")),
+        "{:?}",
+        src.warnings()
+    );
 }
 
 #[test]

@@ -2,6 +2,8 @@
 //! arguments into library calls and results into files and tables.
 
 mod config_cmd;
+mod convert;
+mod replay;
 
 use clap::{Parser, Subcommand};
 
@@ -17,11 +19,17 @@ pub struct Cli {
 enum Command {
     /// Print or check the configuration.
     Config(config_cmd::ConfigArgs),
+    /// Decode a Velodyne capture into one PCD or KITTI file per scan.
+    Convert(convert::ConvertArgs),
+    /// Send a capture's Velodyne packets over UDP with their recorded timing.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Config(args) => config_cmd::run(args),
+        Command::Convert(args) => convert::run(args),
+        Command::Replay(args) => replay::run(args),
     }
 }

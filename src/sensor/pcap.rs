@@ -179,7 +179,12 @@ impl PcapReader {
                                 None => Frame::Skip("packet on an undeclared interface"),
                                 Some(i) => {
                                     let len = (spb.origlen as usize).min(spb.data.len());
-                                    parse_frame(i.linktype, &spb.data[..len], f64::NAN, &mut self.payload)
+                                    parse_frame(
+                                        i.linktype,
+                                        &spb.data[..len],
+                                        f64::NAN,
+                                        &mut self.payload,
+                                    )
                                 }
                             }
                         }
@@ -413,7 +418,9 @@ impl<W: Write> PcapWriter<W> {
         rec.extend_from_slice(&usec.to_le_bytes());
         rec.extend_from_slice(&(f.len() as u32).to_le_bytes());
         rec.extend_from_slice(&(f.len() as u32).to_le_bytes());
-        self.w.write_all(&rec).map_err(|e| Error::io(&self.name, e))?;
+        self.w
+            .write_all(&rec)
+            .map_err(|e| Error::io(&self.name, e))?;
         self.w.write_all(f).map_err(|e| Error::io(&self.name, e))
     }
 

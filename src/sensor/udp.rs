@@ -176,9 +176,17 @@ pub struct ReplayStats {
 
 /// Sends the data packets (destination port `filter.data_port`, optional source filter) of the
 /// capture at `path` to `to`, spaced as recorded divided by `rate` (2.0 = twice as fast).
-pub fn replay(path: &Path, to: SocketAddr, rate: f64, filter: &CaptureFilter) -> Result<ReplayStats> {
+pub fn replay(
+    path: &Path,
+    to: SocketAddr,
+    rate: f64,
+    filter: &CaptureFilter,
+) -> Result<ReplayStats> {
     if !(rate > 0.0 && rate.is_finite()) {
-        return Err(Error::invalid("replay rate", format!("{rate} must be a positive number")));
+        return Err(Error::invalid(
+            "replay rate",
+            format!("{rate} must be a positive number"),
+        ));
     }
     let mut reader = PcapReader::open(path)?;
     let bind: SocketAddr = if to.is_ipv4() {

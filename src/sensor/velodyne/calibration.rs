@@ -209,7 +209,9 @@ impl Calibration {
                     format!("distance_resolution {r} is not a positive number"),
                 ))
             }
-            None => Self::builtin(model).map(|c| c.distance_resolution_m).unwrap_or(0.002),
+            None => Self::builtin(model)
+                .map(|c| c.distance_resolution_m)
+                .unwrap_or(0.002),
         };
         Ok(Self::with_rings(lasers, res))
     }
@@ -283,7 +285,10 @@ mod tests {
     fn yaml_errors_name_the_problem() {
         let bad = "lasers:\n- {laser_id: 0, vert_correction: 0.1}\n- {laser_id: 0, vert_correction: 0.2}\n";
         let e = Calibration::from_ros_yaml_str(bad, "x.yaml", SensorModel::Hdl32e).unwrap_err();
-        assert!(e.to_string().contains("x.yaml") && e.to_string().contains("twice"), "{e}");
+        assert!(
+            e.to_string().contains("x.yaml") && e.to_string().contains("twice"),
+            "{e}"
+        );
         let degrees = "lasers:\n- {laser_id: 0, vert_correction: -30.67}\n";
         assert!(Calibration::from_ros_yaml_str(degrees, "d", SensorModel::Hdl32e).is_err());
         assert!(Calibration::from_ros_yaml_str("lasers: 3", "t", SensorModel::Hdl32e).is_err());

@@ -148,7 +148,10 @@ impl Evidence {
             .iter()
             .filter_map(|(_, b)| DataPacket::parse(b).ok())
             .collect();
-        let mode = pk.first().map(|p| p.return_mode).unwrap_or(ReturnMode::Strongest);
+        let mode = pk
+            .first()
+            .map(|p| p.return_mode)
+            .unwrap_or(ReturnMode::Strongest);
         let stride = if mode == ReturnMode::Dual { 2 } else { 1 };
         let mut period_us: Option<u32> = None;
         let mut rates = Vec::new();
@@ -165,7 +168,8 @@ impl Evidence {
         for p in &pk {
             let mut b = 0;
             while b + stride < BLOCKS {
-                let d = (p.azimuth_cdeg(b + stride) as i64 - p.azimuth_cdeg(b) as i64).rem_euclid(36000);
+                let d = (p.azimuth_cdeg(b + stride) as i64 - p.azimuth_cdeg(b) as i64)
+                    .rem_euclid(36000);
                 if d < 1000 {
                     steps.push(d as f64 / 100.0);
                 }
@@ -399,7 +403,13 @@ impl ScanAssembler {
         let rot = calib
             .lasers
             .iter()
-            .map(|l| (l.rot_rad.cos() as f32, l.rot_rad.sin() as f32, l.rot_rad as f32))
+            .map(|l| {
+                (
+                    l.rot_rad.cos() as f32,
+                    l.rot_rad.sin() as f32,
+                    l.rot_rad as f32,
+                )
+            })
             .collect();
         self.decoder = Some(Decoder {
             model,
@@ -421,6 +431,11 @@ impl ScanAssembler {
         let b = std::mem::take(&mut self.current);
         if let Some(start) = b.start_s {
             let partial = !(b.started_at_cut && ended_at_cut) || b.spans_gap;
+            if partial && b.points.is_empty() {
+                // a stub of firings without returns (the tail of the stream): not a scan
+                self.current.points = b.points;
+                return;
+            }
             self.last_capacity = b.points.len();
             self.ready.push_back(Scan {
                 timestamp_s: start,
@@ -491,7 +506,10 @@ impl ScanAssembler {
             for seq in 0..seqs {
                 let seq_az =
                     (a + (step * seq as f32 / seqs as f32).round() as i32).rem_euclid(36000) as u32;
-                self.cut_check(seq_az, col_t + seq as f64 * dec.timing.block_s / seqs as f64);
+                self.cut_check(
+                    seq_az,
+                    col_t + seq as f64 * dec.timing.block_s / seqs as f64,
+                );
                 let start = self.current.start_s.unwrap_or(col_t);
                 let base_dt = (col_t - start) as f32;
                 for j in seq * per_seq..(seq + 1) * per_seq {

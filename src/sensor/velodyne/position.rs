@@ -64,7 +64,10 @@ pub struct PositionFix {
 /// Parses a position packet received at `recv_s`. `Err` (a message, the skip reason) for a
 /// wrong length or a timestamp of an hour or more; a missing or unparsable sentence gives a fix
 /// without `gprmc` (sensors without a GPS send zeros).
-pub fn parse_position_packet(payload: &[u8], recv_s: f64) -> std::result::Result<PositionFix, &'static str> {
+pub fn parse_position_packet(
+    payload: &[u8],
+    recv_s: f64,
+) -> std::result::Result<PositionFix, &'static str> {
     if payload.len() != POSITION_PACKET_LEN {
         return Err("wrong-length position packet");
     }
@@ -98,7 +101,14 @@ fn num(s: &str, what: &str) -> Result<f64> {
         .ok_or_else(|| Error::format("GPRMC", format!("{what} '{s}' is not a number")))
 }
 
-fn degrees_minutes(s: &str, deg_digits: usize, hemi: &str, pos: &str, neg: &str, what: &str) -> Result<f64> {
+fn degrees_minutes(
+    s: &str,
+    deg_digits: usize,
+    hemi: &str,
+    pos: &str,
+    neg: &str,
+    what: &str,
+) -> Result<f64> {
     if s.len() < deg_digits + 2 || !s.is_char_boundary(deg_digits) {
         return Err(Error::format("GPRMC", format!("{what} '{s}' is too short")));
     }
@@ -113,7 +123,10 @@ fn degrees_minutes(s: &str, deg_digits: usize, hemi: &str, pos: &str, neg: &str,
     } else if hemi == neg {
         Ok(-v)
     } else {
-        Err(Error::format("GPRMC", format!("{what} hemisphere '{hemi}'")))
+        Err(Error::format(
+            "GPRMC",
+            format!("{what} hemisphere '{hemi}'"),
+        ))
     }
 }
 
@@ -143,13 +156,31 @@ pub fn parse_gprmc(sentence: &str) -> Result<Gprmc> {
     if t.len() < 6 || !t.is_char_boundary(2) || !t.is_char_boundary(4) {
         return Err(Error::format("GPRMC", format!("time '{t}' is not hhmmss")));
     }
-    let (h, m, sec) = (num(&t[..2], "hour")?, num(&t[2..4], "minute")?, num(&t[4..], "second")?);
+    let (h, m, sec) = (
+        num(&t[..2], "hour")?,
+        num(&t[2..4], "minute")?,
+        num(&t[4..], "second")?,
+    );
     if h >= 24.0 || m >= 60.0 || sec >= 61.0 {
         return Err(Error::format("GPRMC", format!("time '{t}' out of range")));
     }
     let valid = field(&f, 2, "status")? == "A";
-    let lat = degrees_minutes(field(&f, 3, "latitude")?, 2, field(&f, 4, "N/S")?, "N", "S", "latitude")?;
-    let lon = degrees_minutes(field(&f, 5, "longitude")?, 3, field(&f, 6, "E/W")?, "E", "W", "longitude")?;
+    let lat = degrees_minutes(
+        field(&f, 3, "latitude")?,
+        2,
+        field(&f, 4, "N/S")?,
+        "N",
+        "S",
+        "latitude",
+    )?;
+    let lon = degrees_minutes(
+        field(&f, 5, "longitude")?,
+        3,
+        field(&f, 6, "E/W")?,
+        "E",
+        "W",
+        "longitude",
+    )?;
     let speed = match field(&f, 7, "speed")? {
         "" => 0.0,
         v => num(v, "speed")?,
@@ -216,7 +247,9 @@ pub fn pose_track(fixes: &[PositionFix]) -> Option<PoseTrack> {
             x_m: x,
             y_m: y,
             z_m: 0.0,
-            yaw_rad: crate::types::wrap_angle(std::f64::consts::FRAC_PI_2 - g.course_deg.to_radians()),
+            yaw_rad: crate::types::wrap_angle(
+                std::f64::consts::FRAC_PI_2 - g.course_deg.to_radians(),
+            ),
         });
     }
     PoseTrack::new(poses).ok()
@@ -228,7 +261,9 @@ mod tests {
 
     #[test]
     fn parses_the_capture_sentence_by_hand() {
-        let g = parse_gprmc("$GPRMC,220243,A,3708.5809,N,12139.7813,W,028.8,158.3,111212,013.8,E,D*03").unwrap();
+        let g =
+            parse_gprmc("$GPRMC,220243,A,3708.5809,N,12139.7813,W,028.8,158.3,111212,013.8,E,D*03")
+                .unwrap();
         assert!(g.valid);
         assert!((g.latitude_deg - (37.0 + 8.5809 / 60.0)).abs() < 1e-12);
         assert!((g.longitude_deg + (121.0 + 39.7813 / 60.0)).abs() < 1e-12);
@@ -242,7 +277,10 @@ mod tests {
 
     #[test]
     fn rejects_bad_checksum_and_garbage() {
-        assert!(parse_gprmc("$GPRMC,220243,A,3708.5809,N,12139.7813,W,028.8,158.3,111212,013.8,E,D*04").is_err());
+        assert!(parse_gprmc(
+            "$GPRMC,220243,A,3708.5809,N,12139.7813,W,028.8,158.3,111212,013.8,E,D*04"
+        )
+        .is_err());
         assert!(parse_gprmc("$GPRMC,,,,").is_err());
         assert!(parse_gprmc("$GPRMC,2é0243,A").is_err());
         assert!(parse_position_packet(&[0u8; 100], 0.0).is_err());

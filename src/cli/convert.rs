@@ -1,0 +1,121 @@
+//! `lidartrack convert`: a Velodyne capture in, one file per decoded scan out (PCD with ring,
+//! azimuth and time fields, or KITTI `.bin` with a sidecar), plus `scans.csv` (index, start time,
+//! partial flag, point count) and the skip summary on stderr.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use lidartrack::config::Config;
+use lidartrack::sensor::pcap::{CaptureFilter, CaptureSource};
+use lidartrack::sensor::velodyne::{Calibration, DecodeOptions, ModelChoice};
+use lidartrack::sensor::ScanSource;
+use lidartrack::types::SensorModel;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum Format {
+    /// Binary PCD, fields x y z intensity ring azimuth time.
+    Pcd,
+    /// KITTI .bin (x y z intensity f32) plus NNNNNN.extra.bin (ring u16, azimuth f32, time f32).
+    Kitti,
+}
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  lidartrack convert drive.pcap --out scans/\n  \
+    lidartrack convert drive.pcap --out kitti/ --format kitti\n  \
+    lidartrack convert mislabelled.pcap --out out/ --model vlp16"
+)]
+pub struct ConvertArgs {
+    /// The capture (pcap or pcapng).
+    capture: PathBuf,
+    /// Output folder (created).
+    #[arg(long)]
+    out: PathBuf,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "pcd")]
+    format: Format,
+    /// Configuration file ([sensor], [velodyne]).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Decode as this model, whatever the product byte says (hdl32e, vlp16, vlp32c).
+    #[arg(long)]
+    model: Option<SensorModel>,
+    /// ROS velodyne driver calibration YAML.
+    #[arg(long)]
+    calibration: Option<PathBuf>,
+}
+
+pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
+    let config = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    let mut options = DecodeOptions::from_config(&config)?;
+    if let Some(m) = args.model {
+        options.model = ModelChoice::Fixed(m);
+    }
+    if let Some(c) = &args.calibration {
+        let model = args.model.unwrap_or(config.sensor.model);
+        options.calibration = Some(Calibration::from_ros_yaml(c, model)?);
+    }
+    let mut src =
+        CaptureSource::open(&args.capture, options, CaptureFilter::from_config(&config)?)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let index_path = args.out.join("scans.csv");
+    let mut index = std::fs::File::create(&index_path)
+        .with_context(|| format!("creating {}", index_path.display()))?;
+    writeln!(index, "index,file,timestamp_s,partial,points")?;
+    let mut buf = Vec::new();
+    let mut n = 0usize;
+    while let Some(scan) = src.next_scan() {
+        let scan = scan?;
+        let name = match args.format {
+            Format::Pcd => {
+                let name = format!("{n:06}.pcd");
+                lidartrack::output::pcd::encode_into(&scan.points, &mut buf);
+                let p = args.out.join(&name);
+                std::fs::write(&p, &buf).with_context(|| format!("writing {}", p.display()))?;
+                name
+            }
+            Format::Kitti => {
+                let name = format!("{n:06}.bin");
+                lidartrack::sensor::kitti_bin::write(&args.out.join(&name), &scan.points)?;
+                buf.clear();
+                for p in &scan.points {
+                    buf.extend_from_slice(&p.ring.to_le_bytes());
+                    buf.extend_from_slice(&p.azimuth_rad.to_le_bytes());
+                    buf.extend_from_slice(&p.time_offset_s.to_le_bytes());
+                }
+                let side = args.out.join(format!("{n:06}.extra.bin"));
+                std::fs::write(&side, &buf)
+                    .with_context(|| format!("writing {}", side.display()))?;
+                name
+            }
+        };
+        writeln!(
+            index,
+            "{n},{name},{:.6},{},{}",
+            scan.timestamp_s,
+            scan.partial,
+            scan.points.len()
+        )?;
+        n += 1;
+    }
+    for w in src.warnings() {
+        eprintln!("warning: {w}");
+    }
+    eprintln!(
+        "{}: {n} scans ({}) to {}; skipped: {}; GPS fixes: {}",
+        args.capture.display(),
+        src.model()
+            .map(|m| m.to_string())
+            .unwrap_or_else(|| "no data packets".into()),
+        args.out.display(),
+        src.skipped(),
+        src.positions().len()
+    );
+    Ok(())
+}

@@ -1,0 +1,42 @@
+//! `lidartrack replay`: sends a capture's Velodyne data packets over UDP with their recorded
+//! timing (scaled by `--rate`), as a live sensor would, for `run --udp` or other drivers.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use clap::Args;
+use lidartrack::config::Config;
+use lidartrack::sensor::pcap::CaptureFilter;
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  lidartrack replay drive.pcap --to 127.0.0.1:2368\n  \
+    lidartrack replay drive.pcap --to 127.0.0.1:2368 --rate 0.5"
+)]
+pub struct ReplayArgs {
+    /// The capture (pcap or pcapng).
+    capture: PathBuf,
+    /// Destination address and port.
+    #[arg(long, default_value = "127.0.0.1:2368")]
+    to: SocketAddr,
+    /// Speed factor: 1.0 = as recorded, 2.0 = twice as fast.
+    #[arg(long, default_value_t = 1.0)]
+    rate: f64,
+    /// Configuration file ([velodyne] data_port and source_address select the packets).
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
+    let config = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => Config::default(),
+    };
+    let filter = CaptureFilter::from_config(&config)?;
+    let stats = lidartrack::sensor::udp::replay(&args.capture, args.to, args.rate, &filter)?;
+    eprintln!(
+        "sent {} packets to {} in {:.2} s; not sent: {}",
+        stats.sent, args.to, stats.duration_s, stats.skipped
+    );
+    Ok(())
+}
