@@ -370,3 +370,45 @@ fn live_replay_on_loopback_equals_the_file() {
         assert!(((a.timestamp_s - b.timestamp_s).rem_euclid(3600.0)).abs() < 1e-6);
     }
 }
+
+#[test]
+fn cut_angle_and_hour_rollover() {
+    use lidartrack::sensor::velodyne::frame::packet_time_s;
+    // 59:59.999 past the hour, received just after the next hour began: the earlier hour.
+    assert!(
+        (packet_time_s(3_599_999_000, 5.0 * 3600.0 + 0.5) - (4.0 * 3600.0 + 3599.999)).abs() < 1e-6
+    );
+    assert!((packet_time_s(1_000, 5.0 * 3600.0 - 0.5) - (5.0 * 3600.0 + 0.001)).abs() < 1e-6);
+
+    // Cut at 90° (sensor convention, clockwise from forward = −y side, azimuth_rad 3π/2).
+    let enc = encode_hdl32e(&synthetic_scans(3), 10.0).unwrap();
+    let options = DecodeOptions {
+        cut_azimuth_deg: 90.0,
+        ..DecodeOptions::default()
+    };
+    let d = decode_packets(
+        &options,
+        enc.packets.iter().map(|p| (p.time_s, p.bytes.as_slice())),
+    )
+    .unwrap();
+    let full: Vec<&Scan> = d.scans.iter().filter(|s| !s.partial).collect();
+    assert_eq!(
+        full.len(),
+        2,
+        "{:?}",
+        d.scans.iter().map(|s| s.partial).collect::<Vec<_>>()
+    );
+    for s in full {
+        let first = s
+            .points
+            .iter()
+            .min_by(|a, b| a.time_offset_s.total_cmp(&b.time_offset_s))
+            .unwrap();
+        let expect = 1.5 * std::f32::consts::PI;
+        assert!(
+            (first.azimuth_rad - expect).abs() < 0.01,
+            "{}",
+            first.azimuth_rad
+        );
+    }
+}

@@ -178,18 +178,18 @@ fn mislabelled_vlp16_fails_clearly_or_decodes_as_configured() {
     // Product byte 0x21 says HDL-32E, the timing says VLP-16: auto mode refuses.
     let mut src =
         CaptureSource::open(&path, DecodeOptions::default(), CaptureFilter::default()).unwrap();
-    let err = loop {
-        match src.next_scan() {
-            Some(Err(e)) => break e.to_string(),
-            Some(Ok(_)) => panic!("decoded a mislabelled capture silently"),
-            None => panic!("no error for a mislabelled capture"),
-        }
+    let err = match src.next_scan() {
+        Some(Err(e)) => e.to_string(),
+        Some(Ok(_)) => panic!("decoded a mislabelled capture silently"),
+        None => panic!("no error for a mislabelled capture"),
     };
+
     assert!(
         err.contains("0x21") && err.contains("VLP-16") || err.contains("vlp16"),
         "{err}"
     );
     assert!(err.contains("1327"), "{err}");
+    eprintln!("{err}");
     // Configured as a VLP-16: a warning about the product byte, then a proper VLP-16 decode.
     let options = DecodeOptions {
         model: ModelChoice::Fixed(SensorModel::Vlp16),

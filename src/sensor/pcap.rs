@@ -379,7 +379,7 @@ impl<W: Write> PcapWriter<W> {
         dst: SocketAddrV4,
         payload: &[u8],
     ) -> Result<()> {
-        if payload.len() > 65_507 || !(time_s >= 0.0) {
+        if payload.len() > 65_507 || time_s.is_nan() || time_s < 0.0 {
             return Err(Error::invalid(
                 "pcap record",
                 "payload over 65507 bytes or negative time",

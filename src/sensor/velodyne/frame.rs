@@ -223,9 +223,7 @@ impl Evidence {
     }
 
     fn fitting_model(&self) -> Option<SensorModel> {
-        if self.period_s.is_none() {
-            return None;
-        }
+        self.period_s?;
         let fits: Vec<SensorModel> = CANDIDATES
             .iter()
             .copied()

@@ -114,7 +114,7 @@ fn degrees_minutes(
     }
     let deg = num(&s[..deg_digits], what)?;
     let min = num(&s[deg_digits..], what)?;
-    if min >= 60.0 || min < 0.0 {
+    if !(0.0..60.0).contains(&min) {
         return Err(Error::format("GPRMC", format!("{what} minutes {min} ≥ 60")));
     }
     let v = deg + min / 60.0;
