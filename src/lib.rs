@@ -7,7 +7,7 @@
 //! | stage | module | in → out |
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
-//! | output | [`output`] | scans, tracks, poses → files for viewers (Foxglove MCAP) |
+//! | output files | [`output`] | scans, tracks, poses → PCD files, Foxglove MCAP |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 

@@ -2,7 +2,9 @@
 //! arguments into library calls and results into files and tables.
 
 mod config_cmd;
+mod convert;
 mod info;
+mod replay;
 
 use clap::{Parser, Subcommand};
 
@@ -18,6 +20,10 @@ pub struct Cli {
 enum Command {
     /// Print or check the configuration.
     Config(config_cmd::ConfigArgs),
+    /// Decode a Velodyne capture into one PCD or KITTI file per scan.
+    Convert(convert::ConvertArgs),
+    /// Send a capture's Velodyne packets over UDP with their recorded timing.
+    Replay(replay::ReplayArgs),
     /// List the topics, types and message counts of a ROS 2 bag.
     Info(info::InfoArgs),
 }
@@ -26,6 +32,8 @@ enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Config(args) => config_cmd::run(args),
+        Command::Convert(args) => convert::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Info(args) => info::run(args),
     }
 }

@@ -4,7 +4,9 @@
 //! - [`Bag::open`] reads the metadata; [`Bag::topics`] lists what is inside.
 //! - [`Bag::point_clouds`] turns a `sensor_msgs/msg/PointCloud2` topic into a [`ScanSource`].
 //! - [`Bag::velodyne_scans`] yields the raw packets of a `velodyne_msgs/msg/VelodyneScan` topic
-//!   (`(stamp_s, &[u8; 1206])` per packet) for the Velodyne decoder.
+//!   (`(stamp_s, &[u8; 1206])` per packet); [`Bag::velodyne_source`] runs them through the
+//!   Velodyne decoder into a [`ScanSource`].
+//! - [`Bag::scan_source`] picks between the two by the topic's type.
 //! - [`Bag::poses`] reads the ego pose from `nav_msgs/msg/Odometry`,
 //!   `geometry_msgs/msg/PoseStamped` or `/tf` into a [`PoseTrack`].
 //!
@@ -16,12 +18,14 @@ pub mod cdr;
 pub mod pointcloud;
 mod pose;
 pub mod storage;
+mod velodyne_source;
 pub mod writer;
 
 use std::path::{Path, PathBuf};
 
 pub use pose::PoseSelector;
 pub use storage::{BagMetadata, MessageReader, RawMessage, StorageKind, TopicInfo};
+pub use velodyne_source::VelodyneBagSource;
 pub use writer::BagWriter;
 
 use crate::error::{Error, Result};
@@ -144,6 +148,45 @@ impl Bag {
         })
     }
 
+    /// A scan source over a VelodyneScan topic: its packets decoded by the Velodyne decoder.
+    pub fn velodyne_source(
+        &self,
+        topic: &str,
+        options: crate::sensor::velodyne::DecodeOptions,
+    ) -> Result<VelodyneBagSource> {
+        Ok(VelodyneBagSource::new(self.velodyne_scans(topic)?, options))
+    }
+
+    /// A scan source over `topic` (PointCloud2 or VelodyneScan), or over the bag's only LiDAR
+    /// topic when `topic` is `None`. `sensor` labels PointCloud2 scans; Velodyne scans carry the
+    /// model the decoder found.
+    pub fn scan_source(
+        &self,
+        topic: Option<&str>,
+        sensor: SensorModel,
+        options: crate::sensor::velodyne::DecodeOptions,
+    ) -> Result<Box<dyn ScanSource>> {
+        let name = match topic {
+            Some(t) => t.to_string(),
+            None => self
+                .default_lidar_topic()
+                .ok_or_else(|| {
+                    Error::invalid(
+                        format!("bag {}", self.meta.dir.display()),
+                        "no single PointCloud2 or VelodyneScan topic; choose one with --topic (see lidartrack info)",
+                    )
+                })?
+                .name
+                .clone(),
+        };
+        let t = self.topic_of_type(&name, &[POINTCLOUD2, VELODYNE_SCAN])?;
+        if t.type_name == POINTCLOUD2 {
+            Ok(Box::new(self.point_clouds(&name, sensor)?))
+        } else {
+            Ok(Box::new(self.velodyne_source(&name, options)?))
+        }
+    }
+
     /// The ego pose track chosen by `selector` (see [`PoseSelector`]), with what was skipped.
     pub fn poses(&self, selector: &PoseSelector) -> Result<(PoseTrack, SkipCounts)> {
         pose::read_poses(self, selector)
@@ -165,6 +208,11 @@ impl MessageContext {
             topic: topic.to_string(),
             index: 0,
         }
+    }
+
+    /// `bag B: topic T`.
+    fn topic_location(&self) -> String {
+        format!("bag {}: topic {}", self.bag.display(), self.topic)
     }
 
     /// `bag B: topic T: message N`, for the message just read.
@@ -289,6 +337,11 @@ pub struct VelodyneScanReader {
 }
 
 impl VelodyneScanReader {
+    /// `bag B: topic T`, for error texts.
+    pub fn topic_location(&self) -> String {
+        self.ctx.topic_location()
+    }
+
     /// What was skipped so far.
     pub fn skipped(&self) -> &SkipCounts {
         &self.skipped
