@@ -4,9 +4,18 @@
 //! or packet size would shift every one of these.
 
 use lidartrack::sensor::rosbag::{Bag, StorageKind, VELODYNE_SCAN};
+use lidartrack::sensor::velodyne::DecodeOptions;
 use lidartrack::testing;
+use lidartrack::types::SensorModel;
 
-fn check_bag(rel: &str, topic: &str, messages: usize, return_mode: u8, product: u8) {
+fn check_bag(
+    rel: &str,
+    topic: &str,
+    messages: usize,
+    return_mode: u8,
+    product: u8,
+    model: SensorModel,
+) {
     let Some(dir) = testing::data_file("rosbag_real", rel) else {
         return;
     };
@@ -49,6 +58,23 @@ fn check_bag(rel: &str, topic: &str, messages: usize, return_mode: u8, product: 
     }
     assert_eq!(n, messages);
     assert_eq!(reader.skipped().total(), 0);
+
+    // Through the generic entry point: the only LiDAR topic, decoded into scans of the model
+    // the product byte names.
+    let mut src = bag
+        .scan_source(None, SensorModel::Unknown, DecodeOptions::default())
+        .unwrap();
+    let mut scans = 0;
+    while let Some(scan) = src.next_scan() {
+        let scan = scan.unwrap();
+        assert_eq!(scan.sensor, model);
+        assert!(scan
+            .points
+            .iter()
+            .all(|p| (p.ring as usize) < model.num_lasers().unwrap()));
+        scans += 1;
+    }
+    assert!(scans >= messages, "{scans} scans from {messages} messages");
 }
 
 #[test]
@@ -60,6 +86,7 @@ fn vlp16_dual_return_bag() {
         4,
         0x39,
         0x22,
+        SensorModel::Vlp16,
     );
 }
 
@@ -72,5 +99,6 @@ fn vlp32c_strongest_return_bag() {
         5,
         0x37,
         0x28,
+        SensorModel::Vlp32c,
     );
 }

@@ -35,7 +35,13 @@ impl VelodyneBagSource {
 impl ScanSource for VelodyneBagSource {
     fn next_scan(&mut self) -> Option<Result<Scan>> {
         loop {
-            if let Some(scan) = self.assembler.pop_scan() {
+            if let Some(mut scan) = self.assembler.pop_scan() {
+                // Scans the assembler completes mid-packet are labelled with the default model
+                // (its decoder is out of place while a packet is decoded); label them with the
+                // model it decided.
+                if let Some(model) = self.assembler.model() {
+                    scan.sensor = model;
+                }
                 return Some(Ok(scan));
             }
             if self.finished || self.failed {
