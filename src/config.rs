@@ -81,6 +81,8 @@ pub struct Config {
     pub detection: crate::detect::DetectionConfig,
     /// Tracking (Kalman filter, association, life cycle).
     pub tracking: crate::track::TrackingConfig,
+    /// Velodyne packet decoding.
+    pub velodyne: crate::sensor::velodyne::VelodyneConfig,
 }
 
 impl Config {
@@ -108,6 +110,7 @@ impl Config {
         self.section::<SensorConfig>(&self.sensor, &mut out)?;
         self.section::<crate::detect::DetectionConfig>(&self.detection, &mut out)?;
         self.section::<crate::track::TrackingConfig>(&self.tracking, &mut out)?;
+        self.section::<crate::sensor::velodyne::VelodyneConfig>(&self.velodyne, &mut out)?;
         Ok(out)
     }
 

@@ -15,6 +15,7 @@
 //!
 //! | pipeline | [`pipeline`] | a scan + ego poses → segments, observations, tracks |
 //! | experiment | [`experiment`] | a scenario → both association modes scored against its truth |
+//! | output files | [`output`] | scans, tracks, poses → PCD files, Foxglove MCAP |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
@@ -25,6 +26,7 @@ pub mod eval;
 pub mod experiment;
 pub mod output;
 pub mod pipeline;
+pub mod output;
 pub mod sensor;
 pub mod sim;
 pub mod track;

@@ -9,6 +9,9 @@ mod eval;
 mod features;
 mod run;
 mod simulate;
+mod convert;
+mod info;
+mod replay;
 
 use clap::{Parser, Subcommand};
 
@@ -38,6 +41,12 @@ enum Command {
     Features(features::FeaturesArgs),
     /// Time pipeline stages on real files (per-stage medians).
     Bench(bench::BenchArgs),
+    /// Decode a Velodyne capture into one PCD or KITTI file per scan.
+    Convert(convert::ConvertArgs),
+    /// Send a capture's Velodyne packets over UDP with their recorded timing.
+    Replay(replay::ReplayArgs),
+    /// List the topics, types and message counts of a ROS 2 bag.
+    Info(info::InfoArgs),
 }
 
 /// Runs the parsed command.
@@ -51,5 +60,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Detect(args) => detect::run(args),
         Command::Features(args) => features::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Convert(args) => convert::run(args),
+        Command::Replay(args) => replay::run(args),
+        Command::Info(args) => info::run(args),
     }
 }

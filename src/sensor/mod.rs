@@ -7,6 +7,10 @@
 pub mod folder;
 pub mod kitti_bin;
 pub mod pcd;
+pub mod pcap;
+pub mod rosbag;
+pub mod udp;
+pub mod velodyne;
 
 use std::collections::BTreeMap;
 
