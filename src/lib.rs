@@ -6,16 +6,14 @@
 //!
 //! | stage | module | in → out |
 //! |---|---|---|
-//! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
-//! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
-//! | output | [`output`] | tracks, segments, poses → SVG pictures, track files, recordings |
+//! | sensor input | [`sensor`] | files, captures, bags, sockets → [`types::Scan`]s and [`types::Pose`]s |
 //! | simulation | [`sim`] | scenario + seed → scans with per-point labels, poses, ground truth |
 //! | detection | [`detect`] | [`types::Scan`] → [`detect::Segment`]s with centroid and features |
 //! | tracking | [`track`] | observations (vehicle frame) + ego pose → [`track::Track`]s (world frame) |
-//!
 //! | pipeline | [`pipeline`] | a scan + ego poses → segments, observations, tracks |
+//! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
 //! | experiment | [`experiment`] | a scenario → both association modes scored against its truth |
-//! | output files | [`output`] | scans, tracks, poses → PCD files, Foxglove MCAP |
+//! | output | [`output`] | tracks, segments, poses → SVG, track files, PCD, Foxglove MCAP |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
@@ -26,7 +24,6 @@ pub mod eval;
 pub mod experiment;
 pub mod output;
 pub mod pipeline;
-pub mod output;
 pub mod sensor;
 pub mod sim;
 pub mod track;
