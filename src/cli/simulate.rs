@@ -26,7 +26,7 @@ pub struct SimulateArgs {
     /// Output folder (created if missing).
     #[arg(long, value_name = "DIR", required_unless_present_any = ["list", "print"])]
     out: Option<PathBuf>,
-    /// Print the occlusion intervals of each person (at most this many points, within 40 m).
+    /// Print the occlusion intervals of each person (at most this many points, within 25 m).
     #[arg(long, value_name = "MAX_POINTS")]
     occlusions: Option<u32>,
     /// List the built-in scenarios and exit.
@@ -82,7 +82,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     );
     if let Some(max_points) = args.occlusions {
         println!("person,first_frame,last_frame,start_s,end_s,min_points");
-        for iv in sim::occlusion_intervals(&truth, &poses, max_points, 40.0) {
+        for iv in sim::occlusion_intervals(&truth, &poses, max_points, 25.0) {
             println!(
                 "{},{},{},{:.1},{:.1},{}",
                 iv.id, iv.frames.0, iv.frames.1, iv.time_s.0, iv.time_s.1, iv.min_points

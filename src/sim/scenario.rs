@@ -154,51 +154,71 @@ impl Ground {
         self.slope_x.hypot(self.slope_y) + self.amplitude_m.abs() * k * std::f64::consts::SQRT_2
     }
 
-    /// Distance along a ray to the terrain, below `t_max`. Analytic for a plane; for an
-    /// undulating terrain a conservative march (steps never longer than the height gap allows,
-    /// so the first crossing is never jumped) followed by Newton refinement.
+    /// Distance along a ray to the terrain, below `t_max`. Analytic for a plane. For an
+    /// undulating terrain the ray is clipped to the slab `plane ± amplitude` that holds the
+    /// surface, marched through it in steps of [`HEIGHTFIELD_STEP_M`] until it is below the
+    /// terrain, and the crossing is refined by bisection to about a millimetre. (A crest
+    /// thinner than one step along a grazing ray can be missed.)
     #[inline]
     pub fn intersect(&self, o: [f64; 3], d: [f64; 3], t_max: f64) -> Option<f64> {
+        let plane = self.z_m + self.slope_x * o[0] + self.slope_y * o[1];
+        // Height of the ray above the mean plane: g0 + t·gd.
+        let g0 = o[2] - plane;
+        let gd = d[2] - self.slope_x * d[0] - self.slope_y * d[1];
         if self.amplitude_m == 0.0 {
-            let denom = d[2] - self.slope_x * d[0] - self.slope_y * d[1];
-            if denom >= -1e-12 {
+            if gd >= -1e-12 {
                 return None;
             }
-            let t = (self.height(o[0], o[1]) - o[2]) / denom;
+            let t = -g0 / gd;
             return (t > 0.0 && t < t_max).then_some(t);
         }
-        let f = |t: f64| o[2] + t * d[2] - self.height(o[0] + t * d[0], o[1] + t * d[1]);
-        let rate = d[2].abs() + self.max_slope() * d[0].hypot(d[1]) + 1e-9;
-        let mut t = 0.0;
-        let mut gap = f(t);
-        if gap <= 0.0 {
+        let a = self.amplitude_m.abs();
+        if gd >= -1e-12 && g0 > a {
             return None;
         }
-        for _ in 0..200 {
-            if gap < 0.02 {
-                break;
-            }
-            t += gap / rate;
-            if t >= t_max {
-                return None;
-            }
-            gap = f(t);
-        }
-        if gap >= 0.02 {
+        let k = std::f64::consts::TAU / self.wavelength_m;
+        let f = |t: f64| {
+            let (x, y) = (o[0] + t * d[0], o[1] + t * d[1]);
+            g0 + t * gd - self.amplitude_m * (k * x).sin() * (k * y).sin()
+        };
+        let t_enter = if g0 > a { (a - g0) / gd } else { 0.0 };
+        let t_exit = if gd < -1e-12 {
+            ((-a - g0) / gd).min(t_max)
+        } else {
+            t_max
+        };
+        if t_enter >= t_max || f(t_enter) <= 0.0 && t_enter == 0.0 {
             return None;
         }
-        // Newton/secant refinement on the last bracket-free estimate.
-        for _ in 0..4 {
-            let h = 1e-3;
-            let slope = (f(t + h) - f(t - h)) / (2.0 * h);
-            if slope.abs() < 1e-9 {
+        let mut lo = t_enter;
+        let mut hi = f64::NAN;
+        let mut t = t_enter;
+        while t < t_exit {
+            t = (t + HEIGHTFIELD_STEP_M).min(t_exit);
+            if f(t) <= 0.0 {
+                hi = t;
                 break;
             }
-            t -= f(t) / slope;
+            lo = t;
         }
-        (t > 0.0 && t < t_max && f(t).abs() < 1e-3).then_some(t)
+        if hi.is_nan() {
+            return None;
+        }
+        for _ in 0..8 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let t = 0.5 * (lo + hi);
+        (t > 0.0 && t < t_max).then_some(t)
     }
 }
+
+/// Step along the ray when marching through an undulating terrain, metres.
+pub const HEIGHTFIELD_STEP_M: f64 = 0.25;
 
 /// A path of waypoints followed at constant speed, with optional waits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
