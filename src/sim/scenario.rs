@@ -157,7 +157,7 @@ impl Ground {
     /// Distance along a ray to the terrain, below `t_max`. Analytic for a plane. For an
     /// undulating terrain the ray is clipped to the slab `plane ± amplitude` that holds the
     /// surface, marched through it in steps of [`HEIGHTFIELD_STEP_M`] until it is below the
-    /// terrain, and the crossing is refined by bisection to about a millimetre. (A crest
+    /// terrain, and the crossing is refined by regula falsi. (A crest
     /// thinner than one step along a grazing ray can be missed.)
     #[inline]
     pub fn intersect(&self, o: [f64; 3], d: [f64; 3], t_max: f64) -> Option<f64> {
@@ -190,29 +190,44 @@ impl Ground {
         if t_enter >= t_max || f(t_enter) <= 0.0 && t_enter == 0.0 {
             return None;
         }
-        let mut lo = t_enter;
-        let mut hi = f64::NAN;
-        let mut t = t_enter;
-        while t < t_exit {
-            t = (t + HEIGHTFIELD_STEP_M).min(t_exit);
-            if f(t) <= 0.0 {
-                hi = t;
-                break;
+        // March with the sines advanced by the angle-addition rule: no trigonometry per step.
+        let step = HEIGHTFIELD_STEP_M;
+        let (mut sx, mut cx) = (k * (o[0] + t_enter * d[0])).sin_cos();
+        let (mut sy, mut cy) = (k * (o[1] + t_enter * d[1])).sin_cos();
+        let (dsx, dcx) = (k * step * d[0]).sin_cos();
+        let (dsy, dcy) = (k * step * d[1]).sin_cos();
+        let (mut lo, mut f_lo) = (t_enter, g0 + t_enter * gd - self.amplitude_m * sx * sy);
+        let (hi, f_hi) = loop {
+            let t = lo + step;
+            if t >= t_exit {
+                let fe = f(t_exit);
+                if fe > 0.0 {
+                    return None;
+                }
+                break (t_exit, fe);
             }
-            lo = t;
-        }
-        if hi.is_nan() {
-            return None;
-        }
-        for _ in 0..8 {
-            let mid = 0.5 * (lo + hi);
-            if f(mid) > 0.0 {
-                lo = mid;
+            (sx, cx) = (sx * dcx + cx * dsx, cx * dcx - sx * dsx);
+            (sy, cy) = (sy * dcy + cy * dsy, cy * dcy - sy * dsy);
+            let ft = g0 + t * gd - self.amplitude_m * sx * sy;
+            if ft <= 0.0 {
+                break (t, ft);
+            }
+            (lo, f_lo) = (t, ft);
+        };
+        // Two regula-falsi steps: over one step the terrain is nearly straight (its curvature
+        // is amplitude·k², under 0.01 /m for the built-ins), so this is sub-millimetre.
+        let mut bracket = (lo, f_lo, hi, f_hi);
+        let mut t = hi;
+        for _ in 0..2 {
+            let (l, fl, h, fh) = bracket;
+            t = l + (h - l) * fl / (fl - fh);
+            let ft = f(t);
+            bracket = if ft > 0.0 {
+                (t, ft, h, fh)
             } else {
-                hi = mid;
-            }
+                (l, fl, t, ft)
+            };
         }
-        let t = 0.5 * (lo + hi);
         (t > 0.0 && t < t_max).then_some(t)
     }
 }
