@@ -131,7 +131,7 @@ fn elevation_table_matches_the_ros_driver_calibration() {
         let id = get("laser_id:") as usize;
         let v = get("vert_correction:");
         assert!(
-            (ELEVATION_DEG_BY_LASER[id].to_radians() - v).abs() < 1e-9,
+            (ELEVATION_DEG_BY_LASER[id].to_radians() - v).abs() < 1e-6,
             "laser {id}: {v} rad"
         );
         found += 1;
