@@ -847,10 +847,19 @@ impl Scenario {
 
     /// A built-in name or else a file path.
     pub fn load(name_or_path: &str) -> Result<Self> {
+        let path = std::path::Path::new(name_or_path);
         if BUILTIN_NAMES.contains(&name_or_path) {
             Self::builtin(name_or_path)
+        } else if !path.exists() {
+            Err(Error::invalid(
+                "scenario",
+                format!(
+                    "'{name_or_path}' is neither a built-in scenario ({}) nor an existing file",
+                    BUILTIN_NAMES.join(", ")
+                ),
+            ))
         } else {
-            Self::from_file(std::path::Path::new(name_or_path))
+            Self::from_file(path)
         }
     }
 
@@ -916,6 +925,11 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(err.contains("f.toml") && err.contains("bogus"), "{err}");
+        let err = Scenario::load("no-such-scene").unwrap_err().to_string();
+        assert!(
+            err.contains("paper-crossing") && err.contains("no-such-scene"),
+            "{err}"
+        );
     }
 
     #[test]
