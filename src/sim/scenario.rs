@@ -154,51 +154,86 @@ impl Ground {
         self.slope_x.hypot(self.slope_y) + self.amplitude_m.abs() * k * std::f64::consts::SQRT_2
     }
 
-    /// Distance along a ray to the terrain, below `t_max`. Analytic for a plane; for an
-    /// undulating terrain a conservative march (steps never longer than the height gap allows,
-    /// so the first crossing is never jumped) followed by Newton refinement.
+    /// Distance along a ray to the terrain, below `t_max`. Analytic for a plane. For an
+    /// undulating terrain the ray is clipped to the slab `plane ± amplitude` that holds the
+    /// surface, marched through it in steps of [`HEIGHTFIELD_STEP_M`] until it is below the
+    /// terrain, and the crossing is refined by regula falsi. (A crest
+    /// thinner than one step along a grazing ray can be missed.)
     #[inline]
     pub fn intersect(&self, o: [f64; 3], d: [f64; 3], t_max: f64) -> Option<f64> {
+        let plane = self.z_m + self.slope_x * o[0] + self.slope_y * o[1];
+        // Height of the ray above the mean plane: g0 + t·gd.
+        let g0 = o[2] - plane;
+        let gd = d[2] - self.slope_x * d[0] - self.slope_y * d[1];
         if self.amplitude_m == 0.0 {
-            let denom = d[2] - self.slope_x * d[0] - self.slope_y * d[1];
-            if denom >= -1e-12 {
+            if gd >= -1e-12 {
                 return None;
             }
-            let t = (self.height(o[0], o[1]) - o[2]) / denom;
+            let t = -g0 / gd;
             return (t > 0.0 && t < t_max).then_some(t);
         }
-        let f = |t: f64| o[2] + t * d[2] - self.height(o[0] + t * d[0], o[1] + t * d[1]);
-        let rate = d[2].abs() + self.max_slope() * d[0].hypot(d[1]) + 1e-9;
-        let mut t = 0.0;
-        let mut gap = f(t);
-        if gap <= 0.0 {
+        let a = self.amplitude_m.abs();
+        if gd >= -1e-12 && g0 > a {
             return None;
         }
-        for _ in 0..200 {
-            if gap < 0.02 {
-                break;
-            }
-            t += gap / rate;
-            if t >= t_max {
-                return None;
-            }
-            gap = f(t);
-        }
-        if gap >= 0.02 {
+        let k = std::f64::consts::TAU / self.wavelength_m;
+        let f = |t: f64| {
+            let (x, y) = (o[0] + t * d[0], o[1] + t * d[1]);
+            g0 + t * gd - self.amplitude_m * (k * x).sin() * (k * y).sin()
+        };
+        let t_enter = if g0 > a { (a - g0) / gd } else { 0.0 };
+        let t_exit = if gd < -1e-12 {
+            ((-a - g0) / gd).min(t_max)
+        } else {
+            t_max
+        };
+        if t_enter >= t_max || f(t_enter) <= 0.0 && t_enter == 0.0 {
             return None;
         }
-        // Newton/secant refinement on the last bracket-free estimate.
-        for _ in 0..4 {
-            let h = 1e-3;
-            let slope = (f(t + h) - f(t - h)) / (2.0 * h);
-            if slope.abs() < 1e-9 {
-                break;
+        // March with the sines advanced by the angle-addition rule: no trigonometry per step.
+        let step = HEIGHTFIELD_STEP_M;
+        let (mut sx, mut cx) = (k * (o[0] + t_enter * d[0])).sin_cos();
+        let (mut sy, mut cy) = (k * (o[1] + t_enter * d[1])).sin_cos();
+        let (dsx, dcx) = (k * step * d[0]).sin_cos();
+        let (dsy, dcy) = (k * step * d[1]).sin_cos();
+        let (mut lo, mut f_lo) = (t_enter, g0 + t_enter * gd - self.amplitude_m * sx * sy);
+        let (hi, f_hi) = loop {
+            let t = lo + step;
+            if t >= t_exit {
+                let fe = f(t_exit);
+                if fe > 0.0 {
+                    return None;
+                }
+                break (t_exit, fe);
             }
-            t -= f(t) / slope;
+            (sx, cx) = (sx * dcx + cx * dsx, cx * dcx - sx * dsx);
+            (sy, cy) = (sy * dcy + cy * dsy, cy * dcy - sy * dsy);
+            let ft = g0 + t * gd - self.amplitude_m * sx * sy;
+            if ft <= 0.0 {
+                break (t, ft);
+            }
+            (lo, f_lo) = (t, ft);
+        };
+        // Two regula-falsi steps: over one step the terrain is nearly straight (its curvature
+        // is amplitude·k², under 0.01 /m for the built-ins), so this is sub-millimetre.
+        let mut bracket = (lo, f_lo, hi, f_hi);
+        let mut t = hi;
+        for _ in 0..2 {
+            let (l, fl, h, fh) = bracket;
+            t = l + (h - l) * fl / (fl - fh);
+            let ft = f(t);
+            bracket = if ft > 0.0 {
+                (t, ft, h, fh)
+            } else {
+                (l, fl, t, ft)
+            };
         }
-        (t > 0.0 && t < t_max && f(t).abs() < 1e-3).then_some(t)
+        (t > 0.0 && t < t_max).then_some(t)
     }
 }
+
+/// Step along the ray when marching through an undulating terrain, metres.
+pub const HEIGHTFIELD_STEP_M: f64 = 0.25;
 
 /// A path of waypoints followed at constant speed, with optional waits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -812,10 +847,19 @@ impl Scenario {
 
     /// A built-in name or else a file path.
     pub fn load(name_or_path: &str) -> Result<Self> {
+        let path = std::path::Path::new(name_or_path);
         if BUILTIN_NAMES.contains(&name_or_path) {
             Self::builtin(name_or_path)
+        } else if !path.exists() {
+            Err(Error::invalid(
+                "scenario",
+                format!(
+                    "'{name_or_path}' is neither a built-in scenario ({}) nor an existing file",
+                    BUILTIN_NAMES.join(", ")
+                ),
+            ))
         } else {
-            Self::from_file(std::path::Path::new(name_or_path))
+            Self::from_file(path)
         }
     }
 
@@ -881,6 +925,11 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(err.contains("f.toml") && err.contains("bogus"), "{err}");
+        let err = Scenario::load("no-such-scene").unwrap_err().to_string();
+        assert!(
+            err.contains("paper-crossing") && err.contains("no-such-scene"),
+            "{err}"
+        );
     }
 
     #[test]
