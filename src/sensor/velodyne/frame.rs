@@ -75,10 +75,26 @@ struct Decoder {
     model: SensorModel,
     timing: Timing,
     calib: Calibration,
-    /// Per channel: fraction of the block duration at which it fires.
-    frac: [f32; CHANNELS],
-    /// Per laser: (cos rot, sin rot, rot rad).
-    rot: Vec<(f32, f32, f32)>,
+    /// Everything the hot loop needs per channel, precomputed once.
+    chan: [Channel; CHANNELS],
+}
+
+/// Per-channel constants (f32) for the decoding loop.
+#[derive(Debug, Clone, Copy, Default)]
+struct Channel {
+    /// Fraction of the block duration at which the channel fires.
+    frac: f32,
+    /// Firing time after the block's start, seconds.
+    offset_s: f32,
+    cos_rot: f32,
+    sin_rot: f32,
+    rot_rad: f32,
+    sin_vert: f32,
+    cos_vert: f32,
+    vert_offset_m: f32,
+    horiz_offset_m: f32,
+    dist_correction_m: f32,
+    ring: u16,
 }
 
 #[derive(Default)]
@@ -394,27 +410,28 @@ impl ScanAssembler {
                 ),
             ));
         }
-        let mut frac = [0f32; CHANNELS];
-        for (f, o) in frac.iter_mut().zip(timing.channel_offset_s.iter()) {
-            *f = (o / timing.block_s) as f32;
+        let mut chan = [Channel::default(); CHANNELS];
+        for (j, c) in chan.iter_mut().enumerate() {
+            let l = &calib.lasers[timing.channel_laser[j]];
+            *c = Channel {
+                frac: (timing.channel_offset_s[j] / timing.block_s) as f32,
+                offset_s: timing.channel_offset_s[j] as f32,
+                cos_rot: l.rot_rad.cos() as f32,
+                sin_rot: l.rot_rad.sin() as f32,
+                rot_rad: l.rot_rad as f32,
+                sin_vert: l.sin_vert as f32,
+                cos_vert: l.cos_vert as f32,
+                vert_offset_m: l.vert_offset_m as f32,
+                horiz_offset_m: l.horiz_offset_m as f32,
+                dist_correction_m: l.dist_correction_m as f32,
+                ring: l.ring,
+            };
         }
-        let rot = calib
-            .lasers
-            .iter()
-            .map(|l| {
-                (
-                    l.rot_rad.cos() as f32,
-                    l.rot_rad.sin() as f32,
-                    l.rot_rad as f32,
-                )
-            })
-            .collect();
         self.decoder = Some(Decoder {
             model,
             timing,
             calib,
-            frac,
-            rot,
+            chan,
         });
         let pending = std::mem::take(&mut self.pending);
         for (recv, bytes) in &pending {
@@ -511,39 +528,38 @@ impl ScanAssembler {
                 let start = self.current.start_s.unwrap_or(col_t);
                 let base_dt = (col_t - start) as f32;
                 for j in seq * per_seq..(seq + 1) * per_seq {
-                    let laser = dec.timing.channel_laser[j];
-                    let l = &dec.calib.lasers[laser];
-                    let (rc, rs, rr) = dec.rot[laser];
-                    let az = (a as f32 + step * dec.frac[j]).round() as i32;
-                    let az = az.rem_euclid(36000) as usize;
-                    let (c, s) = table[az];
+                    let ch = &dec.chan[j];
+                    // a ≥ 0 and step ≥ 0: truncating x + 0.5 rounds (cheaper than f32::round)
+                    let mut az = (a as f32 + step * ch.frac + 0.5) as usize;
+                    if az >= 36000 {
+                        az -= 36000;
+                    }
+                    let (c, s) = table[az % 36000];
                     // cos/sin of (azimuth − rot_correction)
-                    let cw = c * rc + s * rs;
-                    let sw = s * rc - c * rs;
-                    let mut azimuth_rad = rr - az as f32 * cdeg_to_rad;
+                    let cw = c * ch.cos_rot + s * ch.sin_rot;
+                    let sw = s * ch.cos_rot - c * ch.sin_rot;
+                    let mut azimuth_rad = ch.rot_rad - az as f32 * cdeg_to_rad;
                     if azimuth_rad < 0.0 {
                         azimuth_rad += std::f32::consts::TAU;
                     }
                     if azimuth_rad >= std::f32::consts::TAU {
                         azimuth_rad -= std::f32::consts::TAU;
                     }
-                    let time = base_dt + dec.timing.channel_offset_s[j] as f32;
+                    let time = base_dt + ch.offset_s;
                     let returns = if dual { 2 } else { 1 };
                     for r in 0..returns {
                         let (d, inten) = pkt.channel(b + r, j);
                         if d == 0 || (r == 1 && pkt.channel(b, j) == (d, inten)) {
                             continue;
                         }
-                        let range = d as f32 * res + l.dist_correction_m as f32;
-                        let (sv, cv) = (l.sin_vert as f32, l.cos_vert as f32);
-                        let (vo, ho) = (l.vert_offset_m as f32, l.horiz_offset_m as f32);
-                        let xy = range * cv - vo * sv;
+                        let range = d as f32 * res + ch.dist_correction_m;
+                        let xy = range * ch.cos_vert - ch.vert_offset_m * ch.sin_vert;
                         self.current.points.push(Point {
-                            x: xy * cw + ho * sw,
-                            y: -xy * sw + ho * cw,
-                            z: range * sv + vo * cv,
+                            x: xy * cw + ch.horiz_offset_m * sw,
+                            y: -xy * sw + ch.horiz_offset_m * cw,
+                            z: range * ch.sin_vert + ch.vert_offset_m * ch.cos_vert,
                             intensity: inten as f32,
-                            ring: l.ring,
+                            ring: ch.ring,
                             azimuth_rad,
                             range_m: range,
                             time_offset_s: time,
