@@ -5,6 +5,7 @@
 //! scans come from a simulation folder, a pcap, a ROS 2 bag or a live socket.
 
 pub mod kitti_bin;
+pub mod kitti_tracking;
 
 use std::collections::BTreeMap;
 

@@ -1,0 +1,697 @@
+//! KITTI tracking benchmark files and their coordinate frames.
+//!
+//! In: a folder laid out like `shared/data/kitti-tracking/` — `label_02/SSSS.txt` (KITTI labels,
+//! 17 fields, rectified camera-2 coordinates), `detection/pointrcnn_{Car,Pedestrian,Cyclist}/
+//! SSSS.txt` (PointRCNN CSV), `oxts/SSSS.txt` (30 GPS/INS values per frame), `calib/SSSS.txt`.
+//! Out: [`KittiObject`]s and [`Detection`]s (camera frame), [`Calib`] with the camera ↔ velodyne
+//! transforms and the image projection, and per-frame ego [`Pose`]s of the velodyne in a local
+//! world frame.
+//!
+//! Frames (all metres, radians):
+//! * camera: rectified camera 2 as the labels — x right, y down, z forward; an object's
+//!   `(x, y, z)` is the bottom centre of its 3D box, `rot_y` its yaw about camera y.
+//! * velodyne = vehicle frame: x forward, y left, z up. `x_rect = R_rect · Tr_velo_cam · x_velo`.
+//! * world: the KITTI devkit's Mercator projection of (lat, lon) with the scale `cos(lat₀)` of the
+//!   first frame (`x = s·R·lon·π/180` east, `y = s·R·ln tan((90° + lat)·π/360)` north,
+//!   `R = 6378137 m`), altitude up, shifted so the first frame's IMU is at the origin. Axes stay
+//!   east/north/up; the IMU's rotation is `Rz(yaw)·Ry(pitch)·Rx(roll)` from the oxts angles.
+//!   The pose of the velodyne is `T_world_imu · Tr_imu_velo⁻¹`; a [`Pose`] keeps its position
+//!   and its heading (yaw of its x axis), at `time_s = frame / 10`.
+
+use std::path::Path;
+
+use nalgebra::{Matrix3, Matrix3x4, Matrix4, Vector3, Vector4};
+
+use crate::error::{Error, Result};
+use crate::types::{wrap_angle, Pose};
+
+/// KITTI tracking's frame rate, frames per second (oxts has no usable per-frame clock here).
+pub const FRAME_RATE_HZ: f64 = 10.0;
+
+/// One line of a KITTI tracking label or result file: an object in one frame, camera frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KittiObject {
+    /// Frame number.
+    pub frame: i64,
+    /// Track id (−1 for DontCare).
+    pub track_id: i64,
+    /// Class name as written (`Car`, `Pedestrian`, `Van`, `DontCare`, …).
+    pub class: String,
+    /// Truncation, 0 (none) … 1 (labels use 0, 1, 2 in tracking).
+    pub truncated: f64,
+    /// Occlusion: 0 visible, 1 partly, 2 largely occluded, 3 unknown.
+    pub occluded: i32,
+    /// Observation angle, radians.
+    pub alpha: f64,
+    /// 2D box in image 2, pixels: left, top, right, bottom.
+    pub bbox: [f64; 4],
+    /// 3D box height, width, length, metres.
+    pub dims_hwl: [f64; 3],
+    /// Bottom centre of the 3D box in the camera frame, metres.
+    pub loc_cam: [f64; 3],
+    /// Yaw about the camera y axis, radians.
+    pub rot_y: f64,
+    /// Confidence (result files only).
+    pub score: Option<f64>,
+}
+
+/// PointRCNN's classes as coded in the detection files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DetectionClass {
+    /// Code 1.
+    Pedestrian,
+    /// Code 2.
+    Car,
+    /// Code 3.
+    Cyclist,
+}
+
+impl DetectionClass {
+    /// The class name KITTI uses.
+    pub fn name(self) -> &'static str {
+        match self {
+            DetectionClass::Pedestrian => "Pedestrian",
+            DetectionClass::Car => "Car",
+            DetectionClass::Cyclist => "Cyclist",
+        }
+    }
+
+    /// Parses a KITTI class name (case-insensitive).
+    pub fn from_name(s: &str) -> Option<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "pedestrian" => Some(DetectionClass::Pedestrian),
+            "car" => Some(DetectionClass::Car),
+            "cyclist" => Some(DetectionClass::Cyclist),
+            _ => None,
+        }
+    }
+}
+
+/// One PointRCNN detection, camera frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// Frame number.
+    pub frame: i64,
+    /// Class.
+    pub class: DetectionClass,
+    /// 2D box, pixels: left, top, right, bottom.
+    pub bbox: [f64; 4],
+    /// Detector score (PointRCNN's logit; higher is more confident, can be negative).
+    pub score: f64,
+    /// Height, width, length, metres.
+    pub dims_hwl: [f64; 3],
+    /// Bottom centre in the camera frame, metres.
+    pub loc_cam: [f64; 3],
+    /// Yaw about camera y, radians.
+    pub rot_y: f64,
+    /// Observation angle, radians.
+    pub alpha: f64,
+}
+
+/// One oxts row (30 values; the KITTI raw-data `dataformat.txt` order).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OxtsRow {
+    /// The 30 values as read.
+    pub values: [f64; 30],
+}
+
+impl OxtsRow {
+    /// Latitude, degrees.
+    pub fn lat_deg(&self) -> f64 {
+        self.values[0]
+    }
+    /// Longitude, degrees.
+    pub fn lon_deg(&self) -> f64 {
+        self.values[1]
+    }
+    /// Altitude, metres.
+    pub fn alt_m(&self) -> f64 {
+        self.values[2]
+    }
+    /// Roll, radians (0 = level, positive = left side up).
+    pub fn roll_rad(&self) -> f64 {
+        self.values[3]
+    }
+    /// Pitch, radians (0 = level, positive = front down).
+    pub fn pitch_rad(&self) -> f64 {
+        self.values[4]
+    }
+    /// Heading, radians (0 = east, positive counter-clockwise).
+    pub fn yaw_rad(&self) -> f64 {
+        self.values[5]
+    }
+    /// Forward velocity, m/s.
+    pub fn vf_mps(&self) -> f64 {
+        self.values[8]
+    }
+    /// Leftward velocity, m/s.
+    pub fn vl_mps(&self) -> f64 {
+        self.values[9]
+    }
+    /// Angular rate about the upward axis, rad/s.
+    pub fn wu_radps(&self) -> f64 {
+        self.values[22]
+    }
+}
+
+/// Calibration of one sequence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calib {
+    /// Projection matrices of cameras 0–3 (rectified), 3×4.
+    pub p: [Matrix3x4<f64>; 4],
+    /// Rectifying rotation of camera 0.
+    pub r_rect: Matrix3<f64>,
+    /// Velodyne → camera 0 (unrectified), 3×4.
+    pub tr_velo_cam: Matrix3x4<f64>,
+    /// IMU → velodyne, 3×4.
+    pub tr_imu_velo: Matrix3x4<f64>,
+}
+
+fn homogeneous(m: &Matrix3x4<f64>) -> Matrix4<f64> {
+    let mut h = Matrix4::identity();
+    h.fixed_view_mut::<3, 4>(0, 0).copy_from(m);
+    h
+}
+
+impl Calib {
+    /// Velodyne → rectified camera 2 frame as a 4×4 transform (`R_rect · Tr_velo_cam`; the
+    /// labels' camera-2 coordinates share camera 0's rectified axes and origin, as in KITTI's
+    /// devkit: camera 2's offset lives only in `P2`).
+    pub fn velo_to_cam(&self) -> Matrix4<f64> {
+        let mut r = Matrix4::identity();
+        r.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.r_rect);
+        r * homogeneous(&self.tr_velo_cam)
+    }
+
+    /// Rectified camera → velodyne (the inverse of [`Calib::velo_to_cam`]).
+    pub fn cam_to_velo(&self) -> Matrix4<f64> {
+        // The transform is rigid, so its inverse always exists.
+        self.velo_to_cam()
+            .try_inverse()
+            .unwrap_or_else(Matrix4::identity)
+    }
+
+    /// A point from the rectified camera frame into the velodyne (vehicle) frame, metres.
+    pub fn point_cam_to_velo(&self, p: [f64; 3]) -> [f64; 3] {
+        apply(&self.cam_to_velo(), p)
+    }
+
+    /// A point from the velodyne (vehicle) frame into the rectified camera frame, metres.
+    pub fn point_velo_to_cam(&self, p: [f64; 3]) -> [f64; 3] {
+        apply(&self.velo_to_cam(), p)
+    }
+
+    /// IMU → velodyne as a 4×4 transform.
+    pub fn imu_to_velo(&self) -> Matrix4<f64> {
+        homogeneous(&self.tr_imu_velo)
+    }
+
+    /// Projects a 3D box (camera frame) into image 2 with `P2`: the bounding rectangle of its
+    /// eight corners, pixels `[left, top, right, bottom]`. `None` if a corner is less than 0.1 m
+    /// in front of the camera (the rectangle would be meaningless).
+    pub fn project_box(
+        &self,
+        dims_hwl: [f64; 3],
+        loc_cam: [f64; 3],
+        rot_y: f64,
+    ) -> Option<[f64; 4]> {
+        let [h, w, l] = dims_hwl;
+        let (s, c) = rot_y.sin_cos();
+        let p2 = &self.p[2];
+        let mut b = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for k in 0..8 {
+            let dx = if k & 1 == 0 { l / 2.0 } else { -l / 2.0 };
+            let dz = if k & 2 == 0 { w / 2.0 } else { -w / 2.0 };
+            let dy = if k & 4 == 0 { 0.0 } else { -h };
+            // Rotation about camera y: x' = c·x + s·z, z' = −s·x + c·z.
+            let x = loc_cam[0] + c * dx + s * dz;
+            let y = loc_cam[1] + dy;
+            let z = loc_cam[2] - s * dx + c * dz;
+            let q = p2 * Vector4::new(x, y, z, 1.0);
+            if q[2] < 0.1 {
+                return None;
+            }
+            let (u, v) = (q[0] / q[2], q[1] / q[2]);
+            b = [b[0].min(u), b[1].min(v), b[2].max(u), b[3].max(v)];
+        }
+        Some(b)
+    }
+}
+
+fn apply(m: &Matrix4<f64>, p: [f64; 3]) -> [f64; 3] {
+    let q = m * Vector4::new(p[0], p[1], p[2], 1.0);
+    [q[0], q[1], q[2]]
+}
+
+/// KITTI's observation angle of an object at `loc_cam` with yaw `rot_y`: `rot_y − atan2(x, z)`,
+/// wrapped to (−π, π].
+pub fn observation_angle(loc_cam: [f64; 3], rot_y: f64) -> f64 {
+    wrap_angle(rot_y - loc_cam[0].atan2(loc_cam[2]))
+}
+
+/// Yaw of a box in the velodyne frame (about z, from x forward) from its camera `rot_y`.
+/// `rot_y = 0` points along camera x (= velodyne −y) and a positive `rot_y` turns it towards
+/// camera −z (= velodyne −x), so the vehicle-frame heading is `−rot_y − π/2` (exact when the
+/// camera and velodyne axes are aligned; in KITTI they differ by well under a degree).
+pub fn rot_y_to_velo_yaw(rot_y: f64) -> f64 {
+    wrap_angle(-rot_y - std::f64::consts::FRAC_PI_2)
+}
+
+/// Inverse of [`rot_y_to_velo_yaw`].
+pub fn velo_yaw_to_rot_y(yaw: f64) -> f64 {
+    wrap_angle(-yaw - std::f64::consts::FRAC_PI_2)
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+fn parse_f64(s: &str, loc: &dyn Fn() -> String, what: &str) -> Result<f64> {
+    s.parse::<f64>()
+        .map_err(|_| Error::format(loc(), format!("{what}: `{s}` is not a number")))
+}
+
+fn parse_int(s: &str, loc: &dyn Fn() -> String, what: &str) -> Result<i64> {
+    if let Ok(v) = s.parse::<i64>() {
+        return Ok(v);
+    }
+    match s.parse::<f64>() {
+        Ok(v) if v.fract() == 0.0 && v.abs() < 9.0e15 => Ok(v as i64),
+        _ => Err(Error::format(
+            loc(),
+            format!("{what}: `{s}` is not an integer"),
+        )),
+    }
+}
+
+/// Parses one label/result line (17 fields, or 18 with a score when `allow_score`).
+pub fn parse_object_line(
+    line: &str,
+    allow_score: bool,
+    loc: &dyn Fn() -> String,
+) -> Result<KittiObject> {
+    let f: Vec<&str> = line.split_whitespace().collect();
+    if !(f.len() == 17 || (allow_score && f.len() == 18)) {
+        let want = if allow_score { "17 or 18" } else { "17" };
+        return Err(Error::format(
+            loc(),
+            format!("expected {want} fields, got {}", f.len()),
+        ));
+    }
+    let n = |i: usize, what: &str| parse_f64(f[i], loc, what);
+    Ok(KittiObject {
+        frame: parse_int(f[0], loc, "frame")?,
+        track_id: parse_int(f[1], loc, "track id")?,
+        class: f[2].to_string(),
+        truncated: n(3, "truncated")?,
+        occluded: parse_int(f[4], loc, "occluded")? as i32,
+        alpha: n(5, "alpha")?,
+        bbox: [
+            n(6, "bbox left")?,
+            n(7, "bbox top")?,
+            n(8, "bbox right")?,
+            n(9, "bbox bottom")?,
+        ],
+        dims_hwl: [n(10, "height")?, n(11, "width")?, n(12, "length")?],
+        loc_cam: [n(13, "x")?, n(14, "y")?, n(15, "z")?],
+        rot_y: n(16, "rot_y")?,
+        score: if f.len() == 18 {
+            Some(n(17, "score")?)
+        } else {
+            None
+        },
+    })
+}
+
+fn read_objects(path: &Path, allow_score: bool) -> Result<Vec<KittiObject>> {
+    let text = read_text(path)?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let loc = || format!("{}: line {}", path.display(), i + 1);
+        out.push(parse_object_line(line, allow_score, &loc)?);
+    }
+    Ok(out)
+}
+
+/// Reads a KITTI tracking label file (`label_02/SSSS.txt`, 17 fields per line).
+pub fn read_labels(path: &Path) -> Result<Vec<KittiObject>> {
+    read_objects(path, false)
+}
+
+/// Reads a KITTI tracking result file (18 fields with score, or 17).
+pub fn read_results(path: &Path) -> Result<Vec<KittiObject>> {
+    read_objects(path, true)
+}
+
+/// Reads a PointRCNN detection file:
+/// `frame,type(1 ped,2 car,3 cyc),x1,y1,x2,y2,score,h,w,l,x,y,z,rot_y,alpha`.
+pub fn read_detections(path: &Path) -> Result<Vec<Detection>> {
+    let text = read_text(path)?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 15 {
+            return Err(Error::format(
+                loc(),
+                format!("expected 15 comma-separated fields, got {}", f.len()),
+            ));
+        }
+        let n = |k: usize, what: &str| parse_f64(f[k], &loc, what);
+        let class = match parse_int(f[1], &loc, "type")? {
+            1 => DetectionClass::Pedestrian,
+            2 => DetectionClass::Car,
+            3 => DetectionClass::Cyclist,
+            t => {
+                return Err(Error::format(
+                    loc(),
+                    format!("type {t} is not 1 (pedestrian), 2 (car) or 3 (cyclist)"),
+                ))
+            }
+        };
+        out.push(Detection {
+            frame: parse_int(f[0], &loc, "frame")?,
+            class,
+            bbox: [n(2, "x1")?, n(3, "y1")?, n(4, "x2")?, n(5, "y2")?],
+            score: n(6, "score")?,
+            dims_hwl: [n(7, "h")?, n(8, "w")?, n(9, "l")?],
+            loc_cam: [n(10, "x")?, n(11, "y")?, n(12, "z")?],
+            rot_y: n(13, "rot_y")?,
+            alpha: n(14, "alpha")?,
+        });
+    }
+    Ok(out)
+}
+
+/// Reads an oxts file: one row of 30 numbers per frame, frame = line index.
+pub fn read_oxts(path: &Path) -> Result<Vec<OxtsRow>> {
+    let text = read_text(path)?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let f: Vec<&str> = line.split_whitespace().collect();
+        if f.len() != 30 {
+            return Err(Error::format(
+                loc(),
+                format!("an oxts row has 30 values, got {}", f.len()),
+            ));
+        }
+        let mut values = [0.0; 30];
+        for (v, s) in values.iter_mut().zip(&f) {
+            *v = parse_f64(s, &loc, "oxts value")?;
+        }
+        out.push(OxtsRow { values });
+    }
+    if out.is_empty() {
+        return Err(Error::format(path.display().to_string(), "no oxts rows"));
+    }
+    Ok(out)
+}
+
+/// Reads a calibration file. Keys are accepted with or without a trailing colon, under the
+/// tracking names (`R_rect`, `Tr_velo_cam`, `Tr_imu_velo`) or the object-benchmark names
+/// (`R0_rect`, `Tr_velo_to_cam`, `Tr_imu_to_velo`).
+pub fn read_calib(path: &Path) -> Result<Calib> {
+    let text = read_text(path)?;
+    let mut p: [Option<Matrix3x4<f64>>; 4] = [None; 4];
+    let (mut r_rect, mut velo_cam, mut imu_velo) = (None, None, None);
+    for (i, line) in text.lines().enumerate() {
+        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let mut it = line.split_whitespace();
+        let Some(key) = it.next() else { continue };
+        let key = key.trim_end_matches(':');
+        let vals: Vec<f64> = it.map(|s| parse_f64(s, &loc, key)).collect::<Result<_>>()?;
+        let need = |n: usize| -> Result<()> {
+            if vals.len() == n {
+                Ok(())
+            } else {
+                Err(Error::format(
+                    loc(),
+                    format!("{key} needs {n} values, got {}", vals.len()),
+                ))
+            }
+        };
+        match key {
+            "P0" | "P1" | "P2" | "P3" => {
+                need(12)?;
+                let k = (key.as_bytes()[1] - b'0') as usize;
+                p[k] = Some(Matrix3x4::from_row_slice(&vals));
+            }
+            "R_rect" | "R0_rect" => {
+                need(9)?;
+                r_rect = Some(Matrix3::from_row_slice(&vals));
+            }
+            "Tr_velo_cam" | "Tr_velo_to_cam" => {
+                need(12)?;
+                velo_cam = Some(Matrix3x4::from_row_slice(&vals));
+            }
+            "Tr_imu_velo" | "Tr_imu_to_velo" => {
+                need(12)?;
+                imu_velo = Some(Matrix3x4::from_row_slice(&vals));
+            }
+            _ => {}
+        }
+    }
+    let missing =
+        |what: &str| Error::format(path.display().to_string(), format!("no {what} entry"));
+    Ok(Calib {
+        p: [
+            p[0].ok_or_else(|| missing("P0"))?,
+            p[1].ok_or_else(|| missing("P1"))?,
+            p[2].ok_or_else(|| missing("P2"))?,
+            p[3].ok_or_else(|| missing("P3"))?,
+        ],
+        r_rect: r_rect.ok_or_else(|| missing("R_rect"))?,
+        tr_velo_cam: velo_cam.ok_or_else(|| missing("Tr_velo_cam"))?,
+        tr_imu_velo: imu_velo.ok_or_else(|| missing("Tr_imu_velo"))?,
+    })
+}
+
+/// Earth radius of the KITTI devkit's Mercator projection, metres.
+pub const EARTH_RADIUS_M: f64 = 6_378_137.0;
+
+/// The IMU's 4×4 pose in the world frame for each oxts row (see the module docs): devkit
+/// Mercator with the scale of the first row's latitude, origin at the first row's position.
+pub fn imu_poses(oxts: &[OxtsRow]) -> Vec<Matrix4<f64>> {
+    let Some(first) = oxts.first() else {
+        return Vec::new();
+    };
+    let scale = (first.lat_deg() * std::f64::consts::PI / 180.0).cos();
+    let mercator = |o: &OxtsRow| -> Vector3<f64> {
+        let mx = scale * o.lon_deg() * std::f64::consts::PI * EARTH_RADIUS_M / 180.0;
+        let my = scale
+            * EARTH_RADIUS_M
+            * ((90.0 + o.lat_deg()) * std::f64::consts::PI / 360.0)
+                .tan()
+                .ln();
+        Vector3::new(mx, my, o.alt_m())
+    };
+    let origin = mercator(first);
+    oxts.iter()
+        .map(|o| {
+            let r = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), o.yaw_rad())
+                * nalgebra::Rotation3::from_axis_angle(&Vector3::y_axis(), o.pitch_rad())
+                * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), o.roll_rad());
+            let mut t = Matrix4::identity();
+            t.fixed_view_mut::<3, 3>(0, 0).copy_from(r.matrix());
+            t.fixed_view_mut::<3, 1>(0, 3)
+                .copy_from(&(mercator(o) - origin));
+            t
+        })
+        .collect()
+}
+
+/// The velodyne's 4×4 pose in the world frame per frame: `T_world_imu · Tr_imu_velo⁻¹`.
+pub fn velo_poses(oxts: &[OxtsRow], calib: &Calib) -> Vec<Matrix4<f64>> {
+    let velo_to_imu = calib
+        .imu_to_velo()
+        .try_inverse()
+        .unwrap_or_else(Matrix4::identity);
+    imu_poses(oxts)
+        .into_iter()
+        .map(|t| t * velo_to_imu)
+        .collect()
+}
+
+/// Planar ego poses of the velodyne (vehicle frame) per frame, `time_s = frame / 10`.
+pub fn poses(oxts: &[OxtsRow], calib: &Calib) -> Vec<Pose> {
+    velo_poses(oxts, calib)
+        .iter()
+        .enumerate()
+        .map(|(i, t)| Pose {
+            time_s: i as f64 / FRAME_RATE_HZ,
+            x_m: t[(0, 3)],
+            y_m: t[(1, 3)],
+            z_m: t[(2, 3)],
+            yaw_rad: t[(1, 0)].atan2(t[(0, 0)]),
+        })
+        .collect()
+}
+
+/// A camera-frame point into the world frame via the velodyne and the planar ego pose (what a
+/// planar tracker sees): returns world `(x, y)` and the point's velodyne height `z_velo`.
+pub fn cam_to_world(calib: &Calib, pose: &Pose, p_cam: [f64; 3]) -> ([f64; 2], f64) {
+    let v = calib.point_cam_to_velo(p_cam);
+    let (x, y) = pose.vehicle_to_world(v[0], v[1]);
+    ([x, y], v[2])
+}
+
+/// Inverse of [`cam_to_world`]: world `(x, y)` and velodyne height back to the camera frame.
+pub fn world_to_cam(calib: &Calib, pose: &Pose, p_world: [f64; 2], z_velo: f64) -> [f64; 3] {
+    let (x, y) = pose.world_to_vehicle(p_world[0], p_world[1]);
+    calib.point_velo_to_cam([x, y, z_velo])
+}
+
+/// One sequence of a KITTI tracking folder.
+#[derive(Debug, Clone)]
+pub struct Sequence {
+    /// Sequence number.
+    pub seq: u32,
+    /// Calibration.
+    pub calib: Calib,
+    /// Planar velodyne poses per frame.
+    pub poses: Vec<Pose>,
+    /// Ground truth, if `label_02/SSSS.txt` exists.
+    pub labels: Option<Vec<KittiObject>>,
+}
+
+impl Sequence {
+    /// Loads calibration, oxts poses and (if present) labels of sequence `seq` under `dir`.
+    pub fn load(dir: &Path, seq: u32) -> Result<Self> {
+        let name = format!("{seq:04}.txt");
+        let calib = read_calib(&dir.join("calib").join(&name))?;
+        let oxts = read_oxts(&dir.join("oxts").join(&name))?;
+        let label_path = dir.join("label_02").join(&name);
+        let labels = if label_path.exists() {
+            Some(read_labels(&label_path)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            seq,
+            poses: poses(&oxts, &calib),
+            calib,
+            labels,
+        })
+    }
+
+    /// PointRCNN detections of one class (`detection/pointrcnn_<Class>/SSSS.txt`).
+    pub fn detections(&self, dir: &Path, class: DetectionClass) -> Result<Vec<Detection>> {
+        read_detections(
+            &dir.join("detection")
+                .join(format!("pointrcnn_{}", class.name()))
+                .join(format!("{:04}.txt", self.seq)),
+        )
+    }
+
+    /// The pose of `frame`, or an error naming the sequence when oxts has no such row.
+    pub fn pose(&self, frame: i64) -> Result<&Pose> {
+        usize::try_from(frame)
+            .ok()
+            .and_then(|f| self.poses.get(f))
+            .ok_or_else(|| {
+                Error::invalid(
+                    format!("sequence {:04}", self.seq),
+                    format!("frame {frame} has no oxts pose ({} rows)", self.poses.len()),
+                )
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn calib() -> Calib {
+        let rz = nalgebra::Rotation3::from_euler_angles(0.01, -0.02, 0.03);
+        let mut velo_cam = Matrix3x4::zeros();
+        // velodyne x forward → camera z, y left → −x, z up → −y, slightly rotated and shifted.
+        let base = Matrix3::new(0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0);
+        velo_cam
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(rz.matrix() * base));
+        velo_cam[(0, 3)] = -0.004;
+        velo_cam[(1, 3)] = -0.076;
+        velo_cam[(2, 3)] = -0.27;
+        let p = Matrix3x4::new(
+            721.5, 0.0, 609.6, 44.9, 0.0, 721.5, 172.9, 0.2, 0.0, 0.0, 1.0, 0.003,
+        );
+        Calib {
+            p: [p; 4],
+            r_rect: *nalgebra::Rotation3::from_euler_angles(0.004, -0.007, 0.01).matrix(),
+            tr_velo_cam: velo_cam,
+            tr_imu_velo: Matrix3x4::new(
+                1.0, 0.0, 0.0, -0.81, 0.0, 1.0, 0.0, 0.32, 0.0, 0.0, 1.0, -0.80,
+            ),
+        }
+    }
+
+    #[test]
+    fn camera_velo_round_trip() {
+        let c = calib();
+        for p in [[1.0, 1.6, 10.0], [-5.0, 0.5, 30.0], [0.0, 0.0, 0.0]] {
+            let v = c.point_cam_to_velo(p);
+            let back = c.point_velo_to_cam(v);
+            for k in 0..3 {
+                assert!((back[k] - p[k]).abs() < 1e-12);
+            }
+        }
+        // A point 10 m ahead of the camera is about 10 m ahead of the velodyne.
+        let v = c.point_cam_to_velo([0.0, 0.0, 10.0]);
+        assert!(
+            (v[0] - 10.0).abs() < 0.5 && v[1].abs() < 0.5 && v[2].abs() < 0.5,
+            "{v:?}"
+        );
+    }
+
+    #[test]
+    fn yaw_conversions_invert() {
+        for a in [-3.0, -1.0, 0.0, 0.5, 2.9] {
+            assert!((wrap_angle(velo_yaw_to_rot_y(rot_y_to_velo_yaw(a)) - a)).abs() < 1e-12);
+        }
+        // rot_y = −π/2: the box faces camera +z = forward = velodyne +x.
+        assert!(rot_y_to_velo_yaw(-std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn projected_box_contains_projected_centre() {
+        let c = calib();
+        let b = c
+            .project_box([1.5, 1.6, 4.0], [2.0, 1.6, 15.0], 0.3)
+            .unwrap();
+        let q = c.p[2] * Vector4::new(2.0, 1.6 - 0.75, 15.0, 1.0);
+        let (u, v) = (q[0] / q[2], q[1] / q[2]);
+        assert!(
+            b[0] < u && u < b[2] && b[1] < v && v < b[3],
+            "{b:?} {u} {v}"
+        );
+        assert!(c
+            .project_box([1.5, 1.6, 4.0], [0.0, 1.6, 0.5], 0.0)
+            .is_none());
+    }
+
+    #[test]
+    fn bad_lines_are_errors_with_location() {
+        let loc = || "f.txt: line 3".to_string();
+        let e = parse_object_line("0 1 Car 0 0", false, &loc)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("f.txt: line 3") && e.contains("17"), "{e}");
+        let line = "0 1 Car 0 0 0 1 2 3 4 1.5 1.6 4 1 2 x 0";
+        let e = parse_object_line(line, false, &loc)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("z"), "{e}");
+    }
+}
