@@ -7,6 +7,7 @@
 //! | stage | module | in → out |
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//! | output | [`output`] | tracks → files other tools read (KITTI tracking results) |
 //! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
@@ -14,6 +15,7 @@
 pub mod config;
 pub mod error;
 pub mod eval;
+pub mod output;
 pub mod sensor;
 pub mod types;
 

@@ -1,0 +1,3 @@
+//! Output writers: tracks and results in the formats other tools read.
+
+pub mod kitti_results;
