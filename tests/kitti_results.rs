@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use lidartrack::eval;
 use lidartrack::output::kitti_results::{self, WorldBox};
 use lidartrack::sensor::kitti_tracking::{self as kt, KittiObject, Sequence};
 use lidartrack::types::wrap_angle;
@@ -119,6 +120,47 @@ fn world_frame_boxes_written_as_results_match_the_labels() {
         assert!(
             (a[2] - b[2]).abs() < 2e-6 && (a[3] - b[3]).abs() < 2e-6,
             "{a:?} {b:?}"
+        );
+    }
+}
+
+/// `eval::kitti::bev_rows` gives the rows kitti_to_bev.py writes (single file and `--concat`).
+#[test]
+fn bev_rows_equal_kitti_to_bev() {
+    let Some((data, py, script)) = tools("kitti_results bev rows") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    for (seq, class) in [
+        (17u32, kt::DetectionClass::Pedestrian),
+        (5, kt::DetectionClass::Car),
+    ] {
+        let p = data.join(format!("label_02/{seq:04}.txt"));
+        let labels = kt::read_labels(&p).unwrap();
+        let out = dir.path().join("b.csv");
+        bev(&py, &script, "gt", class.name(), &p, &out);
+        let want = eval::csv::read_rows(&out).unwrap();
+        assert!(want.len() > 100);
+        let got = eval::kitti::bev_rows(&labels, class, None);
+        assert_eq!(got.len(), want.len());
+        for (a, b) in got.iter().zip(&want) {
+            assert_eq!((a.frame, a.id), (b.frame, b.id));
+            assert!((a.x_m - b.x_m).abs() < 1e-6 && (a.y_m - b.y_m).abs() < 1e-6);
+        }
+        let o = Command::new(&py)
+            .arg(&script)
+            .args(["gt", "--class", class.name(), "--concat"])
+            .arg(&p)
+            .arg("-o")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let want = eval::csv::read_rows(&out).unwrap();
+        let got = eval::kitti::bev_rows(&labels, class, Some(seq));
+        assert_eq!(
+            got.iter().map(|r| (r.frame, r.id)).collect::<Vec<_>>(),
+            want.iter().map(|r| (r.frame, r.id)).collect::<Vec<_>>()
         );
     }
 }

@@ -7,9 +7,10 @@
 //! py-motmetrics' global id matching, HOTA/DetA/AssA/LocA as TrackEval 1.3.0 computes it).
 //! The exact definitions are in `docs/evaluation.md`.
 //!
-//! [`csv`] reads and writes the `frame,id,x,y` files.
+//! [`csv`] reads and writes the `frame,id,x,y` files; [`kitti`] is kitti-score's KITTI rule.
 
 pub mod csv;
+pub mod kitti;
 pub mod metrics;
 
 pub use metrics::{evaluate, HotaSimilarity, Metrics, MetricsOptions, Row};
