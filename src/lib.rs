@@ -7,6 +7,7 @@
 //! | stage | module | in → out |
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//! | tracking | [`track`] | observations (vehicle frame) + ego pose → [`track::Track`]s (world frame) |
 //! | output | [`output`] | tracks → files other tools read (KITTI tracking results) |
 //! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
 //!
@@ -17,6 +18,7 @@ pub mod error;
 pub mod eval;
 pub mod output;
 pub mod sensor;
+pub mod track;
 pub mod types;
 
 #[doc(hidden)]
