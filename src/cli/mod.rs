@@ -3,6 +3,7 @@
 
 mod config_cmd;
 mod eval;
+mod kitti;
 
 use clap::{Parser, Subcommand};
 
@@ -20,6 +21,8 @@ enum Command {
     Config(config_cmd::ConfigArgs),
     /// Score tracks against ground truth (CLEAR-MOT, IDF1, HOTA).
     Eval(eval::EvalArgs),
+    /// Track KITTI tracking detections and score them with kitti-score's rule.
+    Kitti(kitti::KittiArgs),
 }
 
 /// Runs the parsed command.
@@ -27,5 +30,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Config(args) => config_cmd::run(args),
         Command::Eval(args) => eval::run(args),
+        Command::Kitti(args) => kitti::run(args),
     }
 }
