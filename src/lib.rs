@@ -14,6 +14,10 @@
 //! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
 //! | experiment | [`experiment`] | a scenario → both association modes scored against its truth |
 //! | output | [`output`] | tracks, segments, poses → SVG, track files, PCD, Foxglove MCAP |
+//! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
+//! | tracking | [`track`] | observations (vehicle frame) + ego pose → [`track::Track`]s (world frame) |
+//! | output | [`output`] | tracks → files other tools read (KITTI tracking results) |
+//! | evaluation | [`eval`] | tracks + ground truth (`frame,id,x,y`) → CLEAR-MOT, IDF1, HOTA |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 

@@ -3,15 +3,16 @@
 
 mod bench;
 mod config_cmd;
+mod convert;
 mod demo;
 mod detect;
 mod eval;
 mod features;
+mod info;
+mod kitti;
+mod replay;
 mod run;
 mod simulate;
-mod convert;
-mod info;
-mod replay;
 
 use clap::{Parser, Subcommand};
 
@@ -47,6 +48,8 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// List the topics, types and message counts of a ROS 2 bag.
     Info(info::InfoArgs),
+    /// Track KITTI tracking detections and score them with kitti-score's rule.
+    Kitti(kitti::KittiArgs),
 }
 
 /// Runs the parsed command.
@@ -63,5 +66,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Convert(args) => convert::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Info(args) => info::run(args),
+        Command::Kitti(args) => kitti::run(args),
     }
 }

@@ -4,9 +4,11 @@
 //! - [`plots`]: SVG pictures of a run (the paper's figures).
 //! - [`tracks`]: track files (`tracks.csv`, `tracks.jsonl`).
 //! - [`pcd`]: Point Cloud Library PCD files with ring, azimuth and per-point time.
+//! - [`kitti_results`]: KITTI tracking results (`frame id type … score`, camera coordinates).
 //! - [`foxglove`]: an MCAP file for Foxglove's 3D panel (point clouds, track boxes, transforms).
 
 pub mod foxglove;
+pub mod kitti_results;
 pub mod pcd;
 pub mod plots;
 pub mod tracks;

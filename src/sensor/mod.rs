@@ -6,8 +6,9 @@
 
 pub mod folder;
 pub mod kitti_bin;
-pub mod pcd;
+pub mod kitti_tracking;
 pub mod pcap;
+pub mod pcd;
 pub mod rosbag;
 pub mod udp;
 pub mod velodyne;
