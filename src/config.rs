@@ -35,6 +35,10 @@ pub struct SensorConfig {
     pub offset_x_m: f64,
     /// Leftward offset of the sensor from the vehicle reference point, metres.
     pub offset_y_m: f64,
+    /// Place each segment with the ego pose at its points' mean firing time (the vehicle moves
+    /// up to half a metre during one revolution). Off only for sources that freeze the world at
+    /// the scan's timestamp, such as the simulator.
+    pub deskew: bool,
 }
 
 impl Default for SensorConfig {
@@ -44,6 +48,7 @@ impl Default for SensorConfig {
             height_m: 1.8,
             offset_x_m: 0.0,
             offset_y_m: 0.0,
+            deskew: true,
         }
     }
 }

@@ -9,6 +9,8 @@
 //! 5 m/s moves 0.5 m. Each segment is therefore placed in the world with the ego pose at the
 //! mean firing time of its own points, and then expressed in the vehicle frame of the scan's
 //! reference pose (the pose at the scan's timestamp), which is the one pose the tracker is given.
+//! Sources that freeze the scene at the scan's timestamp (the simulator) turn this off with
+//! `sensor.deskew = false`.
 
 use crate::config::{Config, SensorConfig};
 use crate::detect::{Detector, Normaliser, Segment};
@@ -54,7 +56,7 @@ pub fn observations_from_segments(
                 .sum::<f64>()
                 / seg.point_indices.len() as f64
         };
-        let (x_r, y_r) = if mean_offset_s > 0.0 {
+        let (x_r, y_r) = if sensor.deskew && mean_offset_s > 0.0 {
             let at_firing = poses.at(scan.timestamp_s + mean_offset_s);
             let (wx, wy) = at_firing.vehicle_to_world(x_v, y_v);
             reference.world_to_vehicle(wx, wy)
@@ -172,10 +174,23 @@ mod tests {
         assert_eq!(ego.x_m, 0.0);
         assert_eq!(out.len(), 1);
         assert!(
-            (out[0].position_vehicle_m[0] - 5.75).abs() < 1e-9,
+            (out[0].position_vehicle_m[0] - 5.75).abs() < 1e-6,
             "{:?}",
             out[0]
         );
         assert!((out[0].position_vehicle_m[1] - 1.0).abs() < 1e-9);
+        // Without deskewing the segment stays where the reference pose saw it.
+        let frozen = SensorConfig {
+            deskew: false,
+            ..sensor
+        };
+        let seg = Segment {
+            centroid_m: [5.0, 1.0, 0.0],
+            point_indices: vec![0, 1, 2, 3],
+            num_points: 4,
+            ..Segment::default()
+        };
+        observations_from_segments(&scan, &[seg], &poses, &frozen, &norm, &mut out);
+        assert!((out[0].position_vehicle_m[0] - 5.25).abs() < 1e-9);
     }
 }

@@ -2,6 +2,7 @@
 //! arguments into library calls and results into files and tables.
 
 mod bench;
+mod compare;
 mod config_cmd;
 mod convert;
 mod demo;
@@ -30,6 +31,8 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Track any supported input: detection and tracking to track files (and metrics).
     Run(run::RunArgs),
+    /// A scenario suite: built-in (or given) scenarios over seeds, both modes, mean and spread.
+    Compare(compare::CompareArgs),
     /// Print or check the configuration.
     Config(config_cmd::ConfigArgs),
     /// Score tracks against ground truth (CLEAR-MOT, IDF1, HOTA).
@@ -57,6 +60,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Demo(args) => demo::run(args),
         Command::Run(args) => run::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Config(args) => config_cmd::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Simulate(args) => simulate::run(args),

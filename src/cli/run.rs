@@ -79,13 +79,15 @@ fn read_pcd_points(path: &Path) -> lidartrack::Result<Vec<Point>> {
     Ok(pcd::read_pcd(path)?.points)
 }
 
-fn open_input(args: &RunArgs, cfg: &Config) -> anyhow::Result<Input> {
+fn open_input(args: &RunArgs, cfg: &mut Config) -> anyhow::Result<Input> {
     let path = &args.input;
     if !path.exists() {
         bail!("{}: no such file or folder", path.display());
     }
     if path.is_dir() && path.join("scenario.toml").is_file() {
         let folder = sim::read_folder(path)?;
+        // The simulator freezes the scene at each frame's time: nothing to deskew.
+        cfg.sensor.deskew = false;
         let truth = people_truth(&folder.ground_truth, cfg.detection.min_points as u32);
         let poses = if folder.gps_poses.is_empty() {
             PoseTrack::new(folder.true_poses.clone())?
@@ -144,7 +146,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(s) = args.sensor {
         cfg.sensor.model = s;
     }
-    let mut input = open_input(&args, &cfg)?;
+    let mut input = open_input(&args, &mut cfg)?;
     if let Some(gt) = &args.gt {
         input.truth = Some(eval::csv::read_rows(gt)?);
         input.moving_only = false;

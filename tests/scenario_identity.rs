@@ -1,0 +1,114 @@
+//! End to end on the simulator: the whole pipeline (ray-cast HDL-32E scans → ground removal →
+//! RBNN-2 → segments → features → tracker) keeps the people's identities through the
+//! crossings and occlusions of the built-in scenarios in the enhanced mode. What the
+//! conventional mode does on the very same observations is printed, not asserted.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use lidartrack::config::Config;
+use lidartrack::eval::Row;
+use lidartrack::experiment::{run_experiment, Experiment, ExperimentOptions, ModeResult};
+use lidartrack::sim::Scenario;
+use lidartrack::track::AssociationMode;
+
+/// For each person: the track ids matched to them (nearest moving track within 1 m) in the
+/// frames where both exist, with counts.
+fn ids_per_person(truth: &[Row], mode: &ModeResult) -> BTreeMap<i64, BTreeMap<u64, usize>> {
+    let mut by_frame: BTreeMap<i64, Vec<(u64, f64, f64)>> = BTreeMap::new();
+    for r in mode.rows.iter().filter(|r| r.moving) {
+        by_frame
+            .entry(r.frame as i64)
+            .or_default()
+            .push((r.id, r.x_m, r.y_m));
+    }
+    let mut out: BTreeMap<i64, BTreeMap<u64, usize>> = BTreeMap::new();
+    for g in truth {
+        let Some(tracks) = by_frame.get(&g.frame) else {
+            continue;
+        };
+        let best = tracks
+            .iter()
+            .map(|&(id, x, y)| (id, (x - g.x_m).hypot(y - g.y_m)))
+            .filter(|&(_, d)| d <= 1.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((id, _)) = best {
+            *out.entry(g.id).or_default().entry(id).or_insert(0) += 1;
+        }
+    }
+    out
+}
+
+fn run(name: &str, frames: Option<usize>) -> Experiment {
+    let scenario = Scenario::builtin(name).expect("built-in scenario");
+    run_experiment(
+        &scenario,
+        1,
+        &Config::default(),
+        &[AssociationMode::Conventional, AssociationMode::Enhanced],
+        ExperimentOptions {
+            frames,
+            ..ExperimentOptions::default()
+        },
+        |_, _| {},
+    )
+    .expect("experiment runs")
+}
+
+fn report_and_check(exp: &Experiment) {
+    let mut enhanced = None;
+    for mode in &exp.modes {
+        let ids = ids_per_person(&exp.truth, mode);
+        eprintln!(
+            "{} {:?}: MOTA {:.3} IDF1 {:.3} IDSW {} Frag {} FP {} FN {}; track ids per person {:?}",
+            exp.scenario,
+            mode.mode,
+            mode.metrics.mota,
+            mode.metrics.idf1,
+            mode.metrics.idsw,
+            mode.metrics.frag,
+            mode.metrics.fp,
+            mode.metrics.fn_,
+            ids
+        );
+        if mode.mode == AssociationMode::Enhanced {
+            enhanced = Some((mode.metrics, ids));
+        }
+    }
+    let (m, ids) = enhanced.expect("enhanced mode ran");
+    let people: BTreeSet<i64> = exp.truth.iter().map(|r| r.id).collect();
+    assert_eq!(people.len(), 2, "{}: two people are scored", exp.scenario);
+    assert_eq!(m.idsw, 0, "{}: enhanced mode switched identities", exp.scenario);
+    let mut owners = BTreeSet::new();
+    for person in &people {
+        let counts = ids
+            .get(person)
+            .unwrap_or_else(|| panic!("{}: person {person} never tracked", exp.scenario));
+        let total: usize = counts.values().sum();
+        let (&main_id, &main_count) = counts.iter().max_by_key(|(_, &c)| c).unwrap();
+        // One identity carries the person: at least 95 % of the frames in which the person is
+        // tracked at all, and it is not the identity of the other person.
+        assert!(
+            main_count * 100 >= total * 95,
+            "{}: person {person} is split over tracks {counts:?}",
+            exp.scenario
+        );
+        assert!(
+            owners.insert(main_id),
+            "{}: both people carried by track {main_id}",
+            exp.scenario
+        );
+    }
+}
+
+#[test]
+fn paper_crossing_keeps_both_identities_through_four_occlusions() {
+    // 40 s cover the four swaps (occlusions at about 5, 15, 25 and 35 s).
+    let exp = run("paper-crossing", Some(400));
+    report_and_check(&exp);
+}
+
+#[test]
+fn side_by_side_keeps_both_identities_when_the_people_part() {
+    let exp = run("side-by-side", None);
+    report_and_check(&exp);
+}
