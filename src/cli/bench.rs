@@ -53,6 +53,21 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     }
 }
 
+/// CPU time of the calling thread, seconds. On a shared, loaded machine the wall clock counts
+/// the time other processes hold the core; this does not.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec into the valid pointer we pass.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() {
@@ -74,7 +89,7 @@ fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
     let file = read_scan_file(&args.input, args.sensor)?;
     let repeat = args.repeat.max(1);
     println!(
-        "{} ({} points, rings {}), median of {repeat} runs, milliseconds",
+        "{} ({} points, rings {}), median of {repeat} runs, milliseconds (stages: wall clock)",
         args.input.display(),
         file.scan.points.len(),
         if file.rings_inferred {
@@ -84,50 +99,60 @@ fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
         }
     );
     println!(
-        "| scale | points | ground | cluster | segment | features | total | Mpoints/s | segments | cluster only (all points) |"
+        "| scale | points | ground | cluster | segment | features | total wall | total CPU | Mpoints/s (CPU) | segments | cluster only, all points (wall / CPU) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for &scale in &args.scales {
         let scan = Scan {
             points: resample(&file.scan.points, scale),
             ..file.scan.clone()
         };
         let mut det = Detector::new(&cfg.detection)?;
-        let mut t = [vec![], vec![], vec![], vec![], vec![]];
+        let mut t = [vec![], vec![], vec![], vec![], vec![], vec![]];
         let mut nseg = 0;
         for run in 0..repeat + 3 {
-            let t0 = Instant::now();
+            let (t0, c0) = (Instant::now(), thread_cpu_s());
             nseg = det.detect(&scan)?.len();
-            let total = t0.elapsed().as_secs_f64();
+            let (total, cpu) = (t0.elapsed().as_secs_f64(), thread_cpu_s() - c0);
             if run >= 3 {
                 let s = det.stage_times();
-                for (k, v) in [s.ground_s, s.cluster_s, s.segment_s, s.features_s, total]
-                    .into_iter()
-                    .enumerate()
+                for (k, v) in [
+                    s.ground_s,
+                    s.cluster_s,
+                    s.segment_s,
+                    s.features_s,
+                    total,
+                    cpu,
+                ]
+                .into_iter()
+                .enumerate()
                 {
                     t[k].push(v * 1e3);
                 }
             }
         }
-        let mut c = vec![];
+        let (mut c, mut ccpu) = (vec![], vec![]);
         for run in 0..repeat + 3 {
-            let t0 = Instant::now();
+            let (t0, c0) = (Instant::now(), thread_cpu_s());
             det.cluster_only(&scan)?;
             if run >= 3 {
                 c.push(t0.elapsed().as_secs_f64() * 1e3);
+                ccpu.push((thread_cpu_s() - c0) * 1e3);
             }
         }
         let m: Vec<f64> = t.iter_mut().map(|v| median(v)).collect();
         let n = scan.points.len();
         println!(
-            "| {scale} | {n} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {nseg} | {:.3} |",
+            "| {scale} | {n} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {nseg} | {:.3} / {:.3} |",
             m[0],
             m[1],
             m[2],
             m[3],
             m[4],
-            n as f64 / (m[4] * 1e-3) / 1e6,
-            median(&mut c)
+            m[5],
+            n as f64 / (m[5] * 1e-3) / 1e6,
+            median(&mut c),
+            median(&mut ccpu)
         );
     }
     Ok(())

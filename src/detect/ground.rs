@@ -41,7 +41,6 @@ pub struct GroundParams {
 
 #[derive(Debug, Clone, Copy)]
 struct Entry {
-    ring: u16,
     rho: f32,
     z: f32,
     idx: u32,
@@ -82,57 +81,63 @@ impl GroundFilter {
         self.ground_z0_m = z0 as f64;
         let sectors = ((360.0 / params.sector_deg).ceil() as usize).max(1);
         let per_rad = sectors as f32 / std::f32::consts::TAU;
+        let rings = points.iter().map(|p| p.ring as usize).max().unwrap_or(0) + 1;
+        // One counting sort by (sector, ring); within a bin (a few returns) order by range.
+        let bins = sectors * rings;
         self.sector_start.clear();
-        self.sector_start.resize(sectors + 1, 0);
+        self.sector_start.resize(bins + 1, 0);
         self.entries.clear();
         self.sector_of.clear();
         for (i, p) in points.iter().enumerate() {
             let rho = (p.x * p.x + p.y * p.y).sqrt();
-            let mut az = p.y.atan2(p.x);
-            if az < 0.0 {
-                az += std::f32::consts::TAU;
-            }
-            let s = ((az * per_rad) as usize).min(sectors - 1);
-            self.sector_start[s + 1] += 1;
-            self.sector_of.push(s as u32);
+            // The point's azimuth is in [0, 2π) (see `Point::azimuth_rad`).
+            let s = ((p.azimuth_rad * per_rad) as usize).min(sectors - 1);
+            let bin = s * rings + p.ring as usize;
+            self.sector_start[bin + 1] += 1;
+            self.sector_of.push(bin as u32);
             self.entries.push(Entry {
-                ring: p.ring,
                 rho,
                 z: p.z,
                 idx: i as u32,
             });
         }
-        for s in 0..sectors {
-            self.sector_start[s + 1] += self.sector_start[s];
+        for b in 0..bins {
+            self.sector_start[b + 1] += self.sector_start[b];
         }
         self.sorted.clear();
         self.sorted.resize(
             n,
             Entry {
-                ring: 0,
                 rho: 0.0,
                 z: 0.0,
                 idx: 0,
             },
         );
         self.cursor.clear();
-        self.cursor.extend_from_slice(&self.sector_start[..sectors]);
-        for (e, &s) in self.entries.iter().zip(&self.sector_of) {
-            self.sorted[self.cursor[s as usize] as usize] = *e;
-            self.cursor[s as usize] += 1;
+        self.cursor.extend_from_slice(&self.sector_start[..bins]);
+        for (e, &b) in self.entries.iter().zip(&self.sector_of) {
+            self.sorted[self.cursor[b as usize] as usize] = *e;
+            self.cursor[b as usize] += 1;
+        }
+        for b in 0..bins {
+            let (lo, hi) = (
+                self.sector_start[b] as usize,
+                self.sector_start[b + 1] as usize,
+            );
+            if hi - lo > 1 {
+                self.sorted[lo..hi].sort_unstable_by(|p, q| p.rho.total_cmp(&q.rho));
+            }
         }
         let tan_slope = params.max_slope_deg.to_radians().tan() as f32;
         let tol = params.height_tolerance_m as f32;
         let cap = params.slope_run_cap_m as f32;
         for s in 0..sectors {
             let (a, b) = (
-                self.sector_start[s] as usize,
-                self.sector_start[s + 1] as usize,
+                self.sector_start[s * rings] as usize,
+                self.sector_start[(s + 1) * rings] as usize,
             );
-            let sec = &mut self.sorted[a..b];
-            sec.sort_unstable_by(|p, q| p.ring.cmp(&q.ring).then(p.rho.total_cmp(&q.rho)));
             let (mut g_rho, mut g_z) = (0.0f32, z0);
-            for e in sec.iter() {
+            for e in &self.sorted[a..b] {
                 let run = (e.rho - g_rho).clamp(0.0, cap);
                 if e.z - g_z <= tol + tan_slope * run {
                     is_ground[e.idx as usize] = true;

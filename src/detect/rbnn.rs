@@ -15,11 +15,10 @@
 //!   whose border assignment depends on visiting order, this is order-independent.
 //! - cluster ids are numbered in the order of each cluster's smallest input index.
 //!
-//! **Speed**: points are counting-sorted into a hash of grid cells of side slightly above `r`
-//! (so every neighbour lies in the 27 surrounding cells), stored in flat arrays; pass 1 counts
-//! neighbours with an early exit at `N_r`, pass 2 joins kept neighbours with union-find. No
-//! allocation per point; all buffers live in [`Rbnn`] and are reused across frames. Coordinates
-//! must lie within ±10⁵ m of the origin for the cell bound to hold.
+//! **Speed**: a uniform grid of side `r/√3` (see [`Rbnn::cluster`]), flat sorted arrays, a
+//! neighbour count with early exit at `N_r`, and union-find over cells. No allocation per point;
+//! all buffers live in [`Rbnn`] and are reused across frames. Points farther than about
+//! 1.8·10⁵·r from the origin are treated as noise (the cell index would overflow).
 
 /// What happens to noise points next to a cluster.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -64,20 +63,31 @@ impl Clustering {
 /// Reusable RBNN-2 clusterer (keeps its buffers between frames).
 #[derive(Debug, Default)]
 pub struct Rbnn {
-    bucket_start: Vec<u32>,
-    bucket_of: Vec<u32>,
-    cell_of: Vec<[i32; 3]>,
-    sorted_pts: Vec<[f32; 3]>,
-    sorted_orig: Vec<u32>,
-    sorted_cell: Vec<[i32; 3]>,
+    keyed: Vec<(u64, u32)>,
+    pts: Vec<[f32; 3]>,
+    orig: Vec<u32>,
+    cell_key: Vec<u64>,
+    cell_start: Vec<u32>,
+    cell_core: Vec<u32>,
     kept: Vec<bool>,
     parent: Vec<u32>,
     root_label: Vec<i32>,
-    sorted_label: Vec<i32>,
+    pos_of: Vec<u32>,
+    cursor: Vec<u32>,
     out: Clustering,
 }
 
-const NEIGHBOUR_CELLS: usize = 27;
+/// Bits per axis in a cell key; cell indices are offset by `2^20` so they stay positive.
+const AXIS_BITS: u32 = 21;
+const AXIS_OFFSET: i64 = 1 << 20;
+const INVALID_KEY: u64 = u64::MAX;
+
+#[inline(always)]
+fn pack(ix: i64, iy: i64, iz: i64) -> u64 {
+    (((ix + AXIS_OFFSET) as u64) << (2 * AXIS_BITS))
+        | (((iy + AXIS_OFFSET) as u64) << AXIS_BITS)
+        | ((iz + AXIS_OFFSET) as u64)
+}
 
 impl Rbnn {
     /// An empty clusterer.
@@ -87,6 +97,12 @@ impl Rbnn {
 
     /// Clusters `points` with radius `radius_m` and minimum neighbour count `min_neighbours`
     /// (module docs give the exact rule). Non-finite points are noise.
+    ///
+    /// Grid: cells of side `s = r/√3 · (1 − 10⁻⁶)`, so two points of one cell are always
+    /// neighbours and a neighbour is at most two cells away on each axis. Points are sorted by
+    /// cell key `(ix, iy, iz)`; the 25 columns `(ix+a, iy+b)` around a cell, each a contiguous run
+    /// of keys `iz−2 … iz+2`, are found by 25 cursors that only move forward as the sweep moves
+    /// through the sorted cells (no hashing). Kept points of one cell form one union-find node.
     pub fn cluster(
         &mut self,
         points: &[[f32; 3]],
@@ -96,183 +112,211 @@ impl Rbnn {
     ) -> &Clustering {
         let n = points.len();
         let r2 = radius_m * radius_m;
-        // Cells a hair larger than r: a pair at computed distance ≤ r then never lies two cells
-        // apart on any axis, whatever the rounding of the division below.
-        let inv_cell = 1.0 / (radius_m * (1.0 + 1e-6));
-        let table = (2 * n).next_power_of_two().max(16);
-        let mask = table - 1;
+        let inv_side = 3f64.sqrt() / (radius_m * (1.0 - 1e-6));
+        let limit = (AXIS_OFFSET - 3) as f64;
 
-        self.bucket_start.clear();
-        self.bucket_start.resize(table + 1, 0);
-        self.bucket_of.clear();
-        self.cell_of.clear();
-        for p in points {
-            let c = if p.iter().all(|v| v.is_finite()) {
-                [
-                    (p[0] as f64 * inv_cell).floor() as i32,
-                    (p[1] as f64 * inv_cell).floor() as i32,
-                    (p[2] as f64 * inv_cell).floor() as i32,
-                ]
+        // Sort points by cell key.
+        self.keyed.clear();
+        for (i, p) in points.iter().enumerate() {
+            let c = [
+                (p[0] as f64 * inv_side).floor(),
+                (p[1] as f64 * inv_side).floor(),
+                (p[2] as f64 * inv_side).floor(),
+            ];
+            let key = if c.iter().all(|v| v.abs() < limit) {
+                pack(c[0] as i64, c[1] as i64, c[2] as i64)
             } else {
-                [i32::MIN, i32::MIN, i32::MIN]
+                INVALID_KEY // non-finite or beyond ±10⁵ m: never a neighbour
             };
-            let b = hash(c, mask);
-            self.cell_of.push(c);
-            self.bucket_of.push(b as u32);
-            self.bucket_start[b + 1] += 1;
+            self.keyed.push((key, i as u32));
         }
-        for b in 0..table {
-            self.bucket_start[b + 1] += self.bucket_start[b];
-        }
-        self.sorted_pts.clear();
-        self.sorted_pts.resize(n, [0.0; 3]);
-        self.sorted_orig.clear();
-        self.sorted_orig.resize(n, 0);
-        self.sorted_cell.clear();
-        self.sorted_cell.resize(n, [0; 3]);
-        {
-            // Fill positions with a running cursor per bucket (reuse `parent` as the cursor).
-            self.parent.clear();
-            self.parent.extend_from_slice(&self.bucket_start[..table]);
-            for (i, p) in points.iter().enumerate() {
-                let b = self.bucket_of[i] as usize;
-                let pos = self.parent[b] as usize;
-                self.parent[b] += 1;
-                self.sorted_pts[pos] = *p;
-                self.sorted_orig[pos] = i as u32;
-                self.sorted_cell[pos] = self.cell_of[i];
+        self.keyed.sort_unstable();
+        self.pts.clear();
+        self.orig.clear();
+        self.cell_key.clear();
+        self.cell_start.clear();
+        for (k, &(key, i)) in self.keyed.iter().enumerate() {
+            if key == INVALID_KEY {
+                break;
             }
+            if self.cell_key.last() != Some(&key) {
+                self.cell_key.push(key);
+                self.cell_start.push(k as u32);
+            }
+            self.pts.push(points[i as usize]);
+            self.orig.push(i);
         }
+        let m = self.pts.len(); // valid points, sorted by cell
+        let cells = self.cell_key.len();
+        self.cell_start.push(m as u32);
 
-        // Pass 1: neighbour counts, stopping at N_r.
+        // Sweep 1: kept (core) flags.
         self.kept.clear();
-        self.kept.resize(n, false);
-        let mut buckets = [0u32; NEIGHBOUR_CELLS];
-        let mut nb = 0usize;
-        let mut last_cell = [i32::MIN, 0, 0];
-        let invalid = [i32::MIN, i32::MIN, i32::MIN];
-        for i in 0..n {
-            let c = self.sorted_cell[i];
-            if c == invalid {
+        self.kept.resize(m, false);
+        self.cursor.clear();
+        self.cursor.resize(25, 0);
+        for c in 0..cells {
+            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            if e - s > min_neighbours {
+                // Every point of the cell has the other e − s − 1 ≥ N_r as neighbours.
+                self.kept[s..e].fill(true);
                 continue;
             }
-            if c != last_cell {
-                nb = neighbour_buckets(c, mask, &mut buckets);
-                last_cell = c;
-            }
-            if min_neighbours == 0 {
-                self.kept[i] = true;
-                continue;
-            }
-            let p = self.sorted_pts[i];
-            let mut count = 0usize;
-            'outer: for &b in &buckets[..nb] {
-                let (s, e) = (
-                    self.bucket_start[b as usize] as usize,
-                    self.bucket_start[b as usize + 1] as usize,
-                );
-                for j in s..e {
-                    if j != i && dist2(&p, &self.sorted_pts[j]) <= r2 {
-                        count += 1;
-                        if count >= min_neighbours {
-                            break 'outer;
+            let key = self.cell_key[c];
+            for i in s..e {
+                let mut count = e - s - 1;
+                if count >= min_neighbours {
+                    self.kept[i] = true;
+                    continue;
+                }
+                let p = self.pts[i];
+                'cols: for col in 0..25 {
+                    let (lo, hi) = column_range(key, col);
+                    let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
+                    while q < cells && self.cell_key[q] <= hi {
+                        if q != c {
+                            let (qs, qe) =
+                                (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
+                            for j in qs..qe {
+                                if dist2(&p, &self.pts[j]) <= r2 {
+                                    count += 1;
+                                    if count >= min_neighbours {
+                                        break 'cols;
+                                    }
+                                }
+                            }
                         }
+                        q += 1;
                     }
                 }
+                self.kept[i] = count >= min_neighbours;
             }
-            self.kept[i] = count >= min_neighbours;
         }
 
-        // Pass 2: union-find over kept neighbour pairs (each pair once, j > i).
+        // Cells with a kept point; a cell's kept points are one node.
+        self.cell_core.clear();
+        self.cell_core.extend((0..cells).map(|c| {
+            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            self.kept[s..e].iter().filter(|k| **k).count() as u32
+        }));
+
+        // Sweep 2: join neighbouring cells that hold a kept pair within r.
         self.parent.clear();
-        self.parent.extend(0..n as u32);
-        last_cell = [i32::MIN, 0, 0];
-        for i in 0..n {
-            if !self.kept[i] {
+        self.parent.extend(0..cells as u32);
+        self.cursor.clear();
+        self.cursor.resize(25, 0);
+        for c in 0..cells {
+            if self.cell_core[c] == 0 {
                 continue;
             }
-            let c = self.sorted_cell[i];
-            if c != last_cell {
-                nb = neighbour_buckets(c, mask, &mut buckets);
-                last_cell = c;
-            }
-            let p = self.sorted_pts[i];
-            for &b in &buckets[..nb] {
-                let (s, e) = (
-                    self.bucket_start[b as usize] as usize,
-                    self.bucket_start[b as usize + 1] as usize,
-                );
-                for j in s.max(i + 1)..e {
-                    if self.kept[j] && dist2(&p, &self.sorted_pts[j]) <= r2 {
-                        union(&mut self.parent, i as u32, j as u32);
+            let key = self.cell_key[c];
+            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            for col in 0..25 {
+                let (lo, hi) = column_range(key, col);
+                let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
+                while q < cells && self.cell_key[q] <= hi {
+                    // Each unordered pair of cells once.
+                    if q > c
+                        && self.cell_core[q] > 0
+                        && find(&mut self.parent, c as u32) != find(&mut self.parent, q as u32)
+                    {
+                        let (qs, qe) =
+                            (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
+                        'pair: for i in s..e {
+                            if !self.kept[i] {
+                                continue;
+                            }
+                            let p = self.pts[i];
+                            for j in qs..qe {
+                                if self.kept[j] && dist2(&p, &self.pts[j]) <= r2 {
+                                    union(&mut self.parent, c as u32, q as u32);
+                                    break 'pair;
+                                }
+                            }
+                        }
                     }
+                    q += 1;
                 }
             }
         }
 
         // Labels in order of each cluster's smallest input index.
-        self.root_label.clear();
-        self.root_label.resize(n, -1);
-        self.sorted_label.clear();
-        self.sorted_label.resize(n, -1);
-        // position of each input index in the sorted order
-        self.bucket_of.clear();
-        self.bucket_of.resize(n, 0);
-        for (pos, &o) in self.sorted_orig.iter().enumerate() {
-            self.bucket_of[o as usize] = pos as u32;
+        self.pos_of.clear();
+        self.pos_of.resize(n, u32::MAX);
+        for (pos, &o) in self.orig.iter().enumerate() {
+            self.pos_of[o as usize] = pos as u32;
         }
+        // cell of each sorted position, stored in `keyed` (reused) as (cell, _)
+        self.keyed.clear();
+        for c in 0..cells {
+            let (s, e) = (self.cell_start[c], self.cell_start[c + 1]);
+            for _ in s..e {
+                self.keyed.push((c as u64, 0));
+            }
+        }
+        self.root_label.clear();
+        self.root_label.resize(cells, -1);
         let out = &mut self.out;
         out.labels.clear();
         out.labels.resize(n, -1);
         let mut num_clusters = 0i32;
         for orig in 0..n {
-            let pos = self.bucket_of[orig] as usize;
-            if !self.kept[pos] {
+            let pos = self.pos_of[orig];
+            if pos == u32::MAX || !self.kept[pos as usize] {
                 continue;
             }
-            let root = find(&mut self.parent, pos as u32) as usize;
+            let cell = self.keyed[pos as usize].0 as u32;
+            let root = find(&mut self.parent, cell) as usize;
             if self.root_label[root] < 0 {
                 self.root_label[root] = num_clusters;
                 num_clusters += 1;
             }
             out.labels[orig] = self.root_label[root];
-            self.sorted_label[pos] = self.root_label[root];
         }
 
         if border == BorderRule::Dbscan {
-            last_cell = [i32::MIN, 0, 0];
-            for i in 0..n {
-                let c = self.sorted_cell[i];
-                if self.kept[i] || c == invalid {
-                    continue;
+            self.cursor.clear();
+            self.cursor.resize(25, 0);
+            for c in 0..cells {
+                let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+                if self.cell_core[c] as usize == e - s {
+                    continue; // no noise point here
                 }
-                if c != last_cell {
-                    nb = neighbour_buckets(c, mask, &mut buckets);
-                    last_cell = c;
+                let key = self.cell_key[c];
+                let mut ranges = [(0usize, 0usize); 25];
+                for (col, rg) in ranges.iter_mut().enumerate() {
+                    let (lo, hi) = column_range(key, col);
+                    let q0 = advance(&self.cell_key, &mut self.cursor[col], lo);
+                    let mut q1 = q0;
+                    while q1 < cells && self.cell_key[q1] <= hi {
+                        q1 += 1;
+                    }
+                    *rg = (q0, q1);
                 }
-                let p = self.sorted_pts[i];
-                let mut best: Option<(f64, u32, i32)> = None;
-                for &b in &buckets[..nb] {
-                    let (s, e) = (
-                        self.bucket_start[b as usize] as usize,
-                        self.bucket_start[b as usize + 1] as usize,
-                    );
-                    for j in s..e {
-                        if !self.kept[j] {
-                            continue;
-                        }
-                        let d = dist2(&p, &self.sorted_pts[j]);
-                        if d <= r2 {
-                            let cand = (d, self.sorted_orig[j], self.sorted_label[j]);
-                            best = match best {
-                                Some(bb) if (bb.0, bb.1) <= (cand.0, cand.1) => Some(bb),
-                                _ => Some(cand),
-                            };
+                for i in s..e {
+                    if self.kept[i] {
+                        continue;
+                    }
+                    let p = self.pts[i];
+                    let mut best: Option<(f64, u32)> = None;
+                    for &(q0, q1) in &ranges {
+                        let (js, je) = (self.cell_start[q0] as usize, self.cell_start[q1] as usize);
+                        for j in js..je {
+                            if !self.kept[j] {
+                                continue;
+                            }
+                            let d = dist2(&p, &self.pts[j]);
+                            if d <= r2 {
+                                let cand = (d, self.orig[j]);
+                                if best.is_none_or(|b| cand < b) {
+                                    best = Some(cand);
+                                }
+                            }
                         }
                     }
-                }
-                if let Some((_, _, label)) = best {
-                    out.labels[self.sorted_orig[i] as usize] = label;
+                    if let Some((_, j)) = best {
+                        out.labels[self.orig[i] as usize] = out.labels[j as usize];
+                    }
                 }
             }
         }
@@ -306,40 +350,28 @@ impl Rbnn {
     }
 }
 
+/// Key range `[lo, hi]` of column `col` (0..25 → offsets a, b in −2..=2) around `key`:
+/// cells `(ix+a, iy+b, iz−2 … iz+2)`.
 #[inline(always)]
-fn hash(c: [i32; 3], mask: usize) -> usize {
-    let h = (c[0] as u32).wrapping_mul(73_856_093)
-        ^ (c[1] as u32).wrapping_mul(19_349_663)
-        ^ (c[2] as u32).wrapping_mul(83_492_791);
-    // Mix the high bits down so a small mask still sees all three coordinates.
-    let h = h ^ (h >> 15);
-    (h.wrapping_mul(0x2c1b_3c6d) ^ (h >> 12)) as usize & mask
+fn column_range(key: u64, col: usize) -> (u64, u64) {
+    let mask = (1u64 << AXIS_BITS) - 1;
+    let ix = (key >> (2 * AXIS_BITS)) as i64 - AXIS_OFFSET;
+    let iy = ((key >> AXIS_BITS) & mask) as i64 - AXIS_OFFSET;
+    let iz = (key & mask) as i64 - AXIS_OFFSET;
+    let (a, b) = ((col / 5) as i64 - 2, (col % 5) as i64 - 2);
+    (pack(ix + a, iy + b, iz - 2), pack(ix + a, iy + b, iz + 2))
 }
 
-/// The distinct buckets of the 27 cells around `c`; returns how many.
-#[inline]
-fn neighbour_buckets(c: [i32; 3], mask: usize, out: &mut [u32; NEIGHBOUR_CELLS]) -> usize {
-    let mut n = 0;
-    for dx in -1..=1 {
-        for dy in -1..=1 {
-            for dz in -1..=1 {
-                let b = hash(
-                    [
-                        c[0].wrapping_add(dx),
-                        c[1].wrapping_add(dy),
-                        c[2].wrapping_add(dz),
-                    ],
-                    mask,
-                ) as u32;
-                // Two cells can share a bucket; visit each bucket once or counts double.
-                if !out[..n].contains(&b) {
-                    out[n] = b;
-                    n += 1;
-                }
-            }
-        }
+/// Moves `cursor` forward to the first cell with key ≥ `lo` and returns it. Targets only grow
+/// during a sweep, so each cursor crosses the cell list once.
+#[inline(always)]
+fn advance(keys: &[u64], cursor: &mut u32, lo: u64) -> usize {
+    let mut q = *cursor as usize;
+    while q < keys.len() && keys[q] < lo {
+        q += 1;
     }
-    n
+    *cursor = q as u32;
+    q
 }
 
 #[inline]
@@ -356,7 +388,6 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
 fn union(parent: &mut [u32], a: u32, b: u32) {
     let (ra, rb) = (find(parent, a), find(parent, b));
     if ra != rb {
-        // Smaller index becomes the root: deterministic and keeps trees shallow enough here.
         if ra < rb {
             parent[rb as usize] = ra;
         } else {
