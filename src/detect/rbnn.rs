@@ -64,6 +64,9 @@ impl Clustering {
 #[derive(Debug, Default)]
 pub struct Rbnn {
     keyed: Vec<(u64, u32)>,
+    keyed_tmp: Vec<(u64, u32)>,
+    cell_idx: Vec<[i64; 3]>,
+    hist: Vec<u32>,
     pts: Vec<[f32; 3]>,
     orig: Vec<u32>,
     cell_key: Vec<u64>,
@@ -81,13 +84,6 @@ pub struct Rbnn {
 const AXIS_BITS: u32 = 21;
 const AXIS_OFFSET: i64 = 1 << 20;
 const INVALID_KEY: u64 = u64::MAX;
-
-#[inline(always)]
-fn pack(ix: i64, iy: i64, iz: i64) -> u64 {
-    (((ix + AXIS_OFFSET) as u64) << (2 * AXIS_BITS))
-        | (((iy + AXIS_OFFSET) as u64) << AXIS_BITS)
-        | ((iz + AXIS_OFFSET) as u64)
-}
 
 impl Rbnn {
     /// An empty clusterer.
@@ -115,30 +111,63 @@ impl Rbnn {
         let inv_side = 3f64.sqrt() / (radius_m * (1.0 - 1e-6));
         let limit = (AXIS_OFFSET - 3) as f64;
 
-        // Sort points by cell key.
-        self.keyed.clear();
-        for (i, p) in points.iter().enumerate() {
+        // Cell indices, and the box they span (padded by 2 so a column never wraps).
+        self.cell_idx.clear();
+        let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+        for p in points {
             let c = [
                 (p[0] as f64 * inv_side).floor(),
                 (p[1] as f64 * inv_side).floor(),
                 (p[2] as f64 * inv_side).floor(),
             ];
-            let key = if c.iter().all(|v| v.abs() < limit) {
-                pack(c[0] as i64, c[1] as i64, c[2] as i64)
+            let c = if c.iter().all(|v| v.abs() < limit) {
+                let c = [c[0] as i64, c[1] as i64, c[2] as i64];
+                for k in 0..3 {
+                    lo[k] = lo[k].min(c[k]);
+                    hi[k] = hi[k].max(c[k]);
+                }
+                c
             } else {
-                INVALID_KEY // non-finite or beyond ±10⁵ m: never a neighbour
+                [i64::MIN; 3] // non-finite or beyond ±10⁵ m: never a neighbour
+            };
+            self.cell_idx.push(c);
+        }
+        let space = if lo[0] == i64::MAX {
+            KeySpace::wide()
+        } else {
+            let dims = [0, 1, 2].map(|k| (hi[k] - lo[k] + 5) as u128);
+            if dims[0] * dims[1] * dims[2] < (1u128 << 32) {
+                KeySpace {
+                    base: [lo[0] - 2, lo[1] - 2, lo[2] - 2],
+                    ny: dims[1] as i64,
+                    nz: dims[2] as i64,
+                }
+            } else {
+                KeySpace::wide()
+            }
+        };
+        self.keyed.clear();
+        for (i, c) in self.cell_idx.iter().enumerate() {
+            let key = if c[0] == i64::MIN {
+                INVALID_KEY
+            } else {
+                space.key(*c)
             };
             self.keyed.push((key, i as u32));
         }
-        self.keyed.sort_unstable();
+        // Invalid points take no part; dropping them keeps the 32-bit sort exact.
+        self.keyed.retain(|e| e.0 != INVALID_KEY);
+        if space.ny < (1 << AXIS_BITS) {
+            // Compact 32-bit keys (invalid keys kept apart): two 16-bit counting-sort passes.
+            radix_sort_u32_keys(&mut self.keyed, &mut self.keyed_tmp, &mut self.hist);
+        } else {
+            self.keyed.sort_unstable();
+        }
         self.pts.clear();
         self.orig.clear();
         self.cell_key.clear();
         self.cell_start.clear();
         for (k, &(key, i)) in self.keyed.iter().enumerate() {
-            if key == INVALID_KEY {
-                break;
-            }
             if self.cell_key.last() != Some(&key) {
                 self.cell_key.push(key);
                 self.cell_start.push(k as u32);
@@ -171,7 +200,7 @@ impl Rbnn {
                 }
                 let p = self.pts[i];
                 'cols: for col in 0..25 {
-                    let (lo, hi) = column_range(key, col);
+                    let (lo, hi) = space.column_range(key, COLS[col]);
                     let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
                     while q < cells && self.cell_key[q] <= hi {
                         if q != c {
@@ -212,7 +241,12 @@ impl Rbnn {
             let key = self.cell_key[c];
             let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
             for col in 0..25 {
-                let (lo, hi) = column_range(key, col);
+                // Columns at smaller x, or equal x and smaller y, hold only cells before c.
+                let (a, b) = COLS[col];
+                if a < 0 || (a == 0 && b < 0) {
+                    continue;
+                }
+                let (lo, hi) = space.column_range(key, COLS[col]);
                 let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
                 while q < cells && self.cell_key[q] <= hi {
                     // Each unordered pair of cells once.
@@ -285,7 +319,7 @@ impl Rbnn {
                 let key = self.cell_key[c];
                 let mut ranges = [(0usize, 0usize); 25];
                 for (col, rg) in ranges.iter_mut().enumerate() {
-                    let (lo, hi) = column_range(key, col);
+                    let (lo, hi) = space.column_range(key, COLS[col]);
                     let q0 = advance(&self.cell_key, &mut self.cursor[col], lo);
                     let mut q1 = q0;
                     while q1 < cells && self.cell_key[q1] <= hi {
@@ -350,16 +384,91 @@ impl Rbnn {
     }
 }
 
-/// Key range `[lo, hi]` of column `col` (0..25 → offsets a, b in −2..=2) around `key`:
-/// cells `(ix+a, iy+b, iz−2 … iz+2)`.
-#[inline(always)]
-fn column_range(key: u64, col: usize) -> (u64, u64) {
-    let mask = (1u64 << AXIS_BITS) - 1;
-    let ix = (key >> (2 * AXIS_BITS)) as i64 - AXIS_OFFSET;
-    let iy = ((key >> AXIS_BITS) & mask) as i64 - AXIS_OFFSET;
-    let iz = (key & mask) as i64 - AXIS_OFFSET;
-    let (a, b) = ((col / 5) as i64 - 2, (col % 5) as i64 - 2);
-    (pack(ix + a, iy + b, iz - 2), pack(ix + a, iy + b, iz + 2))
+/// How cell indices become sortable keys: `((ix − bx)·ny + (iy − by))·nz + (iz − bz)`. The
+/// box is padded by two cells on every side, so the column `(ix+a, iy+b)`, cells `iz−2 … iz+2`,
+/// is the contiguous key range `key + (a·ny + b)·nz ± 2` and never wraps into another column.
+#[derive(Debug, Clone, Copy)]
+struct KeySpace {
+    base: [i64; 3],
+    ny: i64,
+    nz: i64,
+}
+
+impl KeySpace {
+    /// Fallback for clouds whose box does not fit 32-bit keys: 21 bits per axis.
+    fn wide() -> Self {
+        Self {
+            base: [-AXIS_OFFSET; 3],
+            ny: 1 << AXIS_BITS,
+            nz: 1 << AXIS_BITS,
+        }
+    }
+
+    #[inline(always)]
+    fn key(&self, c: [i64; 3]) -> u64 {
+        (((c[0] - self.base[0]) * self.ny + (c[1] - self.base[1])) * self.nz
+            + (c[2] - self.base[2])) as u64
+    }
+
+    #[inline(always)]
+    fn column_range(&self, key: u64, (a, b): (i64, i64)) -> (u64, u64) {
+        let mid = key as i64 + (a * self.ny + b) * self.nz;
+        ((mid - 2) as u64, (mid + 2) as u64)
+    }
+}
+
+/// The 25 columns `(a, b)` around a cell, nearest first (early exits come sooner).
+const COLS: [(i64, i64); 25] = [
+    (0, 0),
+    (-1, 0),
+    (1, 0),
+    (0, -1),
+    (0, 1),
+    (-1, -1),
+    (-1, 1),
+    (1, -1),
+    (1, 1),
+    (-2, 0),
+    (2, 0),
+    (0, -2),
+    (0, 2),
+    (-2, -1),
+    (-2, 1),
+    (2, -1),
+    (2, 1),
+    (-1, -2),
+    (-1, 2),
+    (1, -2),
+    (1, 2),
+    (-2, -2),
+    (-2, 2),
+    (2, -2),
+    (2, 2),
+];
+
+/// Sorts `(key, index)` pairs with keys below 2³² by two 16-bit counting-sort passes (stable).
+fn radix_sort_u32_keys(v: &mut Vec<(u64, u32)>, tmp: &mut Vec<(u64, u32)>, hist: &mut Vec<u32>) {
+    tmp.clear();
+    tmp.resize(v.len(), (0, 0));
+    for shift in [0u32, 16] {
+        hist.clear();
+        hist.resize(1 << 16, 0);
+        for e in v.iter() {
+            hist[((e.0 >> shift) & 0xFFFF) as usize] += 1;
+        }
+        let mut sum = 0u32;
+        for h in hist.iter_mut() {
+            let c = *h;
+            *h = sum;
+            sum += c;
+        }
+        for e in v.iter() {
+            let d = ((e.0 >> shift) & 0xFFFF) as usize;
+            tmp[hist[d] as usize] = *e;
+            hist[d] += 1;
+        }
+        std::mem::swap(v, tmp);
+    }
 }
 
 /// Moves `cursor` forward to the first cell with key ≥ `lo` and returns it. Targets only grow
