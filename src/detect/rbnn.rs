@@ -199,8 +199,8 @@ impl Rbnn {
                     continue;
                 }
                 let p = self.pts[i];
-                'cols: for col in 0..25 {
-                    let (lo, hi) = space.column_range(key, COLS[col]);
+                'cols: for (col, &offset) in COLS.iter().enumerate() {
+                    let (lo, hi) = space.column_range(key, offset);
                     let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
                     while q < cells && self.cell_key[q] <= hi {
                         if q != c {
@@ -240,13 +240,13 @@ impl Rbnn {
             }
             let key = self.cell_key[c];
             let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-            for col in 0..25 {
+            for (col, &offset) in COLS.iter().enumerate() {
                 // Columns at smaller x, or equal x and smaller y, hold only cells before c.
-                let (a, b) = COLS[col];
+                let (a, b) = offset;
                 if a < 0 || (a == 0 && b < 0) {
                     continue;
                 }
-                let (lo, hi) = space.column_range(key, COLS[col]);
+                let (lo, hi) = space.column_range(key, offset);
                 let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
                 while q < cells && self.cell_key[q] <= hi {
                     // Each unordered pair of cells once.
