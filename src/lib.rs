@@ -8,6 +8,7 @@
 //! |---|---|---|
 //! | sensor input | [`sensor`] | files, captures, sockets → [`types::Scan`] and [`types::Pose`] |
 //! | detection | [`detect`] | [`types::Scan`] → [`detect::Segment`]s with centroid and features |
+//! | simulation | [`sim`] | scenario + seed → scans with per-point labels, poses, ground truth |
 //!
 //! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
 
@@ -15,6 +16,7 @@ pub mod config;
 pub mod detect;
 pub mod error;
 pub mod sensor;
+pub mod sim;
 pub mod types;
 
 #[doc(hidden)]

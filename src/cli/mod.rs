@@ -5,6 +5,7 @@ mod bench;
 mod config_cmd;
 mod detect;
 mod features;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +27,8 @@ enum Command {
     Features(features::FeaturesArgs),
     /// Time pipeline stages on real files (per-stage medians).
     Bench(bench::BenchArgs),
+    /// Simulate an HDL-32E on a moving vehicle in a scenario; write scans, poses, ground truth.
+    Simulate(simulate::SimulateArgs),
 }
 
 /// Runs the parsed command.
@@ -35,5 +38,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Detect(args) => detect::run(args),
         Command::Features(args) => features::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Simulate(args) => simulate::run(args),
     }
 }
