@@ -67,11 +67,32 @@ pub struct DetectionConfig {
     pub normaliser_std: [f64; 8],
 }
 
-/// Shipped normaliser: learned by `lidartrack features learn` from the 715 LiDARNet HDL-32E
-/// segments (`objects/lidarnet`, all four classes) with 0.2 m per LiDARNet unit.
+/// Shipped normaliser: learned by
+/// `lidartrack features learn --segments objects/lidarnet --unit-m 0.2` from the 715 real
+/// HDL-32E LiDARNet segments (110 pedestrians, 93 cars, 244 bushes, 268 trunks/poles), taking
+/// 0.2 m per LiDARNet unit (its median pedestrian is 8.3 units tall). A test re-learns it and
+/// checks these numbers.
 pub const DEFAULT_NORMALISER: Normaliser = Normaliser {
-    mean: [0.0; 8],
-    std: [1.0; 8],
+    mean: [
+        451.0993006993007,
+        0.13510127583566323,
+        0.20537106048195522,
+        0.6595276636823817,
+        0.8949014803012177,
+        1.7913915451521545,
+        0.8012508130682438,
+        0.04284557931568506,
+    ],
+    std: [
+        383.5852027550326,
+        0.12881829247767188,
+        0.18444294255164306,
+        0.2965567971305446,
+        0.2575771278786886,
+        0.3370245821336378,
+        0.23678509402465125,
+        0.047048701375722285,
+    ],
 };
 
 impl Default for DetectionConfig {
