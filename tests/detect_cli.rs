@@ -4,7 +4,9 @@ use std::process::Command;
 
 use lidartrack::detect::input::read_scan_file;
 use lidartrack::detect::lidarnet::read_segment_folder;
-use lidartrack::detect::{DetectionConfig, Detector, FeatureExtractor, Normaliser, DEFAULT_NORMALISER};
+use lidartrack::detect::{
+    DetectionConfig, Detector, FeatureExtractor, Normaliser, DEFAULT_NORMALISER,
+};
 use lidartrack::sensor::pcd;
 use lidartrack::testing;
 use lidartrack::types::SensorModel;
@@ -80,10 +82,18 @@ fn kitti_pcd_with_trailing_bytes_reads_exactly_points_records() {
     assert!(f.rings_inferred && max_ring >= 60, "max ring {max_ring}");
     // Written and read back in all three encodings: same points.
     let tmp = tempfile::tempdir().unwrap();
-    for enc in [pcd::PcdEncoding::Ascii, pcd::PcdEncoding::Binary, pcd::PcdEncoding::BinaryCompressed] {
+    for enc in [
+        pcd::PcdEncoding::Ascii,
+        pcd::PcdEncoding::Binary,
+        pcd::PcdEncoding::BinaryCompressed,
+    ] {
         let p = tmp.path().join("k.pcd");
         pcd::write_pcd(&p, &f.scan.points[..5000], enc).unwrap();
-        assert_eq!(pcd::read_pcd(&p).unwrap().points, f.scan.points[..5000], "{enc:?}");
+        assert_eq!(
+            pcd::read_pcd(&p).unwrap().points,
+            f.scan.points[..5000],
+            "{enc:?}"
+        );
     }
 }
 
@@ -94,7 +104,10 @@ fn shipped_normaliser_is_what_learning_on_lidarnet_gives() {
     };
     let segs = read_segment_folder(&dir, 0.2).unwrap();
     let mut ex = FeatureExtractor::new();
-    let f: Vec<_> = segs.iter().map(|s| ex.compute(s.points.iter().copied()).features).collect();
+    let f: Vec<_> = segs
+        .iter()
+        .map(|s| ex.compute(s.points.iter().copied()).features)
+        .collect();
     let n = Normaliser::learn(&f).unwrap();
     for k in 0..8 {
         assert!((n.mean[k] - DEFAULT_NORMALISER.mean[k]).abs() <= 1e-9 * n.mean[k].abs());

@@ -72,6 +72,8 @@ pub struct Rbnn {
     cell_key: Vec<u64>,
     cell_start: Vec<u32>,
     cell_core: Vec<u32>,
+    cell_lo: Vec<[f32; 3]>,
+    cell_hi: Vec<[f32; 3]>,
     kept: Vec<bool>,
     parent: Vec<u32>,
     root_label: Vec<i32>,
@@ -178,6 +180,22 @@ impl Rbnn {
         let m = self.pts.len(); // valid points, sorted by cell
         let cells = self.cell_key.len();
         self.cell_start.push(m as u32);
+        // Tight box of each cell's points: a cell whose box is farther than r from a point (or
+        // from another cell's box) holds no neighbour of it, which saves most corner-cell scans.
+        self.cell_lo.clear();
+        self.cell_hi.clear();
+        for c in 0..cells {
+            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+            for p in &self.pts[s..e] {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            self.cell_lo.push(lo);
+            self.cell_hi.push(hi);
+        }
 
         // Sweep 1: kept (core) flags.
         self.kept.clear();
@@ -203,7 +221,7 @@ impl Rbnn {
                     let (lo, hi) = space.column_range(key, offset);
                     let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
                     while q < cells && self.cell_key[q] <= hi {
-                        if q != c {
+                        if q != c && box_dist2(&p, &p, &self.cell_lo[q], &self.cell_hi[q]) <= r2 {
                             let (qs, qe) =
                                 (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
                             for j in qs..qe {
@@ -253,6 +271,12 @@ impl Rbnn {
                     if q > c
                         && self.cell_core[q] > 0
                         && find(&mut self.parent, c as u32) != find(&mut self.parent, q as u32)
+                        && box_dist2(
+                            &self.cell_lo[c],
+                            &self.cell_hi[c],
+                            &self.cell_lo[q],
+                            &self.cell_hi[q],
+                        ) <= r2
                     {
                         let (qs, qe) =
                             (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
@@ -469,6 +493,21 @@ fn radix_sort_u32_keys(v: &mut Vec<(u64, u32)>, tmp: &mut Vec<(u64, u32)>, hist:
         }
         std::mem::swap(v, tmp);
     }
+}
+
+/// Squared distance between boxes `[alo, ahi]` and `[blo, bhi]` in the arithmetic of
+/// [`dist2`]; never above the `dist2` of any pair of points inside them (per-axis differences of
+/// f32 values are exact in f64, and squaring and summing round monotonically).
+#[inline(always)]
+fn box_dist2(alo: &[f32; 3], ahi: &[f32; 3], blo: &[f32; 3], bhi: &[f32; 3]) -> f64 {
+    let mut d2 = 0.0;
+    for k in 0..3 {
+        let gap = (blo[k] as f64 - ahi[k] as f64)
+            .max(alo[k] as f64 - bhi[k] as f64)
+            .max(0.0);
+        d2 += gap * gap;
+    }
+    d2
 }
 
 /// Moves `cursor` forward to the first cell with key ≥ `lo` and returns it. Targets only grow
