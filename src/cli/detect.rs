@@ -70,16 +70,6 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
             record_labels[file.record_index[k] as usize] = l;
         }
         let ground = det.ground_mask().iter().filter(|g| **g).count();
-        if std::env::var_os("LT_DEBUG").is_some() {
-            let mut h = [0usize; 12];
-            for (p, g) in file.scan.points.iter().zip(det.ground_mask()) {
-                if !*g {
-                    let b = (((p.z + 2.6) / 0.2).floor().clamp(0.0, 11.0)) as usize;
-                    h[b] += 1;
-                }
-            }
-            eprintln!("non-ground z histogram from -2.6 by 0.2: {h:?}");
-        }
         eprintln!(
             "{}: {} points, {ground} ground, {} segments{}",
             args.input.display(),
