@@ -77,7 +77,11 @@ fn report_and_check(exp: &Experiment) {
     let (m, ids) = enhanced.expect("enhanced mode ran");
     let people: BTreeSet<i64> = exp.truth.iter().map(|r| r.id).collect();
     assert_eq!(people.len(), 2, "{}: two people are scored", exp.scenario);
-    assert_eq!(m.idsw, 0, "{}: enhanced mode switched identities", exp.scenario);
+    assert_eq!(
+        m.idsw, 0,
+        "{}: enhanced mode switched identities",
+        exp.scenario
+    );
     let mut owners = BTreeSet::new();
     for person in &people {
         let counts = ids
