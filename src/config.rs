@@ -73,6 +73,12 @@ impl Documented for SensorConfig {
             "offset_y_m",
             "Leftward offset of the sensor from the vehicle reference point, metres.",
         ),
+        (
+            "deskew",
+            "Place each segment with the ego pose at its mean firing time (true for real \
+             sensors; false for sources that freeze the scene at the scan time, like the \
+             simulator).",
+        ),
     ];
 }
 
