@@ -11,9 +11,26 @@ use lidartrack::experiment::{run_experiment, Experiment, ExperimentOptions, Mode
 use lidartrack::sim::Scenario;
 use lidartrack::track::AssociationMode;
 
+/// Frames in which the two people are more than 1.5 m apart (while they walk merged into one
+/// segment, one track near both of them is the right answer, so identity is judged apart).
+fn apart_frames(truth: &[Row]) -> BTreeSet<i64> {
+    let mut by_frame: BTreeMap<i64, Vec<&Row>> = BTreeMap::new();
+    for r in truth {
+        by_frame.entry(r.frame).or_default().push(r);
+    }
+    by_frame
+        .into_iter()
+        .filter(|(_, rows)| {
+            rows.len() == 2 && (rows[0].x_m - rows[1].x_m).hypot(rows[0].y_m - rows[1].y_m) > 1.5
+        })
+        .map(|(f, _)| f)
+        .collect()
+}
+
 /// For each person: the track ids matched to them (nearest moving track within 1 m) in the
-/// frames where both exist, with counts.
+/// frames where the people are apart, with counts.
 fn ids_per_person(truth: &[Row], mode: &ModeResult) -> BTreeMap<i64, BTreeMap<u64, usize>> {
+    let apart = apart_frames(truth);
     let mut by_frame: BTreeMap<i64, Vec<(u64, f64, f64)>> = BTreeMap::new();
     for r in mode.rows.iter().filter(|r| r.moving) {
         by_frame
@@ -22,7 +39,7 @@ fn ids_per_person(truth: &[Row], mode: &ModeResult) -> BTreeMap<i64, BTreeMap<u6
             .push((r.id, r.x_m, r.y_m));
     }
     let mut out: BTreeMap<i64, BTreeMap<u64, usize>> = BTreeMap::new();
-    for g in truth {
+    for g in truth.iter().filter(|g| apart.contains(&g.frame)) {
         let Some(tracks) = by_frame.get(&g.frame) else {
             continue;
         };
@@ -89,8 +106,8 @@ fn report_and_check(exp: &Experiment) {
             .unwrap_or_else(|| panic!("{}: person {person} never tracked", exp.scenario));
         let total: usize = counts.values().sum();
         let (&main_id, &main_count) = counts.iter().max_by_key(|(_, &c)| c).unwrap();
-        // One identity carries the person: at least 95 % of the frames in which the person is
-        // tracked at all, and it is not the identity of the other person.
+        // One identity carries the person: at least 95 % of the frames (people apart) in which
+        // the person is tracked at all, and it is not the identity of the other person.
         assert!(
             main_count * 100 >= total * 95,
             "{}: person {person} is split over tracks {counts:?}",

@@ -64,7 +64,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
     let mut all = Vec::new();
     print!("{:<16}{:<14}", "scenario", "mode");
     for (name, _) in COLUMNS {
-        print!("{name:>15}");
+        print!("{name:>18}");
     }
     println!();
     for name in &names {
@@ -97,7 +97,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
             for (_, get) in COLUMNS {
                 let v: Vec<f64> = runs.iter().map(get).collect();
                 let (mean, sd) = mean_sd(&v);
-                print!("{:>15}", format!("{mean:.2} ± {sd:.2}"));
+                print!("{:>18}", format!("{mean:.2} ± {sd:.2}"));
             }
             println!();
         }

@@ -111,7 +111,7 @@ impl Default for TrackingConfig {
             feature_spread_floor: 0.2,
             size_spread_floor_m: 0.05,
             size_prior_spread_m: 0.3,
-            enhanced_kinematic_weight: 0.1,
+            enhanced_kinematic_weight: 1.0,
             moving_speed_on_mps: 0.5,
             moving_speed_off_mps: 0.3,
             moving_confidence_sigmas: 2.0,
