@@ -1,7 +1,7 @@
 //! `lidartrack kitti` end to end on real data: tracks sequences 0002 and 0017 (pedestrians),
 //! scores the written KITTI results with kitti-score itself (`kitti_to_bev.py` + `mot_oracle.py`
 //! from their command lines, as issue 8 scores AB3DMOT), checks that our `metrics.json` holds the
-//! same figures, and that the figures do not fall below a stored expectation.
+//! same figures, and that the figures (class preset) do not fall below a stored expectation.
 
 use std::path::Path;
 use std::process::Command;
@@ -31,16 +31,7 @@ fn kitti_pedestrians_scored_by_kitti_score() {
     let o = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
         .args(["kitti", "--data"])
         .arg(&data)
-        .args([
-            "--seq",
-            "0002",
-            "--seq",
-            "0017",
-            "--class",
-            "Pedestrian",
-            "--min-score",
-            "2",
-        ])
+        .args(["--seq", "0002", "--seq", "0017", "--class", "Pedestrian"])
         .arg("--out")
         .arg(&out)
         .output()
@@ -99,11 +90,11 @@ fn kitti_pedestrians_scored_by_kitti_score() {
     ] {
         assert_eq!(all[k], r[rk], "{k}");
     }
-    // Stored expectation (measured at commit time: MOTA 78.17, IDF1 87.91, HOTA 77.10, IDSW 1
-    // on 0002+0017 with --min-score 2); a tracking regression of more than 3 points fails.
+    // Stored expectation (measured at commit time with the Pedestrian preset: MOTA 83.99,
+    // IDF1 91.45, HOTA 81.16, IDSW 1 on 0002+0017); a regression of more than 3 points fails.
     let f = |k: &str| all[k].as_f64().unwrap();
     assert!(
-        f("mota") > 0.75 && f("idf1") > 0.85 && f("hota") > 0.74,
+        f("mota") > 0.81 && f("idf1") > 0.88 && f("hota") > 0.78,
         "{all}"
     );
     assert!(all["idsw"].as_u64().unwrap() <= 3, "{all}");

@@ -14,7 +14,7 @@ use lidartrack::output::kitti_results::{self, WorldBox};
 use lidartrack::sensor::kitti_tracking::{
     self as kt, Detection, DetectionClass, KittiObject, Sequence,
 };
-use lidartrack::track::{AssociationMode, Observation, TrackStatus, Tracker};
+use lidartrack::track::{AssociationMode, Observation, TrackStatus, Tracker, TrackingConfig};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 #[value(rename_all = "PascalCase")]
@@ -50,24 +50,82 @@ pub struct KittiArgs {
     /// Output folder.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
-    /// Drop detections whose PointRCNN score is below this.
-    #[arg(
-        long,
-        default_value_t = 0.0,
-        value_name = "SCORE",
-        allow_hyphen_values = true
-    )]
-    min_score: f64,
-    /// Configuration file (the [tracking] section is used).
+    /// Drop detections whose PointRCNN score is below this [default: the class preset's].
+    #[arg(long, value_name = "SCORE", allow_hyphen_values = true)]
+    min_score: Option<f64>,
+    /// Detections below this score may update tracks but start none [default: the preset's].
+    #[arg(long, value_name = "SCORE", allow_hyphen_values = true)]
+    birth_min_score: Option<f64>,
+    /// Write a track only while its confidence (mean score of the detections it was updated
+    /// with so far) is at least this [default: the preset's].
+    #[arg(long, value_name = "SCORE", allow_hyphen_values = true)]
+    min_confidence: Option<f64>,
+    /// Write a confirmed track for at most this many frames while it coasts (predicted box);
+    /// 0 = only frames in which it was updated [default: the preset's].
+    #[arg(long, value_name = "FRAMES")]
+    output_coasting_frames: Option<u64>,
+    /// Configuration file; its [tracking] section replaces the class preset's tracking values.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// Association mode (overrides the configuration).
     #[arg(long, value_enum)]
     mode: Option<Mode>,
-    /// Also write confirmed tracks while they coast (predicted box); default: only frames in
-    /// which the track was updated with a detection.
-    #[arg(long)]
-    write_coasting: bool,
+}
+
+/// Per-class KITTI settings: the tracker's configuration plus what is fed to it and written.
+/// Tuned on the training split with `scripts/kitti_sweep.sh` (docs/evaluation.md).
+#[derive(Debug, Clone)]
+pub struct Preset {
+    /// The [tracking] section for this class.
+    pub tracking: TrackingConfig,
+    /// Detections below this PointRCNN score are dropped.
+    pub min_score: f64,
+    /// A track is written only while its mean detection score is at least this.
+    pub min_confidence: f64,
+    /// Frames a coasting confirmed track is still written (predicted box).
+    pub output_coasting_frames: u64,
+}
+
+/// The preset for `class` (values and how they were found: docs/evaluation.md).
+pub fn preset(class: DetectionClass) -> Preset {
+    let base = TrackingConfig::default();
+    match class {
+        // scripts/kitti_sweep.sh Pedestrian: best MOTA + IDF1 + HOTA of the grid in
+        // docs/evaluation.md.
+        DetectionClass::Pedestrian => Preset {
+            tracking: TrackingConfig {
+                process_noise_psd_m2_s3: 0.5,
+                measurement_noise_m2: 0.02,
+                gate_chi2: 9.21,
+                confirm_hits: 3,
+                confirm_window: 3,
+                max_coast_s: 4.0,
+                occluded_max_coast_s: 4.0,
+                birth_min_score: Some(3.0),
+                ..base
+            },
+            min_score: 0.5,
+            min_confidence: 2.5,
+            output_coasting_frames: 2,
+        },
+        // scripts/kitti_sweep.sh Car, the same criterion.
+        _ => Preset {
+            tracking: TrackingConfig {
+                process_noise_psd_m2_s3: 0.25,
+                measurement_noise_m2: 0.1,
+                gate_chi2: 40.0,
+                confirm_hits: 1,
+                confirm_window: 3,
+                max_coast_s: 1.0,
+                occluded_max_coast_s: 1.0,
+                birth_min_score: Some(4.0),
+                ..base
+            },
+            min_score: 0.0,
+            min_confidence: 3.0,
+            output_coasting_frames: 0,
+        },
+    }
 }
 
 fn sequences(data: &Path, given: &[String]) -> anyhow::Result<Vec<u32>> {
@@ -107,8 +165,9 @@ fn run_sequence(
     seq: &Sequence,
     detections: &[Detection],
     class: DetectionClass,
-    cfg: &lidartrack::track::TrackingConfig,
-    write_coasting: bool,
+    cfg: &TrackingConfig,
+    min_confidence: f64,
+    output_coasting_frames: u64,
 ) -> anyhow::Result<SeqRun> {
     let mut by_frame: HashMap<i64, Vec<&Detection>> = HashMap::new();
     for d in detections {
@@ -118,6 +177,8 @@ fn run_sequence(
     let mut obs = Vec::new();
     // Last detection each track was updated with, for coasting boxes.
     let mut last_det: HashMap<u64, (Detection, f64)> = HashMap::new();
+    // Per track: (sum, count) of the scores of the detections it was updated with.
+    let mut scores: HashMap<u64, (f64, u32)> = HashMap::new();
     let mut results = Vec::new();
     let mut tracks_world = Vec::new();
     let mut tracking_s = 0.0;
@@ -141,8 +202,21 @@ fn run_sequence(
             .update(pose.time_s, pose, &obs)
             .with_context(|| format!("sequence {:04} frame {frame}", seq.seq))?;
         tracking_s += t0.elapsed().as_secs_f64();
+        for t in tracks {
+            if let Some(i) = t.last_observation {
+                let e = scores.entry(t.id).or_insert((0.0, 0));
+                e.0 += dets[i].score;
+                e.1 += 1;
+            }
+        }
         for t in tracks.iter().filter(|t| t.is_confirmed()) {
             let id = t.id as i64;
+            let confidence = scores
+                .get(&t.id)
+                .map_or(f64::NEG_INFINITY, |(s, n)| s / *n as f64);
+            if confidence < min_confidence {
+                continue;
+            }
             match t.last_observation {
                 Some(i) => {
                     let d = dets[i];
@@ -166,7 +240,9 @@ fn run_sequence(
                     o.alpha = kt::observation_angle(o.loc_cam, o.rot_y);
                     results.push(o);
                 }
-                None if write_coasting && t.status != TrackStatus::Tentative => {
+                None if t.misses <= output_coasting_frames
+                    && t.status != TrackStatus::Tentative =>
+                {
                     let Some((d, heading)) = last_det.get(&t.id) else {
                         continue;
                     };
@@ -211,11 +287,19 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         Class::Pedestrian => DetectionClass::Pedestrian,
         Class::Car => DetectionClass::Car,
     };
+    let preset = preset(class);
     let mut cfg = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
+        Some(p) => Config::from_file(p)?.tracking,
+        None => preset.tracking.clone(),
+    };
+    if let Some(s) = args.birth_min_score {
+        cfg.birth_min_score = Some(s);
     }
-    .tracking;
+    let min_score = args.min_score.unwrap_or(preset.min_score);
+    let min_confidence = args.min_confidence.unwrap_or(preset.min_confidence);
+    let coasting = args
+        .output_coasting_frames
+        .unwrap_or(preset.output_coasting_frames);
     if let Some(m) = args.mode {
         cfg.association = match m {
             Mode::Conventional => AssociationMode::Conventional,
@@ -235,9 +319,9 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         let dets: Vec<Detection> = seq
             .detections(&args.data, class)?
             .into_iter()
-            .filter(|d| d.score >= args.min_score)
+            .filter(|d| d.score >= min_score)
             .collect();
-        let r = run_sequence(&seq, &dets, class, &cfg, args.write_coasting)?;
+        let r = run_sequence(&seq, &dets, class, &cfg, min_confidence, coasting)?;
         frames += r.frames;
         tracking_s += r.tracking_s;
         kitti_results::write_results(&args.out.join(format!("data/{s:04}.txt")), &r.results)?;

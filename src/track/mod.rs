@@ -90,6 +90,10 @@ pub struct TrackingConfig {
     pub moving_confidence_sigmas: f64,
     /// Cell size of the spatial grid that finds candidate pairs, metres.
     pub grid_cell_m: f64,
+    /// Observations with a detector score below this may update tracks but start none
+    /// (default: off, every unassigned observation starts a tentative track).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub birth_min_score: Option<f64>,
 }
 
 impl Default for TrackingConfig {
@@ -116,6 +120,7 @@ impl Default for TrackingConfig {
             moving_speed_off_mps: 0.3,
             moving_confidence_sigmas: 2.0,
             grid_cell_m: 2.0,
+            birth_min_score: None,
         }
     }
 }
@@ -180,6 +185,14 @@ impl TrackingConfig {
                 "tracking.confirm_window",
                 format!("at most 32 scans, got {}", self.confirm_window),
             ));
+        }
+        if let Some(s) = self.birth_min_score {
+            if !s.is_finite() {
+                return Err(Error::invalid(
+                    "tracking.birth_min_score",
+                    format!("must be a finite number, got {s}"),
+                ));
+            }
         }
         if self.geometric_window == 0 {
             return Err(Error::invalid(
@@ -291,6 +304,10 @@ impl Documented for TrackingConfig {
         (
             "grid_cell_m",
             "Cell size of the spatial grid for candidate pairs, metres.",
+        ),
+        (
+            "birth_min_score",
+            "Detections scoring below this update tracks but start none (unset: off).",
         ),
     ];
 }

@@ -324,6 +324,13 @@ impl Tracker {
             if self.obs_used[o] {
                 continue;
             }
+            // A weak detection may confirm an object already tracked, but alone it is too
+            // likely a false positive to start one.
+            if let (Some(min), Some(score)) = (cfg.birth_min_score, obs.score) {
+                if score < min {
+                    continue;
+                }
+            }
             let z = self.obs_world[o];
             let mut cov = Covariance::zeros();
             cov[(0, 0)] = r;
@@ -566,5 +573,41 @@ mod tests {
         }
         assert_eq!(tr.tracks().len(), 1);
         assert_eq!(tr.tracks()[0].id, id);
+    }
+
+    #[test]
+    fn low_score_observations_update_but_do_not_start_tracks() {
+        let cfg = TrackingConfig {
+            birth_min_score: Some(2.0),
+            ..TrackingConfig::default()
+        };
+        let mut tr = Tracker::new(cfg).unwrap();
+        let ego = Pose::default();
+        let scored = |x: f64, s: f64, i: usize| Observation {
+            score: Some(s),
+            ..Observation::at(x, 0.0, i)
+        };
+        // A weak detection alone starts nothing; a strong one does.
+        assert!(tr
+            .update(0.0, &ego, &[scored(5.0, 1.0, 0)])
+            .unwrap()
+            .is_empty());
+        let t = tr.update(0.1, &ego, &[scored(5.0, 3.0, 0)]).unwrap();
+        assert_eq!(t.len(), 1);
+        let id = t[0].id;
+        // The weak detection now updates (and confirms) the existing track.
+        let t = tr
+            .update(0.2, &ego, &[scored(5.0, 1.0, 0), scored(-20.0, 1.0, 1)])
+            .unwrap();
+        assert_eq!(t.len(), 1);
+        assert_eq!((t[0].id, t[0].last_observation), (id, Some(0)));
+        assert_eq!(t[0].status, TrackStatus::Confirmed);
+        // Observations without a score are not affected by the rule.
+        assert_eq!(
+            tr.update(0.3, &ego, &[Observation::at(-20.0, 0.0, 0)])
+                .unwrap()
+                .len(),
+            2
+        );
     }
 }
