@@ -91,7 +91,7 @@ pub fn preset(class: DetectionClass) -> Preset {
     let base = TrackingConfig::default();
     match class {
         // scripts/kitti_sweep.sh Pedestrian: best MOTA + IDF1 + HOTA of the grid in
-        // docs/evaluation.md.
+        // docs/evaluation.md (of two settings tied within 0.05, the one with the higher MOTA).
         DetectionClass::Pedestrian => Preset {
             tracking: TrackingConfig {
                 process_noise_psd_m2_s3: 0.5,
@@ -101,10 +101,10 @@ pub fn preset(class: DetectionClass) -> Preset {
                 confirm_window: 3,
                 max_coast_s: 4.0,
                 occluded_max_coast_s: 4.0,
-                birth_min_score: Some(3.0),
+                birth_min_score: Some(2.5),
                 ..base
             },
-            min_score: 0.5,
+            min_score: 1.0,
             min_confidence: 2.5,
             output_coasting_frames: 2,
         },
