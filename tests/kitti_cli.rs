@@ -91,7 +91,7 @@ fn kitti_pedestrians_scored_by_kitti_score() {
         assert_eq!(all[k], r[rk], "{k}");
     }
     // Stored expectation (measured at commit time with the Pedestrian preset: MOTA 84.20,
-    // IDF1 91.56, HOTA 81.33, IDSW 1 on 0002+0017); a regression of more than 3 points fails.
+    // IDF1 91.56, HOTA 81.60, IDSW 1 on 0002+0017); a regression of more than 3 points fails.
     let f = |k: &str| all[k].as_f64().unwrap();
     assert!(
         f("mota") > 0.81 && f("idf1") > 0.88 && f("hota") > 0.78,

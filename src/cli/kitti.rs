@@ -104,7 +104,7 @@ pub fn preset(class: DetectionClass) -> Preset {
                 birth_min_score: Some(2.5),
                 ..base
             },
-            min_score: 1.0,
+            min_score: 1.5,
             min_confidence: 2.5,
             output_coasting_frames: 2,
         },
