@@ -156,6 +156,8 @@ fn vlp16_indoor_is_a_vlp16_with_short_ranges() {
     assert!(src.warnings().is_empty(), "{:?}", src.warnings());
     let n: usize = scans.iter().map(|s| s.points.len()).sum();
     assert!(n > 20_000, "{n}");
+    // Every scan is labelled with the decoded model, also one flushed in the middle of a packet.
+    assert!(scans.iter().all(|s| s.sensor == SensorModel::Vlp16));
     let mut rings = [false; 16];
     for s in &scans {
         for p in &s.points {

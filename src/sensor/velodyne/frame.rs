@@ -111,6 +111,9 @@ pub struct ScanAssembler {
     options: DecodeOptions,
     cut_cdeg: u32,
     decoder: Option<Decoder>,
+    /// The model being decoded, kept while `decoder` is taken out during a packet, so a scan
+    /// flushed mid-packet is labelled with it and not with the default.
+    decoding_model: Option<SensorModel>,
     pending: Vec<(f64, Vec<u8>)>,
     current: Building,
     ready: VecDeque<Scan>,
@@ -258,6 +261,7 @@ impl ScanAssembler {
             options,
             cut_cdeg,
             decoder: None,
+            decoding_model: None,
             pending: Vec::new(),
             current: Building::default(),
             ready: VecDeque::new(),
@@ -454,7 +458,7 @@ impl ScanAssembler {
             self.last_capacity = b.points.len();
             self.ready.push_back(Scan {
                 timestamp_s: start,
-                sensor: self.model().unwrap_or_default(),
+                sensor: self.model().or(self.decoding_model).unwrap_or_default(),
                 points: b.points,
                 partial,
             });
@@ -467,6 +471,7 @@ impl ScanAssembler {
         let Some(dec) = self.decoder.take() else {
             return;
         };
+        self.decoding_model = Some(dec.model);
         let period_us = dec.timing.packet_period_s(pkt.return_mode) * 1e6;
         if let Some(last) = self.last_toh {
             let dt = toh_diff_us(last, pkt.toh_us);
