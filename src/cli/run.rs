@@ -1,21 +1,26 @@
 //! `lidartrack run`: any supported input through the whole pipeline to track files, with
 //! metrics when ground truth is known.
 
-use std::path::{Path, PathBuf};
+use std::collections::{HashMap, HashSet, VecDeque};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use lidartrack::config::Config;
 use lidartrack::detect::rings;
+use lidartrack::detect::Segment;
 use lidartrack::eval::{self, MetricsOptions, Row};
-use lidartrack::experiment::people_truth;
+use lidartrack::output::foxglove::{FoxgloveFrame, FoxgloveOptions, FoxgloveWriter, TrackBox};
 use lidartrack::output::tracks::{self, TrackRow};
 use lidartrack::pipeline::Pipeline;
-use lidartrack::sensor::folder::{read_poses, FolderSource, FrameTiming, PointReader};
-use lidartrack::sensor::{kitti_bin, pcd, ScanSource, SkipCounts};
-use lidartrack::sim;
-use lidartrack::track::{AssociationMode, TrackStatus};
-use lidartrack::types::{Point, Pose, PoseTrack, SensorModel};
+use lidartrack::sensor::open::{open_input, InputKind, InputSpec};
+use lidartrack::sensor::rosbag::PoseSelector;
+use lidartrack::sensor::SkipCounts;
+use lidartrack::track::{AssociationMode, Track, TrackStatus};
+use lidartrack::types::{Pose, PoseTrack, SensorModel};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum Mode {
@@ -29,16 +34,46 @@ enum Mode {
 #[command(after_help = "Examples:\n  \
     lidartrack simulate --out out/sim && lidartrack run --input out/sim --out out/run\n  \
     lidartrack run --input scans/ --poses poses.csv --rate 10 --sensor hdl64e --out out/run\n  \
-    lidartrack run --input out/sim --mode conventional --config my.toml --out out/conv\n\n\
+    lidartrack run --input out/sim --mode conventional --config my.toml --out out/conv\n  \
+    lidartrack run --input drive.pcap --out out/drive --mcap out/drive.mcap\n  \
+    lidartrack run --input bag/ --topic /velodyne_packets --pose-topic /odom --out out/bag\n  \
+    lidartrack run --udp 0.0.0.0:2368 --idle-timeout 0 --out out/live\n\n\
 Inputs: a folder written by `lidartrack simulate` (scans, GPS/INS poses and ground truth are\n\
-picked up by themselves), or a folder of .pcd / .bin scans in name order with --poses\n\
-(CSV time,x,y,yaw or KITTI odometry 3x4 rows) and --rate.\n\
+picked up by themselves); a folder of .pcd / .bin scans in name order with --poses\n\
+(CSV time,x,y,yaw or KITTI odometry 3x4 rows) and --rate; a Velodyne pcap/pcapng capture\n\
+(ego poses from its GPRMC position packets, else --poses); a ROS 2 bag folder (PointCloud2\n\
+or VelodyneScan --topic; poses from --pose-topic or the tf chain --world-frame ->\n\
+--vehicle-frame, else the bag's first Odometry/PoseStamped/tf); or --udp for a live sensor\n\
+(ends after --idle-timeout seconds without packets, or on Ctrl-C). Without poses the vehicle\n\
+frame is the world frame (a warning says so).\n\
 Outputs in --out: tracks.csv (frame,id,x,y,...), tracks.jsonl (full state and covariance),\n\
 metrics.json when ground truth is known (as `lidartrack eval --json`).")]
 pub struct RunArgs {
-    /// Input: a simulation folder or a folder of scans.
+    /// Input: a simulation folder, a folder of scans, a Velodyne pcap/pcapng capture or a
+    /// ROS 2 bag folder.
     #[arg(long, value_name = "PATH")]
-    input: PathBuf,
+    input: Option<PathBuf>,
+    /// Live Velodyne sensor: receive its data packets on this address (e.g. 0.0.0.0:2368).
+    #[arg(long, value_name = "ADDR:PORT", conflicts_with = "input")]
+    udp: Option<SocketAddr>,
+    /// Live sensor: stop after this many seconds without a packet (0 = wait until Ctrl-C).
+    #[arg(long, default_value_t = 10.0, value_name = "SECONDS")]
+    idle_timeout: f64,
+    /// ROS 2 bag: the PointCloud2 or VelodyneScan topic (default: the bag's only one).
+    #[arg(long, value_name = "TOPIC")]
+    topic: Option<String>,
+    /// ROS 2 bag: the Odometry, PoseStamped or /tf topic of the ego pose.
+    #[arg(long, value_name = "TOPIC")]
+    pose_topic: Option<String>,
+    /// ROS 2 bag: the fixed world frame of the ego pose (tf chain, or header frame filter).
+    #[arg(long, value_name = "FRAME")]
+    world_frame: Option<String>,
+    /// ROS 2 bag: the vehicle frame of the ego pose.
+    #[arg(long, value_name = "FRAME")]
+    vehicle_frame: Option<String>,
+    /// Also write a Foxglove MCAP: points with segment labels, track boxes, the ego transform.
+    #[arg(long, value_name = "FILE.mcap")]
+    mcap: Option<PathBuf>,
     /// Ego poses (vehicle → world): CSV time,x,y,yaw (seconds, metres, radians) or KITTI
     /// odometry rows. Without poses the vehicle frame is taken as the world frame.
     #[arg(long, value_name = "FILE")]
@@ -66,68 +101,77 @@ pub struct RunArgs {
     out: PathBuf,
 }
 
-/// What an input provides.
-struct Input {
-    source: Box<dyn ScanSource>,
-    poses: Option<PoseTrack>,
-    truth: Option<Vec<Row>>,
-    /// Score only moving tracks (simulated people).
-    moving_only: bool,
+fn input_spec(args: &RunArgs) -> InputSpec {
+    InputSpec {
+        path: args.input.clone(),
+        udp: args.udp,
+        poses: args.poses.clone(),
+        rate_hz: args.rate,
+        sensor: args.sensor,
+        topic: args.topic.clone(),
+        bag_poses: PoseSelector {
+            topic: args.pose_topic.clone(),
+            world_frame: args.world_frame.clone(),
+            vehicle_frame: args.vehicle_frame.clone(),
+        },
+        idle_timeout: (args.idle_timeout > 0.0)
+            .then(|| std::time::Duration::from_secs_f64(args.idle_timeout)),
+    }
 }
 
-fn read_pcd_points(path: &Path) -> lidartrack::Result<Vec<Point>> {
-    Ok(pcd::read_pcd(path)?.points)
+/// Track boxes for the Foxglove file: size and height from the segment last assigned to each
+/// track, and a trail of its recent positions.
+#[derive(Default)]
+struct BoxMemory {
+    /// id → (size, centre height above the world origin), metres.
+    shape: HashMap<u64, ([f64; 3], f64)>,
+    trail: HashMap<u64, VecDeque<[f64; 3]>>,
 }
 
-fn open_input(args: &RunArgs, cfg: &Config) -> anyhow::Result<Input> {
-    let path = &args.input;
-    if !path.exists() {
-        bail!("{}: no such file or folder", path.display());
-    }
-    if path.is_dir() && path.join("scenario.toml").is_file() {
-        let folder = sim::read_folder(path)?;
-        let truth = people_truth(&folder.ground_truth, cfg.detection.min_points as u32);
-        let poses = if folder.gps_poses.is_empty() {
-            PoseTrack::new(folder.true_poses.clone())?
-        } else {
-            PoseTrack::new(folder.gps_poses.clone())?
-        };
-        return Ok(Input {
-            source: Box::new(folder.scans()?),
-            poses: Some(poses),
-            truth: Some(truth),
-            moving_only: true,
-        });
-    }
-    if path.is_dir() {
-        let timing = FrameTiming::Rate {
-            start_s: 0.0,
-            rate_hz: args.rate,
-        };
-        let readers: Vec<(String, PointReader)> = vec![
-            ("bin".to_string(), kitti_bin::read as PointReader),
-            ("pcd".to_string(), read_pcd_points as PointReader),
-        ];
-        let sensor = args.sensor.unwrap_or(cfg.sensor.model);
-        let source = FolderSource::open_with(path, timing.clone(), readers)?.with_sensor(sensor);
-        if source.files().is_empty() {
-            bail!("{}: no .pcd or .bin scans in this folder", path.display());
+const TRAIL_LEN: usize = 20;
+
+impl BoxMemory {
+    fn boxes(
+        &mut self,
+        tracks: &[Track],
+        segments: &[Segment],
+        ego: &Pose,
+        sensor_height_m: f64,
+    ) -> Vec<TrackBox> {
+        let mut out = Vec::new();
+        for t in tracks.iter().filter(|t| t.is_confirmed()) {
+            if let Some(seg) = t.last_observation.and_then(|i| segments.get(i)) {
+                let z = ego.z_m + sensor_height_m + 0.5 * (seg.bbox_min_m[2] + seg.bbox_max_m[2]);
+                self.shape.insert(t.id, (seg.extent_m, z));
+            }
+            let (size_m, z) = self
+                .shape
+                .get(&t.id)
+                .copied()
+                .unwrap_or(([0.5, 0.5, 1.7], ego.z_m + 0.85));
+            let [x, y] = t.position_m();
+            let v = t.velocity_mps();
+            let trail = self.trail.entry(t.id).or_default();
+            trail.push_back([x, y, z]);
+            while trail.len() > TRAIL_LEN {
+                trail.pop_front();
+            }
+            let speed = v[0].hypot(v[1]);
+            out.push(TrackBox {
+                id: t.id,
+                centre_m: [x, y, z],
+                size_m,
+                yaw_rad: if speed > 0.3 { v[1].atan2(v[0]) } else { 0.0 },
+                velocity_mps: v,
+                trail_m: trail.iter().copied().collect(),
+                label: format!("{:?}", t.status).to_lowercase(),
+            });
         }
-        let poses = match &args.poses {
-            Some(p) => Some(PoseTrack::new(read_poses(p, Some(&timing))?)?),
-            None => None,
-        };
-        return Ok(Input {
-            source: Box::new(source),
-            poses,
-            truth: None,
-            moving_only: false,
-        });
+        let live: HashSet<u64> = tracks.iter().map(|t| t.id).collect();
+        self.shape.retain(|id, _| live.contains(id));
+        self.trail.retain(|id, _| live.contains(id));
+        out
     }
-    bail!(
-        "{}: not a supported input (a simulation folder or a folder of .pcd/.bin scans)",
-        path.display()
-    )
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
@@ -144,7 +188,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(s) = args.sensor {
         cfg.sensor.model = s;
     }
-    let mut input = open_input(&args, &cfg)?;
+    if args.input.is_none() == args.udp.is_none() {
+        bail!("give exactly one of --input PATH and --udp ADDR");
+    }
+    let mut input = open_input(&input_spec(&args), &cfg)?;
+    for n in &input.notes {
+        eprintln!("lidartrack run: {n}");
+    }
     if let Some(gt) = &args.gt {
         input.truth = Some(eval::csv::read_rows(gt)?);
         input.moving_only = false;
@@ -160,6 +210,35 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
+
+    let mut fox = match &args.mcap {
+        Some(p) => Some(FoxgloveWriter::create(
+            p,
+            FoxgloveOptions {
+                sensor_in_vehicle: [
+                    cfg.sensor.offset_x_m,
+                    cfg.sensor.offset_y_m,
+                    cfg.sensor.height_m,
+                    0.0,
+                ],
+                ..FoxgloveOptions::default()
+            },
+        )?),
+        None => None,
+    };
+    let mut memory = BoxMemory::default();
+    let mut labels: Vec<i32> = Vec::new();
+    // Ctrl-C ends a live run cleanly (the files are still written); a second one exits.
+    let stop = Arc::new(AtomicBool::new(false));
+    if input.kind == InputKind::Udp {
+        let s = stop.clone();
+        ctrlc::set_handler(move || {
+            if s.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        })
+        .context("installing the Ctrl-C handler")?;
+    }
 
     let mut pipeline = Pipeline::new(&cfg)?;
     let mut rows: Vec<TrackRow> = Vec::new();
@@ -179,15 +258,56 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
             .process(&scan, &poses)
             .with_context(|| format!("frame {frame}"))?;
         segments += result.segments.len();
+        if let Some(w) = fox.as_mut() {
+            labels.clear();
+            labels.resize(scan.points.len(), -1);
+            for (i, seg) in result.segments.iter().enumerate() {
+                for &k in &seg.point_indices {
+                    labels[k as usize] = i as i32;
+                }
+            }
+            let boxes = memory.boxes(
+                result.tracks,
+                result.segments,
+                &result.ego,
+                cfg.sensor.height_m,
+            );
+            w.write_frame(&FoxgloveFrame {
+                time_s: scan.timestamp_s,
+                points: &scan.points,
+                segment_labels: &labels,
+                tracks: &boxes,
+                ego: result.ego,
+            })
+            .with_context(|| format!("frame {frame}: writing the MCAP"))?;
+        }
         for t in result.tracks {
             if t.status != TrackStatus::Tentative {
                 rows.push(TrackRow::new(frame, scan.timestamp_s, t));
             }
         }
         frames += 1;
+        if stop.load(Ordering::SeqCst) {
+            eprintln!("lidartrack run: interrupted, writing what was tracked");
+            break;
+        }
     }
     let elapsed = started.elapsed().as_secs_f64();
-    let skipped: SkipCounts = input.source.skipped();
+    let mut skipped: SkipCounts = input.source.skipped();
+    skipped.merge(&input.pose_skipped);
+    if let Some(w) = fox.take() {
+        let c = w.finish()?;
+        println!(
+            "wrote {} ({} point clouds, {} scene updates, {} transforms)",
+            args.mcap
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            c.point_clouds,
+            c.scene_updates,
+            c.frame_transforms
+        );
+    }
 
     tracks::write_csv(&args.out.join("tracks.csv"), &rows)?;
     tracks::write_jsonl(&args.out.join("tracks.jsonl"), &rows)?;

@@ -1,16 +1,20 @@
 //! `lidartrack simulate`: run a scenario through the HDL-32E simulator and write the folder
 //! described in `docs/simulator.md`; with `--occlusions`, also print when each person was hidden.
 
+use std::net::{Ipv4Addr, SocketAddrV4};
 use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
+use lidartrack::sensor::pcap::PcapWriter;
+use lidartrack::sensor::velodyne::encode::encode_hdl32e;
 use lidartrack::sim::{self, Scenario};
 
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  lidartrack simulate --out out/sim\n  \
     lidartrack simulate --scenario crowd --seed 7 --frames 50 --out out/crowd\n  \
     lidartrack simulate --scenario my_scene.toml --out out/mine\n  \
+    lidartrack simulate --frames 50 --out out/sim --pcap out/sim.pcap\n  \
     lidartrack simulate --list\n\n\
     Built-in scenarios: paper-crossing (default), side-by-side, behind-pole, crowd.")]
 pub struct SimulateArgs {
@@ -29,6 +33,10 @@ pub struct SimulateArgs {
     /// Print the occlusion intervals of each person (at most this many points, within 25 m).
     #[arg(long, value_name = "MAX_POINTS")]
     occlusions: Option<u32>,
+    /// Also write the scans as HDL-32E strongest-return data packets into this pcap (UDP from
+    /// 192.168.1.201 to port 2368, record times = firing times), for `run --input` / `replay`.
+    #[arg(long, value_name = "FILE.pcap")]
+    pcap: Option<PathBuf>,
     /// List the built-in scenarios and exit.
     #[arg(long)]
     list: bool,
@@ -58,10 +66,16 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let mut truth = Vec::new();
     let mut poses = Vec::new();
     let want_occ = args.occlusions.is_some();
+    // Kept in memory for the packet encoder, which numbers firing columns across scans.
+    let mut scans = Vec::new();
+    let want_pcap = args.pcap.is_some();
     let frames = run.inspect(|f| {
         if want_occ {
             truth.extend_from_slice(&f.ground_truth);
             poses.push(f.true_pose);
+        }
+        if want_pcap {
+            scans.push(f.scan.clone());
         }
     });
     let start = std::time::Instant::now();
@@ -80,6 +94,23 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         out.display(),
         start.elapsed().as_secs_f64()
     );
+    if let Some(pcap) = &args.pcap {
+        let enc = encode_hdl32e(&scans, scenario.sensor.rotation_hz)?;
+        let mut w = PcapWriter::create(pcap)?;
+        let src = SocketAddrV4::new(Ipv4Addr::new(192, 168, 1, 201), 2368);
+        let dst = SocketAddrV4::new(Ipv4Addr::BROADCAST, 2368);
+        for p in &enc.packets {
+            w.write_udp(p.time_s, src, dst, &p.bytes)?;
+        }
+        w.finish()?;
+        eprintln!(
+            "simulate: {} HDL-32E packets written to {} ({} points not encodable: two on one \
+             firing slot, or out of range)",
+            enc.packets.len(),
+            pcap.display(),
+            enc.dropped
+        );
+    }
     if let Some(max_points) = args.occlusions {
         println!("person,first_frame,last_frame,start_s,end_s,min_points");
         for iv in sim::occlusion_intervals(&truth, &poses, max_points, 25.0) {

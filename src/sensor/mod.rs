@@ -7,6 +7,7 @@
 pub mod folder;
 pub mod kitti_bin;
 pub mod kitti_tracking;
+pub mod open;
 pub mod pcap;
 pub mod pcd;
 pub mod rosbag;

@@ -1,0 +1,311 @@
+//! `lidartrack run` end to end on the inputs and outputs it supports, without outside data:
+//! - `run --mcap` on a simulated folder, read back by the Python `mcap` package;
+//! - `simulate --pcap`: the decoded packets agree with the simulated points within the 2 mm
+//!   distance quantisation and half a firing column of azimuth, and `run --input` the capture
+//!   gives tracks;
+//! - a live replay over loopback (`replay --to 127.0.0.1:P` into `run --udp 127.0.0.1:P`) gives
+//!   the same tracks as reading the file, or counts the packets it lost.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use lidartrack::sensor::pcap::{CaptureFilter, CaptureSource};
+use lidartrack::sensor::velodyne::DecodeOptions;
+use lidartrack::sensor::ScanSource;
+use lidartrack::testing;
+
+const FRAMES: usize = 20;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_lidartrack"))
+}
+
+fn ok(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{:?}: {}",
+        cmd,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned() + &String::from_utf8_lossy(&out.stderr)
+}
+
+/// A 20-frame simulation folder and its pcap.
+fn simulate(dir: &Path) -> (PathBuf, PathBuf) {
+    let sim = dir.join("sim");
+    let pcap = dir.join("sim.pcap");
+    let log = ok(bin()
+        .args(["simulate", "--frames", &FRAMES.to_string(), "--out"])
+        .arg(&sim)
+        .arg("--pcap")
+        .arg(&pcap));
+    assert!(log.contains("0 points not encodable"), "{log}");
+    (sim, pcap)
+}
+
+/// `(frame, id, x, y)` of every row of a tracks.csv.
+fn track_rows(path: &Path) -> Vec<(usize, u64, f64, f64)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+                f[3].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn run_mcap_on_a_simulated_folder_reads_back_in_python() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sim = tmp.path().join("sim");
+    ok(bin()
+        .args(["simulate", "--frames", &FRAMES.to_string(), "--out"])
+        .arg(&sim));
+    let mcap = tmp.path().join("out.mcap");
+    let out = tmp.path().join("run");
+    let log = ok(bin()
+        .args(["run", "--input"])
+        .arg(&sim)
+        .arg("--out")
+        .arg(&out)
+        .arg("--mcap")
+        .arg(&mcap));
+    assert!(
+        log.contains("20 point clouds, 20 scene updates, 40 transforms"),
+        "{log}"
+    );
+    let rows = track_rows(&out.join("tracks.csv"));
+    assert!(!rows.is_empty(), "no confirmed tracks");
+
+    let Some(py) = testing::python("run_mcap") else {
+        return;
+    };
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/py/mcap_readback.py");
+    let o = Command::new(py).arg(script).arg(&mcap).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for (topic, schema, n) in [
+        ("/lidartrack/points", "foxglove.PointCloud", FRAMES),
+        ("/lidartrack/tracks", "foxglove.SceneUpdate", FRAMES),
+        ("/tf", "foxglove.FrameTransform", 2 * FRAMES),
+    ] {
+        assert_eq!(v["channels"][topic]["schema"], schema, "{topic}");
+        assert_eq!(v["channels"][topic]["count"], n, "{topic}");
+        assert_eq!(v["decoded_counts"][topic], n, "{topic}");
+    }
+    // Every simulated point is in its frame's cloud, and segments are labelled.
+    let frames_csv = std::fs::read_to_string(sim.join("frames.csv")).unwrap();
+    let sim_points: Vec<u64> = frames_csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    let clouds = v["clouds"].as_array().unwrap();
+    assert_eq!(clouds.len(), FRAMES);
+    let mut labelled = 0;
+    for (c, &n) in clouds.iter().zip(&sim_points) {
+        assert_eq!(c["points"], n);
+        labelled += c["segments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|s| s.as_i64().unwrap() >= 0)
+            .count();
+    }
+    assert!(labelled > 0, "no point carries a segment label");
+    // One box entity per confirmed track row of the frame.
+    let scenes = v["scenes"].as_array().unwrap();
+    for (frame, s) in scenes.iter().enumerate() {
+        let want = rows.iter().filter(|r| r.0 == frame).count();
+        assert_eq!(
+            s["entities"].as_array().unwrap().len(),
+            want,
+            "frame {frame}"
+        );
+    }
+}
+
+#[test]
+fn simulated_pcap_decodes_to_the_simulated_points_and_tracks() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (sim, pcap) = simulate(tmp.path());
+    let folder = lidartrack::sim::read_folder(&sim).unwrap();
+    let rate_hz = folder.scenario.sensor.rotation_hz;
+
+    // The encoder lays the scans out as consecutive revolutions of whole 46.08 µs firing
+    // columns (SPEC §1), so a decoded point's time says which simulated frame it came from.
+    let block_s = 46.08e-6;
+    let n_cols = (1.0 / (rate_hz * block_s)).round();
+    let period_s = n_cols * block_s;
+    let step_rad = std::f64::consts::TAU / n_cols;
+    let tau = std::f64::consts::TAU;
+
+    // Simulated points by (frame, ring), sorted by azimuth [0, 2π): (azimuth, range).
+    let mut sim_pts: Vec<Vec<Vec<(f64, f64)>>> = vec![vec![Vec::new(); 32]; FRAMES];
+    let mut n_sim = 0;
+    for (k, rings) in sim_pts.iter_mut().enumerate() {
+        let (points, _, _) = folder.read_frame(k).unwrap();
+        for p in points {
+            let (x, y, z) = (p.x as f64, p.y as f64, p.z as f64);
+            let az = y.atan2(x).rem_euclid(tau);
+            rings[p.ring as usize].push((az, (x * x + y * y + z * z).sqrt()));
+            n_sim += 1;
+        }
+        for r in rings.iter_mut() {
+            r.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+    }
+
+    let mut src =
+        CaptureSource::open(&pcap, DecodeOptions::default(), CaptureFilter::default()).unwrap();
+    let mut n_dec = 0;
+    let (mut worst_az, mut worst_r) = (0.0f64, 0.0f64);
+    while let Some(scan) = src.next_scan() {
+        let scan = scan.unwrap();
+        for p in &scan.points {
+            let t = scan.timestamp_s + p.time_offset_s as f64;
+            let pos = t / period_s;
+            // A point fired within a column of a revolution's end may belong to either side.
+            let edge = block_s / period_s;
+            let k0 = pos.floor() as i64;
+            let mut frames = vec![k0];
+            if pos - (k0 as f64) < edge {
+                frames.push(k0 - 1);
+            }
+            if pos - (k0 as f64) > 1.0 - edge {
+                frames.push(k0 + 1);
+            }
+            let az = (p.azimuth_rad as f64).rem_euclid(tau);
+            // Among the ring's points within the azimuth tolerance, the one nearest in range
+            // (a ring has about one simulated point per column, so there are one or two).
+            let tol = step_rad / 2.0 + 0.0002;
+            let best = frames
+                .iter()
+                .filter(|&&k| (0..FRAMES as i64).contains(&k))
+                .flat_map(|&k| {
+                    let cands = &sim_pts[k as usize][p.ring as usize];
+                    let i = cands.partition_point(|c| c.0 < az);
+                    let n = cands.len();
+                    (0..4).filter_map(move |o| cands.get((i + n + o).wrapping_sub(2) % n.max(1)))
+                })
+                .map(|c| {
+                    let d = (c.0 - az).abs();
+                    (d.min(tau - d), (c.1 - p.range_m as f64).abs())
+                })
+                .filter(|c| c.0 <= tol)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("a simulated point on this ring within the azimuth tolerance");
+            worst_az = worst_az.max(best.0);
+            worst_r = worst_r.max(best.1);
+            n_dec += 1;
+        }
+    }
+    assert_eq!(src.skipped().total(), 0, "{}", src.skipped());
+    assert_eq!(n_dec, n_sim, "decoded vs simulated point count");
+    assert!(
+        worst_az <= step_rad / 2.0 + 0.0002,
+        "azimuth off by {worst_az} rad"
+    );
+    assert!(worst_r <= 0.001 + 1e-4, "range off by {worst_r} m");
+
+    let out = tmp.path().join("run");
+    ok(bin()
+        .args(["run", "--input"])
+        .arg(&pcap)
+        .arg("--poses")
+        .arg(sim.join("poses_gps.csv"))
+        .arg("--out")
+        .arg(&out));
+    let rows = track_rows(&out.join("tracks.csv"));
+    assert!(!rows.is_empty(), "no confirmed tracks from the capture");
+}
+
+#[test]
+fn live_replay_over_loopback_tracks_like_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (_sim, pcap) = simulate(tmp.path());
+
+    let file_out = tmp.path().join("file");
+    ok(bin()
+        .args(["run", "--input"])
+        .arg(&pcap)
+        .arg("--out")
+        .arg(&file_out));
+
+    // A free loopback port (released just before the run binds it).
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    let live_out = tmp.path().join("live");
+    let mut child = bin()
+        .args(["run", "--udp", &addr, "--idle-timeout", "3", "--out"])
+        .arg(&live_out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines().map_while(|l| l.ok()) {
+            if line.contains("listening on udp") {
+                let _ = tx.send(());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    rx.recv_timeout(Duration::from_secs(30))
+        .expect("run --udp did not start listening");
+    ok(bin()
+        .arg("replay")
+        .arg(&pcap)
+        .args(["--to", &addr, "--rate", "1"]));
+
+    let started = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if started.elapsed() > Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("run --udp did not stop after its idle timeout");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let mut stdout = String::new();
+    std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut stdout).unwrap();
+    let stderr = reader.join().unwrap();
+    assert!(status.success(), "{stdout}\n{stderr}");
+
+    if stdout.contains("lost packet") {
+        // The loaded machine dropped datagrams: they must have been counted, not fatal.
+        eprintln!("live replay lost packets (counted): {stdout}");
+        return;
+    }
+    let file = track_rows(&file_out.join("tracks.csv"));
+    let live = track_rows(&live_out.join("tracks.csv"));
+    assert!(!file.is_empty());
+    assert_eq!(file.len(), live.len(), "{stdout}");
+    for (a, b) in file.iter().zip(&live) {
+        assert_eq!((a.0, a.1), (b.0, b.1));
+        assert!(
+            (a.2 - b.2).abs() < 1e-3 && (a.3 - b.3).abs() < 1e-3,
+            "{a:?} {b:?}"
+        );
+    }
+}
