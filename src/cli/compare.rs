@@ -87,13 +87,13 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
                 all.push(serde_json::json!({
                     "scenario": scenario.name,
                     "seed": seed,
-                    "mode": mode_name(r.mode),
+                    "mode": r.mode.as_str(),
                     "metrics": r.metrics,
                 }));
             }
         }
         for (m, runs) in per_mode.iter().enumerate() {
-            print!("{:<16}{:<14}", scenario.name, mode_name(modes[m]));
+            print!("{:<16}{:<14}", scenario.name, modes[m].as_str());
             for (_, get) in COLUMNS {
                 let v: Vec<f64> = runs.iter().map(get).collect();
                 let (mean, sd) = mean_sd(&v);
@@ -107,13 +107,6 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     }
     Ok(())
-}
-
-fn mode_name(m: AssociationMode) -> &'static str {
-    match m {
-        AssociationMode::Conventional => "conventional",
-        AssociationMode::Enhanced => "enhanced",
-    }
 }
 
 /// Mean and sample standard deviation (0 for a single value); NaNs (undefined ratios) skipped.

@@ -120,7 +120,7 @@ fn progress_bar(name: &str) -> Option<indicatif::ProgressBar> {
 fn side_by_side(exp: &Experiment) -> String {
     let mut out = format!("{:<10}", "metric");
     for m in &exp.modes {
-        out.push_str(&format!("{:>14}", mode_name(m.mode)));
+        out.push_str(&format!("{:>14}", m.mode.as_str()));
     }
     out.push('\n');
     type Getter = fn(&Metrics) -> String;
@@ -175,22 +175,15 @@ fn side_by_side(exp: &Experiment) -> String {
     out
 }
 
-fn mode_name(m: AssociationMode) -> &'static str {
-    match m {
-        AssociationMode::Conventional => "conventional",
-        AssociationMode::Enhanced => "enhanced",
-    }
-}
-
 fn write_outputs(dir: &Path, exp: &Experiment) -> anyhow::Result<()> {
     let mut metrics = serde_json::Map::new();
     for m in &exp.modes {
         metrics.insert(
-            mode_name(m.mode).to_string(),
+            m.mode.as_str().to_string(),
             serde_json::to_value(m.metrics)?,
         );
         tracks::write_csv(
-            &dir.join(format!("tracks_{}.csv", mode_name(m.mode))),
+            &dir.join(format!("tracks_{}.csv", m.mode.as_str())),
             &m.rows,
         )?;
     }
@@ -238,7 +231,7 @@ fn write_outputs(dir: &Path, exp: &Experiment) -> anyhow::Result<()> {
         .collect();
     let mut panels: Vec<(&str, &BTreeMap<i64, plots::Path2>)> = vec![("ground truth", &truth)];
     for (m, paths) in exp.modes.iter().zip(&per_mode) {
-        panels.push((mode_name(m.mode), paths));
+        panels.push((m.mode.as_str(), paths));
     }
     plots::tracks_svg(
         &dir.join("tracks.svg"),

@@ -44,6 +44,16 @@ pub enum AssociationMode {
     Enhanced,
 }
 
+impl AssociationMode {
+    /// The mode's name as written in configuration files and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AssociationMode::Conventional => "conventional",
+            AssociationMode::Enhanced => "enhanced",
+        }
+    }
+}
+
 /// The `[tracking]` section. Defaults are argued in `docs/tracking.md`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
