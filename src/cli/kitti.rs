@@ -14,19 +14,13 @@ use lidartrack::output::kitti_results::{self, WorldBox};
 use lidartrack::sensor::kitti_tracking::{
     self as kt, Detection, DetectionClass, KittiObject, Sequence,
 };
-use lidartrack::track::{AssociationMode, Observation, TrackStatus, Tracker, TrackingConfig};
+use lidartrack::track::{Observation, TrackStatus, Tracker, TrackingConfig};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 #[value(rename_all = "PascalCase")]
 enum Class {
     Pedestrian,
     Car,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum Mode {
-    Conventional,
-    Enhanced,
 }
 
 #[derive(Debug, Args)]
@@ -69,7 +63,7 @@ pub struct KittiArgs {
     config: Option<PathBuf>,
     /// Association mode (overrides the configuration).
     #[arg(long, value_enum)]
-    mode: Option<Mode>,
+    mode: Option<super::ModeArg>,
 }
 
 /// Per-class KITTI settings: the tracker's configuration plus what is fed to it and written.
@@ -301,10 +295,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         .output_coasting_frames
         .unwrap_or(preset.output_coasting_frames);
     if let Some(m) = args.mode {
-        cfg.association = match m {
-            Mode::Conventional => AssociationMode::Conventional,
-            Mode::Enhanced => AssociationMode::Enhanced,
-        };
+        cfg.association = m.into();
     }
     let seqs = sequences(&args.data, &args.seq)?;
     let opts = eval::kitti::options(class);

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use anyhow::{bail, Context};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use lidartrack::config::Config;
 use lidartrack::detect::rings;
 use lidartrack::detect::Segment;
@@ -19,16 +19,8 @@ use lidartrack::pipeline::Pipeline;
 use lidartrack::sensor::open::{open_input, InputKind, InputSpec};
 use lidartrack::sensor::rosbag::PoseSelector;
 use lidartrack::sensor::SkipCounts;
-use lidartrack::track::{AssociationMode, Track, TrackStatus};
+use lidartrack::track::{Track, TrackStatus};
 use lidartrack::types::{Pose, PoseTrack, SensorModel};
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum Mode {
-    /// Plain GNN on the kinematic score.
-    Conventional,
-    /// The paper's: the geometric model decides ambiguous groups.
-    Enhanced,
-}
 
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  \
@@ -89,7 +81,7 @@ pub struct RunArgs {
     config: Option<PathBuf>,
     /// Association mode (default from the config: enhanced).
     #[arg(long, value_enum)]
-    mode: Option<Mode>,
+    mode: Option<super::ModeArg>,
     /// Ground truth CSV frame,id,x,y (world metres) to score against.
     #[arg(long, value_name = "GT.csv")]
     gt: Option<PathBuf>,
@@ -180,10 +172,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         None => Config::default(),
     };
     if let Some(m) = args.mode {
-        cfg.tracking.association = match m {
-            Mode::Conventional => AssociationMode::Conventional,
-            Mode::Enhanced => AssociationMode::Enhanced,
-        };
+        cfg.tracking.association = m.into();
     }
     if let Some(s) = args.sensor {
         cfg.sensor.model = s;
