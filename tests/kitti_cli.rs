@@ -90,15 +90,68 @@ fn kitti_pedestrians_scored_by_kitti_score() {
     ] {
         assert_eq!(all[k], r[rk], "{k}");
     }
-    // Stored expectation (measured at commit time with the Pedestrian preset: MOTA 84.20,
-    // IDF1 91.56, HOTA 81.60, IDSW 1 on 0002+0017); a regression of more than 3 points fails.
+    // Stored expectation (measured at commit time with the offline Pedestrian preset: MOTA
+    // 89.60, IDF1 94.42, HOTA 86.45, IDSW 1 on 0002+0017); a regression of more than 3 points
+    // fails.
     let f = |k: &str| all[k].as_f64().unwrap();
     assert!(
-        f("mota") > 0.81 && f("idf1") > 0.88 && f("hota") > 0.78,
+        f("mota") > 0.866 && f("idf1") > 0.914 && f("hota") > 0.834,
         "{all}"
     );
     assert!(all["idsw"].as_u64().unwrap() <= 3, "{all}");
     assert_eq!(all["gt"], 1346 - lines_of_other_sequences(&data));
+}
+
+/// The online presets (every row final when its frame is tracked) and the offline Car preset
+/// have their own stored expectations, so that neither the streaming path nor cars can regress
+/// unnoticed. Scored by our `eval::kitti`, which the test above checks against kitti-score.
+#[test]
+fn kitti_presets_hold_their_figures() {
+    let Some(data) = lidartrack::testing::data_file("kitti_cli", "kitti-tracking") else {
+        return;
+    };
+    // (class, preset, sequences, measured at commit time: MOTA, IDF1, HOTA, IDSW)
+    type Case<'a> = (&'a str, &'a str, &'a [&'a str], [f64; 3], u64);
+    let cases: [Case; 3] = [
+        (
+            "Pedestrian",
+            "--online",
+            &["0002", "0017"],
+            [0.8420, 0.9156, 0.8160],
+            1,
+        ),
+        ("Car", "--online", &["0004"], [0.6895, 0.8433, 0.7666], 1),
+        (
+            "Car",
+            "--mode=enhanced",
+            &["0004"],
+            [0.7579, 0.8790, 0.8092],
+            0,
+        ),
+    ];
+    for (class, preset, seqs, expected, idsw) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_lidartrack"));
+        cmd.args(["kitti", preset, "--class", class, "--data"])
+            .arg(&data);
+        for s in seqs {
+            cmd.args(["--seq", s]);
+        }
+        let o = cmd.arg("--out").arg(dir.path()).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let m: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("metrics.json")).unwrap())
+                .unwrap();
+        let all = &m["all"];
+        for (k, e) in ["mota", "idf1", "hota"].iter().zip(expected) {
+            let v = all[k].as_f64().unwrap();
+            assert!(
+                v > e - 0.03,
+                "{class} {preset} {k}: {v} < {e} − 3 points: {all}"
+            );
+        }
+        assert!(all["idsw"].as_u64().unwrap() <= idsw + 2, "{class}: {all}");
+    }
 }
 
 /// Pedestrian GT rows outside 0002 and 0017 (the total is 1,346 over ten sequences).

@@ -14,7 +14,7 @@ use lidartrack::output::kitti_results::{self, WorldBox};
 use lidartrack::sensor::kitti_tracking::{
     self as kt, Detection, DetectionClass, KittiObject, Sequence,
 };
-use lidartrack::track::{Observation, TrackStatus, Tracker, TrackingConfig};
+use lidartrack::track::{Observation, Tracker, TrackingConfig};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 #[value(rename_all = "PascalCase")]
@@ -58,6 +58,23 @@ pub struct KittiArgs {
     /// 0 = only frames in which it was updated [default: the preset's].
     #[arg(long, value_name = "FRAMES")]
     output_coasting_frames: Option<u64>,
+    /// Use the class's online preset: every row is final as soon as its frame is tracked (for
+    /// streaming use), instead of the offline preset (whole-track confidence, backfill, gap
+    /// interpolation; rows written after the sequence).
+    #[arg(long)]
+    online: bool,
+    /// How the confidence threshold applies: `online` (running mean, nothing rewritten) or
+    /// `track` (AB3DMOT's post-processing: mean over the whole track) [default: the preset's].
+    #[arg(long, value_enum)]
+    confidence: Option<ConfidenceRule>,
+    /// With `--confidence track`: also write a confirmed track's frames from before its
+    /// confirmation [default: the preset's].
+    #[arg(long, value_name = "BOOL")]
+    backfill: Option<bool>,
+    /// With `--confidence track`: fill gaps of at most this many frames between two
+    /// detections of a track by interpolation; 0 = off [default: the preset's].
+    #[arg(long, value_name = "FRAMES")]
+    interpolate_frames: Option<u64>,
     /// Configuration file; its [tracking] section replaces the class preset's tracking values.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
@@ -78,15 +95,43 @@ pub struct Preset {
     pub min_confidence: f64,
     /// Frames a coasting confirmed track is still written (predicted box).
     pub output_coasting_frames: u64,
+    /// How `min_confidence` applies.
+    pub confidence: ConfidenceRule,
+    /// Write a confirmed track's frames from before its confirmation (track rule only).
+    pub backfill: bool,
+    /// Longest gap between two detections of a track filled by interpolation (track rule).
+    pub interpolate_frames: u64,
 }
 
-/// The preset for `class` (values and how they were found: docs/evaluation.md).
-pub fn preset(class: DetectionClass) -> Preset {
+/// The preset for `class`: the offline one (AB3DMOT's whole-track confidence, backfill and
+/// gap interpolation, written once the sequence has been tracked), or with `online` the one for
+/// streaming use (every row final when its frame is tracked). Values and how they were found:
+/// docs/evaluation.md.
+pub fn preset(class: DetectionClass, online: bool) -> Preset {
     let base = TrackingConfig::default();
-    match class {
-        // scripts/kitti_sweep.sh Pedestrian: best MOTA + IDF1 + HOTA of the grid in
-        // docs/evaluation.md (of two settings tied within 0.05, the one with the higher MOTA).
-        DetectionClass::Pedestrian => Preset {
+    match (class, online) {
+        // scripts/kitti_sweep.sh Pedestrian with CR=track BF=true IP=…: best MOTA + IDF1 + HOTA.
+        (DetectionClass::Pedestrian, false) => Preset {
+            tracking: TrackingConfig {
+                process_noise_psd_m2_s3: 0.5,
+                measurement_noise_m2: 0.02,
+                gate_chi2: 9.21,
+                confirm_hits: 3,
+                confirm_window: 3,
+                max_coast_s: 4.0,
+                occluded_max_coast_s: 4.0,
+                birth_min_score: None,
+                ..base
+            },
+            min_score: 0.0,
+            min_confidence: 3.5,
+            output_coasting_frames: 2,
+            confidence: ConfidenceRule::Track,
+            backfill: true,
+            interpolate_frames: 10,
+        },
+        // The same search with CR=online (of two settings tied within 0.05, the higher MOTA).
+        (DetectionClass::Pedestrian, true) => Preset {
             tracking: TrackingConfig {
                 process_noise_psd_m2_s3: 0.5,
                 measurement_noise_m2: 0.02,
@@ -101,9 +146,31 @@ pub fn preset(class: DetectionClass) -> Preset {
             min_score: 1.5,
             min_confidence: 2.5,
             output_coasting_frames: 2,
+            confidence: ConfidenceRule::Online,
+            backfill: false,
+            interpolate_frames: 0,
         },
-        // scripts/kitti_sweep.sh Car, the same criterion.
-        _ => Preset {
+        // scripts/kitti_sweep.sh Car, the same criteria.
+        (_, false) => Preset {
+            tracking: TrackingConfig {
+                process_noise_psd_m2_s3: 0.5,
+                measurement_noise_m2: 0.1,
+                gate_chi2: 20.0,
+                confirm_hits: 3,
+                confirm_window: 3,
+                max_coast_s: 1.0,
+                occluded_max_coast_s: 1.0,
+                birth_min_score: Some(3.0),
+                ..base
+            },
+            min_score: 0.0,
+            min_confidence: 5.0,
+            output_coasting_frames: 0,
+            confidence: ConfidenceRule::Track,
+            backfill: true,
+            interpolate_frames: 10,
+        },
+        (_, true) => Preset {
             tracking: TrackingConfig {
                 process_noise_psd_m2_s3: 0.25,
                 measurement_noise_m2: 0.1,
@@ -118,6 +185,9 @@ pub fn preset(class: DetectionClass) -> Preset {
             min_score: 0.0,
             min_confidence: 3.0,
             output_coasting_frames: 0,
+            confidence: ConfidenceRule::Online,
+            backfill: false,
+            interpolate_frames: 0,
         },
     }
 }
@@ -155,13 +225,46 @@ struct SeqRun {
     tracking_s: f64,
 }
 
+/// How a track's confidence (the mean PointRCNN score of its written rows) is thresholded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ConfidenceRule {
+    /// Online: a row is written only while the mean score of the detections the track was
+    /// updated with *so far* clears `--min-confidence`; no earlier frame is rewritten.
+    Online,
+    /// AB3DMOT's post-processing (`trk_conf_threshold.py`): after the sequence, every row of a
+    /// track whose mean score over all its written rows is below `--min-confidence` is removed.
+    Track,
+}
+
+/// What is written, besides the tracker's configuration.
+#[derive(Debug, Clone, Copy)]
+struct OutputRule {
+    min_confidence: f64,
+    confidence: ConfidenceRule,
+    coasting_frames: u64,
+    /// Also write the frames a track was updated in before it was confirmed (track rule only).
+    backfill: bool,
+    /// Fill gaps of at most this many frames between two written detections of a track by
+    /// linear interpolation in the world frame (track rule only; 0 = off).
+    interpolate_frames: u64,
+}
+
+/// One row a track would write, before the confidence rule.
+struct Candidate {
+    track_id: u64,
+    confirmed: bool,
+    object: KittiObject,
+    world: Row,
+    /// The detection's box in the world frame, for rows of frames the track was updated in.
+    detection_world: Option<WorldBox>,
+}
+
 fn run_sequence(
     seq: &Sequence,
     detections: &[Detection],
     class: DetectionClass,
     cfg: &TrackingConfig,
-    min_confidence: f64,
-    output_coasting_frames: u64,
+    rule: OutputRule,
 ) -> anyhow::Result<SeqRun> {
     let mut by_frame: HashMap<i64, Vec<&Detection>> = HashMap::new();
     for d in detections {
@@ -173,8 +276,7 @@ fn run_sequence(
     let mut last_det: HashMap<u64, (Detection, f64)> = HashMap::new();
     // Per track: (sum, count) of the scores of the detections it was updated with.
     let mut scores: HashMap<u64, (f64, u32)> = HashMap::new();
-    let mut results = Vec::new();
-    let mut tracks_world = Vec::new();
+    let mut candidates: Vec<Candidate> = Vec::new();
     let mut tracking_s = 0.0;
     for (frame, pose) in seq.poses.iter().enumerate() {
         let frame = frame as i64;
@@ -203,15 +305,19 @@ fn run_sequence(
                 e.1 += 1;
             }
         }
-        for t in tracks.iter().filter(|t| t.is_confirmed()) {
+        for t in tracks {
             let id = t.id as i64;
-            let confidence = scores
-                .get(&t.id)
-                .map_or(f64::NEG_INFINITY, |(s, n)| s / *n as f64);
-            if confidence < min_confidence {
-                continue;
+            let confirmed = t.is_confirmed();
+            if rule.confidence == ConfidenceRule::Online {
+                let confidence = scores
+                    .get(&t.id)
+                    .map_or(f64::NEG_INFINITY, |(s, n)| s / *n as f64);
+                if !confirmed || confidence < rule.min_confidence {
+                    continue;
+                }
             }
-            match t.last_observation {
+            let mut detection_world = None;
+            let object = match t.last_observation {
                 Some(i) => {
                     let d = dets[i];
                     last_det.insert(
@@ -232,11 +338,16 @@ fn run_sequence(
                         score: Some(d.score),
                     };
                     o.alpha = kt::observation_angle(o.loc_cam, o.rot_y);
-                    results.push(o);
+                    let (xy, z_velo) = kt::cam_to_world(&seq.calib, pose, d.loc_cam);
+                    detection_world = Some(WorldBox {
+                        xy_world_m: xy,
+                        z_velo_m: z_velo,
+                        dims_hwl: d.dims_hwl,
+                        heading_world_rad: kt::rot_y_to_velo_yaw(d.rot_y) + pose.yaw_rad,
+                    });
+                    o
                 }
-                None if t.misses <= output_coasting_frames
-                    && t.status != TrackStatus::Tentative =>
-                {
+                None if confirmed && t.misses <= rule.coasting_frames => {
                     let Some((d, heading)) = last_det.get(&t.id) else {
                         continue;
                     };
@@ -247,7 +358,7 @@ fn run_sequence(
                         dims_hwl: d.dims_hwl,
                         heading_world_rad: *heading,
                     };
-                    results.push(kitti_results::object_from_world(
+                    kitti_results::object_from_world(
                         &seq.calib,
                         pose,
                         frame,
@@ -255,19 +366,38 @@ fn run_sequence(
                         class.name(),
                         &b,
                         d.score,
-                    ));
+                    )
                 }
                 None => continue,
-            }
+            };
             let p = t.position_m();
-            tracks_world.push(Row {
-                frame,
-                id,
-                x_m: p[0],
-                y_m: p[1],
+            candidates.push(Candidate {
+                track_id: t.id,
+                confirmed,
+                object,
+                world: Row {
+                    frame,
+                    id,
+                    x_m: p[0],
+                    y_m: p[1],
+                },
+                detection_world,
             });
         }
     }
+    let mut keep = select_rows(&candidates, rule);
+    if rule.confidence == ConfidenceRule::Track && rule.interpolate_frames > 0 {
+        let filled = interpolate_gaps(seq, class, &candidates, &mut keep, rule.interpolate_frames);
+        keep.extend(std::iter::repeat_n(true, filled.len()));
+        candidates.extend(filled);
+    }
+    let mut kept: Vec<Candidate> = candidates
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(c, k)| k.then_some(c))
+        .collect();
+    kept.sort_by_key(|c| (c.object.frame, c.track_id));
+    let (results, tracks_world) = kept.into_iter().map(|c| (c.object, c.world)).unzip();
     Ok(SeqRun {
         results,
         tracks_world,
@@ -276,12 +406,139 @@ fn run_sequence(
     })
 }
 
+/// Rows for the frames between two kept detection rows of one track that are at most
+/// `max_gap` frames apart: position, height and heading interpolated linearly in the world
+/// frame (heading along the shorter arc), size and score of the earlier detection, box
+/// projected with that frame's pose. Kept coasting rows inside a filled gap are dropped
+/// (`keep` set to false) in favour of the interpolated ones.
+fn interpolate_gaps(
+    seq: &Sequence,
+    class: DetectionClass,
+    candidates: &[Candidate],
+    keep: &mut [bool],
+    max_gap: u64,
+) -> Vec<Candidate> {
+    let mut by_track: HashMap<u64, Vec<usize>> = HashMap::new();
+    for (i, c) in candidates.iter().enumerate() {
+        if keep[i] {
+            by_track.entry(c.track_id).or_default().push(i);
+        }
+    }
+    let mut ids: Vec<u64> = by_track.keys().copied().collect();
+    ids.sort_unstable();
+    let mut out = Vec::new();
+    for id in ids {
+        let rows = &by_track[&id]; // in frame order: candidates are pushed frame by frame
+        let updated: Vec<usize> = rows
+            .iter()
+            .copied()
+            .filter(|&i| candidates[i].detection_world.is_some())
+            .collect();
+        for w in updated.windows(2) {
+            let (a, b) = (&candidates[w[0]], &candidates[w[1]]);
+            let (fa, fb) = (a.object.frame, b.object.frame);
+            let gap = (fb - fa - 1) as u64;
+            if gap == 0 || gap > max_gap {
+                continue;
+            }
+            for &i in rows {
+                let f = candidates[i].object.frame;
+                if f > fa && f < fb {
+                    keep[i] = false;
+                }
+            }
+            let (Some(ba), Some(bb)) = (&a.detection_world, &b.detection_world) else {
+                continue;
+            };
+            for f in fa + 1..fb {
+                let Some(pose) = seq.poses.get(f as usize) else {
+                    continue;
+                };
+                let b = interpolate_box(ba, bb, (f - fa) as f64 / (fb - fa) as f64);
+                let score = a.object.score.unwrap_or(f64::NEG_INFINITY);
+                let object = kitti_results::object_from_world(
+                    &seq.calib,
+                    pose,
+                    f,
+                    id as i64,
+                    class.name(),
+                    &b,
+                    score,
+                );
+                out.push(Candidate {
+                    track_id: id,
+                    confirmed: true,
+                    object,
+                    world: Row {
+                        frame: f,
+                        id: id as i64,
+                        x_m: b.xy_world_m[0],
+                        y_m: b.xy_world_m[1],
+                    },
+                    detection_world: None,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The box a fraction `u` (0 … 1) of the way from `a` to `b`: centre and height linear, heading
+/// along the shorter arc, size of `a`.
+fn interpolate_box(a: &WorldBox, b: &WorldBox, u: f64) -> WorldBox {
+    let lerp = |x: f64, y: f64| x + u * (y - x);
+    let dh = lidartrack::types::wrap_angle(b.heading_world_rad - a.heading_world_rad);
+    WorldBox {
+        xy_world_m: [
+            lerp(a.xy_world_m[0], b.xy_world_m[0]),
+            lerp(a.xy_world_m[1], b.xy_world_m[1]),
+        ],
+        z_velo_m: lerp(a.z_velo_m, b.z_velo_m),
+        dims_hwl: a.dims_hwl,
+        heading_world_rad: a.heading_world_rad + u * dh,
+    }
+}
+
+/// Which candidate rows are written. Online: all of them (the threshold was applied while
+/// tracking). Track: the rows of tracks that were ever confirmed — from their confirmation
+/// on, or all of them with `backfill` — whose mean row score clears the threshold.
+fn select_rows(candidates: &[Candidate], rule: OutputRule) -> Vec<bool> {
+    if rule.confidence == ConfidenceRule::Online {
+        return vec![true; candidates.len()];
+    }
+    let mut ever_confirmed: HashMap<u64, bool> = HashMap::new();
+    for c in candidates {
+        *ever_confirmed.entry(c.track_id).or_default() |= c.confirmed;
+    }
+    let eligible: Vec<bool> = candidates
+        .iter()
+        .map(|c| c.confirmed || (rule.backfill && ever_confirmed[&c.track_id]))
+        .collect();
+    let mut mean: HashMap<u64, (f64, u32)> = HashMap::new();
+    for (c, e) in candidates.iter().zip(&eligible) {
+        if *e {
+            let m = mean.entry(c.track_id).or_insert((0.0, 0));
+            m.0 += c.object.score.unwrap_or(f64::NEG_INFINITY);
+            m.1 += 1;
+        }
+    }
+    candidates
+        .iter()
+        .zip(eligible)
+        .map(|(c, e)| {
+            e && mean
+                .get(&c.track_id)
+                .is_some_and(|(s, n)| s / *n as f64 >= rule.min_confidence)
+        })
+        .collect()
+}
+
 pub fn run(args: KittiArgs) -> anyhow::Result<()> {
     let class = match args.class {
         Class::Pedestrian => DetectionClass::Pedestrian,
         Class::Car => DetectionClass::Car,
     };
-    let preset = preset(class);
+    let preset = preset(class, args.online);
     let mut cfg = match &args.config {
         Some(p) => Config::from_file(p)?.tracking,
         None => preset.tracking.clone(),
@@ -294,6 +551,13 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
     let coasting = args
         .output_coasting_frames
         .unwrap_or(preset.output_coasting_frames);
+    let rule = OutputRule {
+        min_confidence,
+        confidence: args.confidence.unwrap_or(preset.confidence),
+        coasting_frames: coasting,
+        backfill: args.backfill.unwrap_or(preset.backfill),
+        interpolate_frames: args.interpolate_frames.unwrap_or(preset.interpolate_frames),
+    };
     if let Some(m) = args.mode {
         cfg.association = m.into();
     }
@@ -303,7 +567,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let mut json = serde_json::Map::new();
     let (mut all_gt, mut all_hyp) = (Vec::new(), Vec::new());
-    let (mut frames, mut tracking_s) = (0usize, 0.0f64);
+    let (mut frames, mut tracking_s, mut with_output_s) = (0usize, 0.0f64, 0.0f64);
     let mut table = Vec::new();
     for s in seqs {
         let seq = Sequence::load(&args.data, s)?;
@@ -312,7 +576,9 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
             .into_iter()
             .filter(|d| d.score >= min_score)
             .collect();
-        let r = run_sequence(&seq, &dets, class, &cfg, min_confidence, coasting)?;
+        let t0 = Instant::now();
+        let r = run_sequence(&seq, &dets, class, &cfg, rule)?;
+        with_output_s += t0.elapsed().as_secs_f64();
         frames += r.frames;
         tracking_s += r.tracking_s;
         kitti_results::write_results(&args.out.join(format!("data/{s:04}.txt")), &r.results)?;
@@ -359,11 +625,120 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         );
     }
     println!(
-        "tracking loop: {frames} frames in {:.3} s = {:.0} frames/s (class {}, gate {} m)",
+        "tracking loop: {frames} frames in {:.3} s = {:.0} frames/s; with building and \
+         filtering the result rows {:.3} s = {:.0} frames/s (class {}, gate {} m)",
         tracking_s,
         frames as f64 / tracking_s.max(1e-9),
+        with_output_s,
+        frames as f64 / with_output_s.max(1e-9),
         class.name(),
         opts.max_dist_m
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn candidate(track_id: u64, frame: i64, confirmed: bool, score: f64) -> Candidate {
+        Candidate {
+            track_id,
+            confirmed,
+            object: KittiObject {
+                frame,
+                track_id: track_id as i64,
+                class: "Car".into(),
+                truncated: 0.0,
+                occluded: 0,
+                alpha: 0.0,
+                bbox: [0.0; 4],
+                dims_hwl: [1.5, 1.6, 4.0],
+                loc_cam: [0.0, 1.7, 10.0],
+                rot_y: 0.0,
+                score: Some(score),
+            },
+            world: Row {
+                frame,
+                id: track_id as i64,
+                x_m: 0.0,
+                y_m: 0.0,
+            },
+            detection_world: None,
+        }
+    }
+
+    fn rule(confidence: ConfidenceRule, backfill: bool) -> OutputRule {
+        OutputRule {
+            min_confidence: 3.0,
+            confidence,
+            coasting_frames: 0,
+            backfill,
+            interpolate_frames: 0,
+        }
+    }
+
+    #[test]
+    fn track_rule_keeps_or_drops_whole_tracks_by_their_mean_score() {
+        // Track 1: tentative 1.0, then confirmed 2.0 and 8.0. Without backfill its written rows
+        // are the confirmed ones, mean 5 ≥ 3: kept. With backfill the mean over all three is
+        // 11/3 ≥ 3: all kept. Track 2: confirmed rows 4.0, 1.0 → mean 2.5 < 3: dropped
+        // although its first row alone clears the threshold (an online rule would write it).
+        // Track 3: never confirmed: nothing, even with backfill.
+        let c = vec![
+            candidate(1, 0, false, 1.0),
+            candidate(1, 1, true, 2.0),
+            candidate(2, 1, true, 4.0),
+            candidate(1, 2, true, 8.0),
+            candidate(2, 2, true, 1.0),
+            candidate(3, 2, false, 9.0),
+        ];
+        let no_bf = select_rows(&c, rule(ConfidenceRule::Track, false));
+        assert_eq!(no_bf, [false, true, false, true, false, false]);
+        let bf = select_rows(&c, rule(ConfidenceRule::Track, true));
+        assert_eq!(bf, [true, true, false, true, false, false]);
+        // Backfill can pull a track below the threshold: tentative 0.0, confirmed 5.0 → 2.5.
+        let c = vec![candidate(4, 0, false, 0.0), candidate(4, 1, true, 5.0)];
+        assert_eq!(
+            select_rows(&c, rule(ConfidenceRule::Track, false)),
+            [false, true]
+        );
+        assert_eq!(
+            select_rows(&c, rule(ConfidenceRule::Track, true)),
+            [false, false]
+        );
+        // Online: the rows were already filtered while tracking.
+        assert_eq!(
+            select_rows(&c, rule(ConfidenceRule::Online, false)),
+            [true, true]
+        );
+    }
+
+    #[test]
+    fn interpolated_box_is_linear_with_heading_on_the_short_arc() {
+        let a = WorldBox {
+            xy_world_m: [10.0, -2.0],
+            z_velo_m: -1.7,
+            dims_hwl: [1.5, 1.6, 4.0],
+            heading_world_rad: 3.0,
+        };
+        let b = WorldBox {
+            xy_world_m: [14.0, 2.0],
+            z_velo_m: -1.5,
+            dims_hwl: [1.4, 1.7, 4.2],
+            heading_world_rad: -3.0, // 0.283 rad past +π from 3.0, not 6 rad back
+        };
+        let m = interpolate_box(&a, &b, 0.25);
+        assert!((m.xy_world_m[0] - 11.0).abs() < 1e-12);
+        assert!((m.xy_world_m[1] + 1.0).abs() < 1e-12);
+        assert!((m.z_velo_m + 1.65).abs() < 1e-12);
+        assert_eq!(m.dims_hwl, a.dims_hwl);
+        let short = 2.0 * std::f64::consts::PI - 6.0;
+        assert!((m.heading_world_rad - (3.0 + 0.25 * short)).abs() < 1e-12);
+        let end = interpolate_box(&a, &b, 1.0);
+        assert!(
+            (lidartrack::types::wrap_angle(end.heading_world_rad - b.heading_world_rad)).abs()
+                < 1e-12
+        );
+    }
 }
