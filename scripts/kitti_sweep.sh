@@ -11,6 +11,7 @@
 #   COAST (max_coast_s; occluded_max_coast_s = COAST) MODE (enhanced|conventional)
 #   S (--min-score) SB (--birth-min-score) CONF (--min-confidence) OUTC (--output-coasting-frames)
 #   CR (--confidence online|track) BF (--backfill true|false) IP (--interpolate-frames)
+#   LAG (--lag-frames)
 set -euo pipefail
 CLASS=${1:?class}
 DATA=${2:-/work/shared/data/kitti-tracking}
@@ -20,7 +21,7 @@ trap 'rm -rf "$TMP"' EXIT
 for q in ${Q:-1.0}; do for r in ${R:-0.02}; do for g in ${GATE:-9.21}; do
 for m in ${M:-2}; do for n in ${N:-3}; do for c in ${COAST:-2.0}; do for mode in ${MODE:-enhanced}; do
 for s in ${S:-0}; do for sb in ${SB:-none}; do for conf in ${CONF:-none}; do for oc in ${OUTC:-none}; do
-for cr in ${CR:-none}; do for bf in ${BF:-none}; do for ip in ${IP:-none}; do
+for cr in ${CR:-none}; do for bf in ${BF:-none}; do for ip in ${IP:-none}; do for lag in ${LAG:-none}; do
   [ "$m" -le "$n" ] || continue
   cat >"$TMP/c.toml" <<T
 [tracking]
@@ -40,7 +41,8 @@ T
   [ "$cr" = none ] || extra+=(--confidence "$cr")
   [ "$bf" = none ] || extra+=(--backfill "$bf")
   [ "$ip" = none ] || extra+=(--interpolate-frames "$ip")
+  [ "$lag" = none ] || extra+=(--lag-frames "$lag")
   row=$("$BIN" kitti --data "$DATA" --seq all --class "$CLASS" --min-score "$s" \
         --config "$TMP/c.toml" "${extra[@]}" --out "$TMP/out" | awk '$1=="all"')
-  echo "q=$q r=$r gate=$g M/N=$m/$n coast=$c $mode S=$s SB=$sb conf=$conf outc=$oc cr=$cr bf=$bf ip=$ip | ${row#all}"
-done; done; done; done; done; done; done; done; done; done; done; done; done; done
+  echo "q=$q r=$r gate=$g M/N=$m/$n coast=$c $mode S=$s SB=$sb conf=$conf outc=$oc cr=$cr bf=$bf ip=$ip lag=$lag | ${row#all}"
+done; done; done; done; done; done; done; done; done; done; done; done; done; done; done

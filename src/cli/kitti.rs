@@ -75,6 +75,10 @@ pub struct KittiArgs {
     /// detections of a track by interpolation; 0 = off [default: the preset's].
     #[arg(long, value_name = "FRAMES")]
     interpolate_frames: Option<u64>,
+    /// With `--confidence track`: decide each frame's rows with what is known this many frames
+    /// later (fixed-lag output, latency = lag / 10 Hz) instead of after the whole sequence.
+    #[arg(long, value_name = "FRAMES")]
+    lag_frames: Option<u64>,
     /// Configuration file; its [tracking] section replaces the class preset's tracking values.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
@@ -247,6 +251,9 @@ struct OutputRule {
     /// Fill gaps of at most this many frames between two written detections of a track by
     /// linear interpolation in the world frame (track rule only; 0 = off).
     interpolate_frames: u64,
+    /// Track rule: decide each row with what is known this many frames later (a fixed-lag
+    /// output) instead of at the end of the sequence.
+    lag_frames: Option<u64>,
 }
 
 /// One row a track would write, before the confidence rule.
@@ -385,9 +392,10 @@ fn run_sequence(
             });
         }
     }
-    let mut keep = select_rows(&candidates, rule);
+    let histories = TrackHistory::build(&candidates, rule.backfill);
+    let mut keep = select_rows(&candidates, &histories, rule);
     if rule.confidence == ConfidenceRule::Track && rule.interpolate_frames > 0 {
-        let filled = interpolate_gaps(seq, class, &candidates, &mut keep, rule.interpolate_frames);
+        let filled = interpolate_gaps(seq, class, &candidates, &histories, &mut keep, rule);
         keep.extend(std::iter::repeat_n(true, filled.len()));
         candidates.extend(filled);
     }
@@ -406,23 +414,23 @@ fn run_sequence(
     })
 }
 
-/// Rows for the frames between two kept detection rows of one track that are at most
-/// `max_gap` frames apart: position, height and heading interpolated linearly in the world
-/// frame (heading along the shorter arc), size and score of the earlier detection, box
-/// projected with that frame's pose. Kept coasting rows inside a filled gap are dropped
-/// (`keep` set to false) in favour of the interpolated ones.
+/// Rows for the frames between two detections of one track that are at most
+/// `rule.interpolate_frames` frames apart: position, height and heading interpolated in the
+/// world frame ([`interpolate_box`]), projected with that frame's pose, score of the earlier
+/// detection. A frame is filled when the later detection is known by its horizon and the track
+/// passes the rule then; kept coasting rows of a filled frame are dropped (`keep` set to false)
+/// in favour of the interpolated ones.
 fn interpolate_gaps(
     seq: &Sequence,
     class: DetectionClass,
     candidates: &[Candidate],
+    histories: &HashMap<u64, TrackHistory>,
     keep: &mut [bool],
-    max_gap: u64,
+    rule: OutputRule,
 ) -> Vec<Candidate> {
     let mut by_track: HashMap<u64, Vec<usize>> = HashMap::new();
     for (i, c) in candidates.iter().enumerate() {
-        if keep[i] {
-            by_track.entry(c.track_id).or_default().push(i);
-        }
+        by_track.entry(c.track_id).or_default().push(i);
     }
     let mut ids: Vec<u64> = by_track.keys().copied().collect();
     ids.sort_unstable();
@@ -438,22 +446,25 @@ fn interpolate_gaps(
             let (a, b) = (&candidates[w[0]], &candidates[w[1]]);
             let (fa, fb) = (a.object.frame, b.object.frame);
             let gap = (fb - fa - 1) as u64;
-            if gap == 0 || gap > max_gap {
+            if gap == 0 || gap > rule.interpolate_frames {
                 continue;
-            }
-            for &i in rows {
-                let f = candidates[i].object.frame;
-                if f > fa && f < fb {
-                    keep[i] = false;
-                }
             }
             let (Some(ba), Some(bb)) = (&a.detection_world, &b.detection_world) else {
                 continue;
             };
             for f in fa + 1..fb {
+                let h = horizon(f, rule);
+                if fb > h || !histories[&id].passes(true, h, rule) {
+                    continue;
+                }
                 let Some(pose) = seq.poses.get(f as usize) else {
                     continue;
                 };
+                for &i in rows {
+                    if candidates[i].object.frame == f {
+                        keep[i] = false;
+                    }
+                }
                 let b = interpolate_box(ba, bb, (f - fa) as f64 / (fb - fa) as f64);
                 let score = a.object.score.unwrap_or(f64::NEG_INFINITY);
                 let object = kitti_results::object_from_world(
@@ -499,36 +510,69 @@ fn interpolate_box(a: &WorldBox, b: &WorldBox, u: f64) -> WorldBox {
     }
 }
 
+/// What the track rule knows of one track: the frame it was first confirmed in, and the scores
+/// of its scoring rows (confirmed rows, plus the tentative ones with backfill) in frame order.
+#[derive(Default)]
+struct TrackHistory {
+    first_confirmed: Option<i64>,
+    frames: Vec<i64>,
+    score_prefix: Vec<f64>,
+}
+
+impl TrackHistory {
+    fn build(candidates: &[Candidate], backfill: bool) -> HashMap<u64, TrackHistory> {
+        let mut out: HashMap<u64, TrackHistory> = HashMap::new();
+        for c in candidates {
+            // candidates are pushed frame by frame, so each history is in frame order
+            let h = out.entry(c.track_id).or_default();
+            if c.confirmed && h.first_confirmed.is_none() {
+                h.first_confirmed = Some(c.object.frame);
+            }
+            if c.confirmed || backfill {
+                let last = h.score_prefix.last().copied().unwrap_or(0.0);
+                h.frames.push(c.object.frame);
+                h.score_prefix
+                    .push(last + c.object.score.unwrap_or(f64::NEG_INFINITY));
+            }
+        }
+        out
+    }
+
+    /// Whether a row (of a frame in which the track was `confirmed` or not) is written when
+    /// decided with what is known at frame `horizon`: the track was confirmed by then (in the
+    /// row's own frame without backfill), and the mean score of its scoring rows up to
+    /// `horizon` clears the threshold.
+    fn passes(&self, confirmed: bool, horizon: i64, rule: OutputRule) -> bool {
+        let confirmed_in_time =
+            confirmed || (rule.backfill && self.first_confirmed.is_some_and(|f| f <= horizon));
+        let n = self.frames.partition_point(|&f| f <= horizon);
+        confirmed_in_time && n > 0 && self.score_prefix[n - 1] / n as f64 >= rule.min_confidence
+    }
+}
+
+/// The frame up to which the track rule may look when deciding a row of `frame`.
+fn horizon(frame: i64, rule: OutputRule) -> i64 {
+    rule.lag_frames
+        .map_or(i64::MAX, |l| frame.saturating_add(l as i64))
+}
+
 /// Which candidate rows are written. Online: all of them (the threshold was applied while
-/// tracking). Track: the rows of tracks that were ever confirmed — from their confirmation
-/// on, or all of them with `backfill` — whose mean row score clears the threshold.
-fn select_rows(candidates: &[Candidate], rule: OutputRule) -> Vec<bool> {
+/// tracking). Track: the rows of tracks that were confirmed — from their confirmation on, or
+/// from their first frame with `backfill` — whose mean row score clears the threshold; both
+/// judged on the whole sequence, or with `lag_frames` on what is known that many frames later.
+fn select_rows(
+    candidates: &[Candidate],
+    histories: &HashMap<u64, TrackHistory>,
+    rule: OutputRule,
+) -> Vec<bool> {
     if rule.confidence == ConfidenceRule::Online {
         return vec![true; candidates.len()];
     }
-    let mut ever_confirmed: HashMap<u64, bool> = HashMap::new();
-    for c in candidates {
-        *ever_confirmed.entry(c.track_id).or_default() |= c.confirmed;
-    }
-    let eligible: Vec<bool> = candidates
-        .iter()
-        .map(|c| c.confirmed || (rule.backfill && ever_confirmed[&c.track_id]))
-        .collect();
-    let mut mean: HashMap<u64, (f64, u32)> = HashMap::new();
-    for (c, e) in candidates.iter().zip(&eligible) {
-        if *e {
-            let m = mean.entry(c.track_id).or_insert((0.0, 0));
-            m.0 += c.object.score.unwrap_or(f64::NEG_INFINITY);
-            m.1 += 1;
-        }
-    }
     candidates
         .iter()
-        .zip(eligible)
-        .map(|(c, e)| {
-            e && mean
-                .get(&c.track_id)
-                .is_some_and(|(s, n)| s / *n as f64 >= rule.min_confidence)
+        .map(|c| {
+            let f = c.object.frame;
+            histories[&c.track_id].passes(c.confirmed, horizon(f, rule), rule)
         })
         .collect()
 }
@@ -557,6 +601,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         coasting_frames: coasting,
         backfill: args.backfill.unwrap_or(preset.backfill),
         interpolate_frames: args.interpolate_frames.unwrap_or(preset.interpolate_frames),
+        lag_frames: args.lag_frames,
     };
     if let Some(m) = args.mode {
         cfg.association = m.into();
@@ -675,7 +720,12 @@ mod tests {
             coasting_frames: 0,
             backfill,
             interpolate_frames: 0,
+            lag_frames: None,
         }
+    }
+
+    fn select(c: &[Candidate], rule: OutputRule) -> Vec<bool> {
+        select_rows(c, &TrackHistory::build(c, rule.backfill), rule)
     }
 
     #[test]
@@ -693,25 +743,51 @@ mod tests {
             candidate(2, 2, true, 1.0),
             candidate(3, 2, false, 9.0),
         ];
-        let no_bf = select_rows(&c, rule(ConfidenceRule::Track, false));
+        let no_bf = select(&c, rule(ConfidenceRule::Track, false));
         assert_eq!(no_bf, [false, true, false, true, false, false]);
-        let bf = select_rows(&c, rule(ConfidenceRule::Track, true));
+        let bf = select(&c, rule(ConfidenceRule::Track, true));
         assert_eq!(bf, [true, true, false, true, false, false]);
         // Backfill can pull a track below the threshold: tentative 0.0, confirmed 5.0 → 2.5.
         let c = vec![candidate(4, 0, false, 0.0), candidate(4, 1, true, 5.0)];
         assert_eq!(
-            select_rows(&c, rule(ConfidenceRule::Track, false)),
+            select(&c, rule(ConfidenceRule::Track, false)),
             [false, true]
         );
         assert_eq!(
-            select_rows(&c, rule(ConfidenceRule::Track, true)),
+            select(&c, rule(ConfidenceRule::Track, true)),
             [false, false]
         );
         // Online: the rows were already filtered while tracking.
         assert_eq!(
-            select_rows(&c, rule(ConfidenceRule::Online, false)),
+            select(&c, rule(ConfidenceRule::Online, false)),
             [true, true]
         );
+    }
+
+    #[test]
+    fn lagged_track_rule_decides_with_what_is_known_lag_frames_later() {
+        // Tentative 2.0, 2.0, then confirmed 8.0 in frame 2; threshold 3; backfill.
+        let c = vec![
+            candidate(1, 0, false, 2.0),
+            candidate(1, 1, false, 2.0),
+            candidate(1, 2, true, 8.0),
+            candidate(1, 3, true, 1.0),
+        ];
+        let mut r = rule(ConfidenceRule::Track, true);
+        // Whole sequence: mean 13/4 ≥ 3, every row.
+        assert_eq!(select(&c, r), [true; 4]);
+        // Lag 1: frame 0 is decided at frame 1, before the confirmation; frame 1 at frame 2
+        // (mean 4); frame 2 at frame 3 (mean 13/4); frame 3 at 4 (no more rows: 13/4).
+        r.lag_frames = Some(1);
+        assert_eq!(select(&c, r), [false, true, true, true]);
+        // Lag 0: only what a frame itself knows; frame 3 drops the mean to 13/4, still ≥ 3.
+        r.lag_frames = Some(0);
+        assert_eq!(select(&c, r), [false, false, true, true]);
+        // A higher threshold: 3.5 holds at frames 1 and 2 (mean 4) but not at 3 (13/4).
+        r.min_confidence = 3.5;
+        assert_eq!(select(&c, r), [false, false, true, false]);
+        r.lag_frames = None;
+        assert_eq!(select(&c, r), [false; 4]);
     }
 
     #[test]
