@@ -213,12 +213,7 @@ pub fn run_experiment(
         let hyp: Vec<Row> = rows[m]
             .iter()
             .filter(|r| r.moving)
-            .map(|r| Row {
-                frame: r.frame as i64,
-                id: r.id as i64,
-                x_m: r.x_m,
-                y_m: r.y_m,
-            })
+            .map(TrackRow::eval_row)
             .collect();
         let metrics = evaluate(&truth, &hyp, &metric_opts)?;
         let moving_ids: std::collections::BTreeSet<u64> =

@@ -15,7 +15,8 @@
 //! | experiment | [`experiment`] | a scenario → both association modes scored against its truth |
 //! | output | [`output`] | tracks, segments, poses → SVG, track files, PCD, Foxglove MCAP |
 //!
-//! Shared types are in [`types`], the configuration in [`config`], errors in [`error`].
+//! Shared types are in [`types`], the configuration in [`config`], errors in [`error`]; the
+//! parsing rules the text readers share are in `text` (crate-private).
 
 pub mod config;
 pub mod detect;
@@ -26,6 +27,7 @@ pub mod output;
 pub mod pipeline;
 pub mod sensor;
 pub mod sim;
+pub(crate) mod text;
 pub mod track;
 pub mod types;
 

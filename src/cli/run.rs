@@ -315,12 +315,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         let hyp: Vec<Row> = rows
             .iter()
             .filter(|r| !input.moving_only || r.moving)
-            .map(|r| Row {
-                frame: r.frame as i64,
-                id: r.id as i64,
-                x_m: r.x_m,
-                y_m: r.y_m,
-            })
+            .map(TrackRow::eval_row)
             .collect();
         let m = eval::evaluate(
             truth,

@@ -58,17 +58,9 @@ pub fn read_rows_from(reader: impl std::io::Read, name: &str) -> Result<Vec<Row>
         };
         let int = |c: usize, what: &str| -> Result<i64> {
             let s = field(c, what)?;
-            if let Ok(v) = s.parse::<i64>() {
-                return Ok(v);
-            }
-            // `3.0` is accepted as 3 (pandas writes integer columns with NaNs as floats).
-            match s.parse::<f64>() {
-                Ok(v) if v.fract() == 0.0 && v.abs() < 9.0e15 => Ok(v as i64),
-                _ => Err(Error::format(
-                    loc(),
-                    format!("`{what}` must be an integer, got `{s}`"),
-                )),
-            }
+            crate::text::integer(s).ok_or_else(|| {
+                Error::format(loc(), format!("`{what}` must be an integer, got `{s}`"))
+            })
         };
         let real = |c: usize, what: &str| -> Result<f64> {
             let s = field(c, what)?;

@@ -86,6 +86,16 @@ impl TrackRow {
             covariance,
         }
     }
+
+    /// The row as the evaluation sees it: frame, id and ground-plane position (world frame).
+    pub fn eval_row(&self) -> crate::eval::Row {
+        crate::eval::Row {
+            frame: self.frame as i64,
+            id: self.id as i64,
+            x_m: self.x_m,
+            y_m: self.y_m,
+        }
+    }
 }
 
 /// Writes `tracks.csv`.

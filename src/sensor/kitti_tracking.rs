@@ -277,16 +277,8 @@ fn parse_f64(s: &str, loc: &dyn Fn() -> String, what: &str) -> Result<f64> {
 }
 
 fn parse_int(s: &str, loc: &dyn Fn() -> String, what: &str) -> Result<i64> {
-    if let Ok(v) = s.parse::<i64>() {
-        return Ok(v);
-    }
-    match s.parse::<f64>() {
-        Ok(v) if v.fract() == 0.0 && v.abs() < 9.0e15 => Ok(v as i64),
-        _ => Err(Error::format(
-            loc(),
-            format!("{what}: `{s}` is not an integer"),
-        )),
-    }
+    crate::text::integer(s)
+        .ok_or_else(|| Error::format(loc(), format!("{what}: `{s}` is not an integer")))
 }
 
 /// Parses one label/result line (17 fields, or 18 with a score when `allow_score`).
