@@ -50,8 +50,9 @@ pub struct KittiArgs {
     /// Detections below this score may update tracks but start none [default: the preset's].
     #[arg(long, value_name = "SCORE", allow_hyphen_values = true)]
     birth_min_score: Option<f64>,
-    /// Write a track only while its confidence (mean score of the detections it was updated
-    /// with so far) is at least this [default: the preset's].
+    /// Confidence threshold: a track is written only if the mean PointRCNN score of its rows
+    /// (so far, or over the whole track: see `--confidence`) is at least this [default: the
+    /// preset's].
     #[arg(long, value_name = "SCORE", allow_hyphen_values = true)]
     min_confidence: Option<f64>,
     /// Write a confirmed track for at most this many frames while it coasts (predicted box);
