@@ -36,8 +36,8 @@ pub struct SensorConfig {
     /// Leftward offset of the sensor from the vehicle reference point, metres.
     pub offset_y_m: f64,
     /// Place each segment with the ego pose at its points' mean firing time (the vehicle moves
-    /// up to half a metre during one revolution). Off only for sources that freeze the world at
-    /// the scan's timestamp, such as the simulator.
+    /// up to half a metre during one revolution). Off only for clouds that are already
+    /// motion-compensated to the scan's timestamp.
     pub deskew: bool,
 }
 
@@ -75,9 +75,9 @@ impl Documented for SensorConfig {
         ),
         (
             "deskew",
-            "Place each segment with the ego pose at its mean firing time (true for real \
-             sensors; false for sources that freeze the scene at the scan time, like the \
-             simulator).",
+            "Place each segment with the ego pose at its mean firing time (true for raw \
+             scans, real or simulated; false for clouds already motion-compensated to the \
+             scan time).",
         ),
     ];
 }

@@ -100,9 +100,7 @@ pub fn run_experiment(
         run = run.with_frames(n);
     }
     let total = opts.frames.unwrap_or_else(|| run.simulator().num_frames());
-    // The simulator freezes the scene at each frame's time (docs/simulator.md): nothing to deskew.
-    let mut sensor = cfg.sensor.clone();
-    sensor.deskew = false;
+    let sensor = cfg.sensor.clone();
     let mut detector = Detector::new(&cfg.detection)?;
     let normaliser = cfg.detection.normaliser();
     let mut trackers = modes

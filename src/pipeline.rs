@@ -9,8 +9,8 @@
 //! 5 m/s moves 0.5 m. Each segment is therefore placed in the world with the ego pose at the
 //! mean firing time of its own points, and then expressed in the vehicle frame of the scan's
 //! reference pose (the pose at the scan's timestamp), which is the one pose the tracker is given.
-//! Sources that freeze the scene at the scan's timestamp (the simulator) turn this off with
-//! `sensor.deskew = false`.
+//! `sensor.deskew = false` turns this off (for sources whose points are all in the sensor frame
+//! of the scan's timestamp, e.g. already motion-compensated clouds).
 
 use crate::config::{Config, SensorConfig};
 use crate::detect::{Detector, Normaliser, Segment};

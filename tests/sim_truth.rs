@@ -4,8 +4,15 @@
 use lidartrack::sim::scenario::PlacedObject;
 use lidartrack::sim::{occlusion_intervals, Label, ObjectClass, Scenario, SimFrame, Simulator};
 
-fn sensor_to_world(f: &SimFrame, height: f64, p: [f64; 3]) -> ([f64; 3], [f64; 3]) {
-    let pose = f.true_pose;
+/// Sensor origin and world position of point `k` of `f`, with the pose of the point's own
+/// firing column (the simulator's rolling shutter).
+fn sensor_to_world(sim: &Simulator, f: &SimFrame, k: usize, height: f64) -> ([f64; 3], [f64; 3]) {
+    let pt = &f.scan.points[k];
+    let p = [pt.x as f64, pt.y as f64, pt.z as f64];
+    let pose = sim.column_pose(
+        f.index,
+        Simulator::point_column(pt.time_offset_s, f.lasers[k]),
+    );
     let (s, c) = pose.yaw_rad.sin_cos();
     let origin = [pose.x_m, pose.y_m, pose.z_m + height];
     let world = [
@@ -76,19 +83,28 @@ fn brute_force(sim: &Simulator, t: f64, o: [f64; 3], d: [f64; 3]) -> (Option<u32
 
 #[test]
 fn labels_match_the_shapes_they_hit() {
-    let mut scenario = Scenario::builtin("crowd").unwrap();
+    // The crowd (parked sensor, many shapes) and paper-crossing at 1.5 and 4 m/s, where the
+    // rolling shutter moves the sensor 0.15–0.4 m during a revolution: every point must be
+    // what a brute-force cast from its own column's pose hits, so the widened culling loses
+    // nothing.
+    for (name, frames) in [("crowd", [0, 57, 143]), ("paper-crossing", [30, 450, 600])] {
+        labels_match_brute_force(name, &frames);
+    }
+}
+
+fn labels_match_brute_force(name: &str, frames: &[usize]) {
+    let mut scenario = Scenario::builtin(name).unwrap();
     scenario.sensor.range_noise_sigma_m = 0.0;
     scenario.sensor.dropout_probability = 0.0;
     let mut sim = Simulator::new(&scenario, 9).unwrap();
     let height = scenario.sensor.height_m;
     let mut checked = [0usize; 3];
-    for index in [0, 57, 143] {
+    for &index in frames {
         let f = sim.frame(index);
         let t = f.scan.timestamp_s;
         // Every 7th point, to keep the brute force quick.
-        for (p, l) in f.scan.points.iter().zip(&f.labels).step_by(7) {
-            let ps = [p.x as f64, p.y as f64, p.z as f64];
-            let (o, w) = sensor_to_world(&f, height, ps);
+        for (k, (p, l)) in f.scan.points.iter().zip(&f.labels).enumerate().step_by(7) {
+            let (o, w) = sensor_to_world(&sim, &f, k, height);
             let r = p.range_m as f64;
             let d = [(w[0] - o[0]) / r, (w[1] - o[1]) / r, (w[2] - o[2]) / r];
             let (id, range) = brute_force(&sim, t, o, d);
@@ -105,7 +121,7 @@ fn labels_match_the_shapes_they_hit() {
             }
         }
     }
-    assert!(checked.iter().all(|&n| n > 50), "{checked:?}");
+    assert!(checked.iter().all(|&n| n > 50), "{name}: {checked:?}");
 }
 
 #[test]
@@ -118,12 +134,12 @@ fn person_points_lie_within_body_bounds() {
     let mut n = 0;
     for index in [10, 100, 200] {
         let f = sim.frame(index);
-        for (p, l) in f.scan.points.iter().zip(&f.labels) {
+        for (point, l) in f.labels.iter().enumerate() {
             let Label::Person(id) = *l else { continue };
             let k = sim.scene().objects.iter().position(|o| o.id == id).unwrap();
             sim.scene().place(k, f.scan.timestamp_s, &mut placed);
             let (half_along, half_across, h) = sim.scene().person_bounds(k).unwrap();
-            let (_, w) = sensor_to_world(&f, height, [p.x as f64, p.y as f64, p.z as f64]);
+            let (_, w) = sensor_to_world(&sim, &f, point, height);
             let (s, c) = placed.yaw_rad.sin_cos();
             let (dx, dy) = (w[0] - placed.centre[0], w[1] - placed.centre[1]);
             let along = c * dx + s * dy;

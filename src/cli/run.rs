@@ -184,10 +184,6 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     for n in &input.notes {
         eprintln!("lidartrack run: {n}");
     }
-    if input.kind == InputKind::Simulation {
-        // The simulator freezes the scene at each frame's time: nothing to deskew.
-        cfg.sensor.deskew = false;
-    }
     if let Some(gt) = &args.gt {
         input.truth = Some(eval::csv::read_rows(gt)?);
         input.moving_only = false;

@@ -7,11 +7,15 @@
 //! position and how many of its points were seen.
 //!
 //! Timing: the scan of frame `i` starts at `t_i = i / rotation_hz`. Every ray carries its own
-//! firing time (`time_offset_s` = cycle × 46.08 µs + laser × 1.152 µs) and azimuth, but the
-//! world is frozen at `t_i`: the ego pose and every person are placed at the frame time, not
-//! at each ray's firing time (no rolling-shutter distortion, so ground truth and points agree
-//! exactly). The sensor turns clockwise seen from above, like the real one; a revolution starts
-//! and ends facing backwards (azimuth π in the sensor frame).
+//! firing time (`time_offset_s` = cycle × 46.08 µs + laser × 1.152 µs) and azimuth. The sensor
+//! moves during the revolution as a real one does (rolling shutter): each firing column is cast
+//! from the true ego pose at the column's firing time ([`Simulator::column_pose`]; the 32
+//! lasers of a column, 35.7 µs apart at most, share it: ≤ 0.15 mm at 4 m/s), so points are in
+//! the sensor frame *of their own firing time* and a consumer must deskew them with the poses,
+//! as with real data. The other objects are placed at `t_i` (people frozen for the revolution,
+//! ≤ 0.2 m at 2 m/s), which is also the time of their ground truth. The sensor turns clockwise
+//! seen from above, like the real one; a revolution starts and ends facing backwards (azimuth π
+//! in the sensor frame).
 //!
 //! Speed: per frame each primitive's azimuth interval seen from the sensor is put into a bin
 //! per firing column, so a ray is tested against the ground (analytic) and only the few solids
@@ -152,6 +156,8 @@ pub struct Simulator {
     bins: Vec<Vec<u32>>,
     always: Vec<u32>,
     counts: Vec<u32>,
+    /// Per firing column: sensor origin (world, metres) and (sin, cos) of the heading.
+    column_origins: Vec<([f64; 3], (f64, f64))>,
 }
 
 /// Sensor-frame azimuth at which a revolution starts (facing backwards), radians.
@@ -182,6 +188,7 @@ impl Simulator {
             bins: vec![Vec::new(); columns],
             always: Vec::new(),
             counts: vec![0; n],
+            column_origins: Vec::with_capacity(columns),
         })
     }
 
@@ -198,6 +205,19 @@ impl Simulator {
     /// Time of frame `index`, seconds.
     pub fn frame_time_s(&self, index: usize) -> f64 {
         index as f64 / self.scene.scenario.sensor.rotation_hz
+    }
+
+    /// True vehicle pose at which firing column `column` of frame `index` is cast: at the
+    /// frame time plus `column` × 46.08 µs (the rolling shutter, module docs).
+    pub fn column_pose(&self, index: usize, column: usize) -> Pose {
+        self.scene
+            .ego_pose(self.frame_time_s(index) + column as f64 * hdl32e::CYCLE_S)
+    }
+
+    /// The firing column of a point of this simulator's scans, from its time offset and laser.
+    pub fn point_column(time_offset_s: f32, laser: u8) -> usize {
+        let column_time = time_offset_s as f64 - hdl32e::laser_time_s(laser as usize);
+        (column_time / hdl32e::CYCLE_S).round().max(0.0) as usize
     }
 
     /// Rays per revolution (firing cycles × 32).
@@ -218,7 +238,18 @@ impl Simulator {
         let sensor = self.scene.scenario.sensor.clone();
         let pose = self.scene.ego_pose(t);
         let origin = [pose.x_m, pose.y_m, pose.z_m + sensor.height_m];
-        self.bin_primitives(t, &pose, origin, sensor.max_range_m);
+        // Rolling shutter: the origin and heading of every column, and how far they stray from
+        // the frame's, which widens the culling.
+        self.column_origins.clear();
+        let (mut travel_m, mut turn_rad) = (0.0f64, 0.0f64);
+        for col in 0..self.columns {
+            let p = self.column_pose(index, col);
+            let o = [p.x_m, p.y_m, p.z_m + sensor.height_m];
+            travel_m = travel_m.max((o[0] - origin[0]).hypot(o[1] - origin[1]));
+            turn_rad = turn_rad.max(crate::types::wrap_angle(p.yaw_rad - pose.yaw_rad).abs());
+            self.column_origins.push((o, p.yaw_rad.sin_cos()));
+        }
+        self.bin_primitives(t, &pose, origin, sensor.max_range_m, travel_m, turn_rad);
 
         out.index = index;
         out.scan.timestamp_s = t;
@@ -233,11 +264,11 @@ impl Simulator {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         rng.set_stream(index as u64);
         let ground = &self.scene.scenario.ground;
-        let (yaw_s, yaw_c) = pose.yaw_rad.sin_cos();
         let objects = &self.scene.objects;
         for col in 0..self.columns {
             let col_time = col as f64 * hdl32e::CYCLE_S;
             let candidates = &self.bins[col];
+            let (origin, (yaw_s, yaw_c)) = self.column_origins[col];
             for (laser, &(sin_el, cos_el)) in self.beams.iter().enumerate() {
                 let time = col_time + hdl32e::laser_time_s(laser);
                 let az = (START_AZIMUTH_RAD - self.omega * time).rem_euclid(std::f64::consts::TAU);
@@ -360,8 +391,19 @@ impl Simulator {
     }
 
     /// Places every object at `t`, drops what is out of range and puts each primitive into the
-    /// bins of the firing columns whose rays can reach it.
-    fn bin_primitives(&mut self, t: f64, pose: &Pose, origin: [f64; 3], max_range: f64) {
+    /// bins of the firing columns whose rays can reach it. The spans are computed from the
+    /// frame's `origin` and heading; the columns' own origins lie within `travel_m` of it and
+    /// their headings within `turn_rad`, so each span is widened by `asin(travel / distance)`
+    /// + `turn` (a primitive within `2 · travel` goes to every column).
+    fn bin_primitives(
+        &mut self,
+        t: f64,
+        pose: &Pose,
+        origin: [f64; 3],
+        max_range: f64,
+        travel_m: f64,
+        turn_rad: f64,
+    ) {
         self.prims.clear();
         self.always.clear();
         for b in &mut self.bins {
@@ -373,14 +415,33 @@ impl Simulator {
         for i in 0..self.scene.objects.len() {
             self.scene.place(i, t, &mut self.placed[i]);
             for &prim in &self.placed[i].primitives {
-                if prim.min_horizontal_distance(origin[0], origin[1]) > max_range {
+                let dist = prim.min_horizontal_distance(origin[0], origin[1]);
+                if dist > max_range + travel_m {
                     continue;
                 }
                 let idx = self.prims.len() as u32;
                 self.prims.push((prim, i as u32));
-                match prim.azimuth_span(origin[0], origin[1]) {
+                let span = if dist <= 2.0 * travel_m {
+                    AzimuthSpan::Full
+                } else {
+                    prim.azimuth_span(origin[0], origin[1])
+                };
+                match span {
                     AzimuthSpan::Full => self.always.push(idx),
+                    AzimuthSpan::Arc { .. } if turn_rad >= std::f64::consts::FRAC_PI_2 => {
+                        self.always.push(idx)
+                    }
                     AzimuthSpan::Arc { start, width } => {
+                        let margin = if travel_m > 0.0 {
+                            (travel_m / dist).asin() + turn_rad
+                        } else {
+                            turn_rad
+                        };
+                        let (start, width) = (start - margin, width + 2.0 * margin);
+                        if width >= tau {
+                            self.always.push(idx);
+                            continue;
+                        }
                         // Column c's rays have u = (start azimuth + yaw − world azimuth) in
                         // [c·step, c·step + 31 × 1.152 µs × ω]; u falls as the world azimuth grows.
                         let b = (START_AZIMUTH_RAD + pose.yaw_rad - start).rem_euclid(tau);
