@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use lidartrack::sensor::pcap::PcapWriter;
-use lidartrack::sensor::velodyne::encode::encode_hdl32e;
+use lidartrack::sensor::velodyne::encode::Hdl32eEncoder;
 use lidartrack::sim::{self, Scenario};
 
 #[derive(Debug, Args)]
@@ -66,16 +66,32 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let mut truth = Vec::new();
     let mut poses = Vec::new();
     let want_occ = args.occlusions.is_some();
-    // Kept in memory for the packet encoder, which numbers firing columns across scans.
-    let mut scans = Vec::new();
-    let want_pcap = args.pcap.is_some();
+    // Packets are written as the frames pass (one revolution's grid in memory, not the run).
+    let mut pcap = match &args.pcap {
+        Some(path) => Some((
+            path,
+            Hdl32eEncoder::new(scenario.sensor.rotation_hz)?,
+            PcapWriter::create(path)?,
+            0u64,
+        )),
+        None => None,
+    };
+    let mut pcap_error: Option<anyhow::Error> = None;
+    let src = SocketAddrV4::new(Ipv4Addr::new(192, 168, 1, 201), 2368);
+    let dst = SocketAddrV4::new(Ipv4Addr::BROADCAST, 2368);
     let frames = run.inspect(|f| {
         if want_occ {
             truth.extend_from_slice(&f.ground_truth);
             poses.push(f.true_pose);
         }
-        if want_pcap {
-            scans.push(f.scan.clone());
+        if let (Some((_, enc, w, n)), None) = (pcap.as_mut(), &pcap_error) {
+            let mut emit = |t: f64, bytes: &[u8]| {
+                *n += 1;
+                w.write_udp(t, src, dst, bytes)
+            };
+            if let Err(e) = enc.push_scan(&f.scan, &mut emit) {
+                pcap_error = Some(e.into());
+            }
         }
     });
     let start = std::time::Instant::now();
@@ -94,21 +110,19 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         out.display(),
         start.elapsed().as_secs_f64()
     );
-    if let Some(pcap) = &args.pcap {
-        let enc = encode_hdl32e(&scans, scenario.sensor.rotation_hz)?;
-        let mut w = PcapWriter::create(pcap)?;
-        let src = SocketAddrV4::new(Ipv4Addr::new(192, 168, 1, 201), 2368);
-        let dst = SocketAddrV4::new(Ipv4Addr::BROADCAST, 2368);
-        for p in &enc.packets {
-            w.write_udp(p.time_s, src, dst, &p.bytes)?;
-        }
+    if let Some(e) = pcap_error {
+        return Err(e.context("writing the pcap"));
+    }
+    if let Some((path, enc, mut w, mut n)) = pcap {
+        let dropped = enc.finish(&mut |t, bytes| {
+            n += 1;
+            w.write_udp(t, src, dst, bytes)
+        })?;
         w.finish()?;
         eprintln!(
-            "simulate: {} HDL-32E packets written to {} ({} points not encodable: two on one \
-             firing slot, or out of range)",
-            enc.packets.len(),
-            pcap.display(),
-            enc.dropped
+            "simulate: {n} HDL-32E packets written to {} ({dropped} points not encodable: two on \
+             one firing slot, or out of range)",
+            path.display(),
         );
     }
     if let Some(max_points) = args.occlusions {

@@ -33,103 +33,164 @@ pub struct Encoded {
     pub dropped: u64,
 }
 
-/// Encodes `scans` as HDL-32E packets at a rotation rate of `rate_hz` (5–20 Hz). The first
-/// packet's time is the first scan's timestamp.
+/// Encodes `scans` as HDL-32E packets at a rotation rate of `rate_hz` (5–20 Hz), all in
+/// memory. The first packet's time is the first scan's timestamp. For long runs use
+/// [`Hdl32eEncoder`], which hands each packet on as soon as it is complete.
 pub fn encode_hdl32e(scans: &[Scan], rate_hz: f64) -> Result<Encoded> {
-    if !(5.0..=20.0).contains(&rate_hz) {
-        return Err(Error::invalid(
-            "rotation rate",
-            format!("{rate_hz} Hz is outside the HDL-32E's 5–20 Hz"),
-        ));
-    }
-    let timing = Timing::of(SensorModel::Hdl32e).expect("HDL-32E timing");
-    let calib = Calibration::builtin(SensorModel::Hdl32e)?;
-    let mut channel_of_ring = [0usize; CHANNELS];
-    for (ch, l) in calib.lasers.iter().enumerate() {
-        channel_of_ring[l.ring as usize] = ch;
-    }
-    let n_cols = (1.0 / (rate_hz * timing.block_s)).round() as usize;
-    let step = 36000.0 / n_cols as f64;
-    let col_az = |k: usize| ((k as f64 * step).round() as u32 % 36000) as u16;
-    let mut out = Encoded::default();
-    let Some(first) = scans.first() else {
-        return Ok(out);
+    let mut enc = Hdl32eEncoder::new(rate_hz)?;
+    let mut packets = Vec::new();
+    let mut keep = |time_s: f64, bytes: &[u8]| -> Result<()> {
+        packets.push(EncodedPacket {
+            time_s,
+            bytes: bytes.to_vec(),
+        });
+        Ok(())
     };
-    let t_first = first.timestamp_s;
-    // grid[col][channel] = (distance count, intensity); 0 = no return.
-    let mut grid = vec![[(0u16, 0u8); CHANNELS]; n_cols];
-    let mut global_col = 0usize;
-    let mut packet = vec![0u8; DATA_PACKET_LEN];
-    let mut in_packet = 0usize;
-    let mut packet_t = 0.0;
     for scan in scans {
-        for g in grid.iter_mut() {
+        enc.push_scan(scan, &mut keep)?;
+    }
+    let dropped = enc.finish(&mut keep)?;
+    Ok(Encoded { packets, dropped })
+}
+
+/// Streaming HDL-32E encoder: one scan in at a time, each 1206-byte packet out (with the time
+/// of its first firing, seconds) as soon as its twelve columns are filled. Memory is one
+/// revolution's firing grid, whatever the length of the run. Scans are taken as consecutive
+/// revolutions; the first packet's time is the first scan's timestamp.
+#[derive(Debug)]
+pub struct Hdl32eEncoder {
+    timing: Timing,
+    distance_resolution_m: f64,
+    channel_of_ring: [usize; CHANNELS],
+    n_cols: usize,
+    step: f64,
+    /// grid[col][channel] = (distance count, intensity); 0 = no return.
+    grid: Vec<[(u16, u8); CHANNELS]>,
+    t_first: Option<f64>,
+    global_col: usize,
+    packet: Vec<u8>,
+    in_packet: usize,
+    packet_t: f64,
+    dropped: u64,
+}
+
+impl Hdl32eEncoder {
+    /// An encoder for a rotation rate of `rate_hz` (5–20 Hz).
+    pub fn new(rate_hz: f64) -> Result<Self> {
+        if !(5.0..=20.0).contains(&rate_hz) {
+            return Err(Error::invalid(
+                "rotation rate",
+                format!("{rate_hz} Hz is outside the HDL-32E's 5–20 Hz"),
+            ));
+        }
+        let timing = Timing::of(SensorModel::Hdl32e).expect("HDL-32E timing");
+        let calib = Calibration::builtin(SensorModel::Hdl32e)?;
+        let mut channel_of_ring = [0usize; CHANNELS];
+        for (ch, l) in calib.lasers.iter().enumerate() {
+            channel_of_ring[l.ring as usize] = ch;
+        }
+        let n_cols = (1.0 / (rate_hz * timing.block_s)).round() as usize;
+        Ok(Self {
+            distance_resolution_m: calib.distance_resolution_m,
+            channel_of_ring,
+            n_cols,
+            step: 36000.0 / n_cols as f64,
+            grid: vec![[(0u16, 0u8); CHANNELS]; n_cols],
+            t_first: None,
+            global_col: 0,
+            packet: vec![0u8; DATA_PACKET_LEN],
+            in_packet: 0,
+            packet_t: 0.0,
+            dropped: 0,
+            timing,
+        })
+    }
+
+    /// Points dropped so far (slot taken, zero or too long range, ring out of range).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    fn col_az(&self, k: usize) -> u16 {
+        ((k as f64 * self.step).round() as u32 % 36000) as u16
+    }
+
+    /// Encodes one revolution; `emit(time_s, bytes)` receives every packet completed by it.
+    pub fn push_scan(
+        &mut self,
+        scan: &Scan,
+        emit: &mut dyn FnMut(f64, &[u8]) -> Result<()>,
+    ) -> Result<()> {
+        let t_first = *self.t_first.get_or_insert(scan.timestamp_s);
+        for g in self.grid.iter_mut() {
             *g = [(0, 0); CHANNELS];
         }
+        let n_cols = self.n_cols;
         for p in &scan.points {
             let ring = p.ring as usize;
-            let count = (p.range_m as f64 / calib.distance_resolution_m).round();
+            let count = (p.range_m as f64 / self.distance_resolution_m).round();
             if ring >= CHANNELS || !(1.0..=65535.0).contains(&count) {
-                out.dropped += 1;
+                self.dropped += 1;
                 continue;
             }
-            let ch = channel_of_ring[ring];
-            let frac = timing.channel_offset_s[ch] / timing.block_s;
+            let ch = self.channel_of_ring[ring];
+            let frac = self.timing.channel_offset_s[ch] / self.timing.block_s;
             // clockwise sensor azimuth, centidegrees
             let native = ((std::f64::consts::TAU - p.azimuth_rad as f64).to_degrees() * 100.0)
                 .rem_euclid(36000.0);
-            let k = ((native / step - frac).round() as i64).rem_euclid(n_cols as i64) as usize;
-            let slot = &mut grid[k][ch];
+            let k = ((native / self.step - frac).round() as i64).rem_euclid(n_cols as i64) as usize;
+            let slot = &mut self.grid[k][ch];
             if slot.0 != 0 {
-                out.dropped += 1;
+                self.dropped += 1;
                 continue;
             }
             *slot = (count as u16, p.intensity.clamp(0.0, 255.0).round() as u8);
         }
-        for (k, col) in grid.iter().enumerate() {
-            if in_packet == 0 {
-                packet_t = t_first + global_col as f64 * timing.block_s;
+        for k in 0..n_cols {
+            if self.in_packet == 0 {
+                self.packet_t = t_first + self.global_col as f64 * self.timing.block_s;
             }
-            let o = in_packet * BLOCK_LEN;
-            packet[o] = 0xFF;
-            packet[o + 1] = 0xEE;
-            packet[o + 2..o + 4].copy_from_slice(&col_az(k).to_le_bytes());
-            for (ch, &(d, i)) in col.iter().enumerate() {
+            let az = self.col_az(k);
+            let o = self.in_packet * BLOCK_LEN;
+            self.packet[o] = 0xFF;
+            self.packet[o + 1] = 0xEE;
+            self.packet[o + 2..o + 4].copy_from_slice(&az.to_le_bytes());
+            for (ch, &(d, i)) in self.grid[k].iter().enumerate() {
                 let c = o + 4 + ch * 3;
-                packet[c..c + 2].copy_from_slice(&d.to_le_bytes());
-                packet[c + 2] = i;
+                self.packet[c..c + 2].copy_from_slice(&d.to_le_bytes());
+                self.packet[c + 2] = i;
             }
-            in_packet += 1;
-            global_col += 1;
-            if in_packet == BLOCKS {
-                finish_packet(&mut packet, packet_t);
-                out.packets.push(EncodedPacket {
-                    time_s: packet_t,
-                    bytes: packet.clone(),
-                });
-                in_packet = 0;
+            self.in_packet += 1;
+            self.global_col += 1;
+            if self.in_packet == BLOCKS {
+                finish_packet(&mut self.packet, self.packet_t);
+                emit(self.packet_t, &self.packet)?;
+                self.in_packet = 0;
             }
         }
+        Ok(())
     }
-    // Complete the last packet with empty columns that keep the rotation going.
-    if in_packet > 0 {
-        let mut k = global_col % n_cols;
-        while in_packet < BLOCKS {
-            let o = in_packet * BLOCK_LEN;
-            packet[o] = 0xFF;
-            packet[o + 1] = 0xEE;
-            packet[o + 2..o + 4].copy_from_slice(&col_az(k).to_le_bytes());
-            packet[o + 4..o + BLOCK_LEN].fill(0);
-            in_packet += 1;
-            k = (k + 1) % n_cols;
+
+    /// Completes the last packet with empty columns that keep the rotation going, emits it,
+    /// and returns the number of points dropped over the run.
+    pub fn finish(mut self, emit: &mut dyn FnMut(f64, &[u8]) -> Result<()>) -> Result<u64> {
+        if self.in_packet > 0 {
+            let mut k = self.global_col % self.n_cols;
+            while self.in_packet < BLOCKS {
+                let az = self.col_az(k);
+                let o = self.in_packet * BLOCK_LEN;
+                self.packet[o] = 0xFF;
+                self.packet[o + 1] = 0xEE;
+                self.packet[o + 2..o + 4].copy_from_slice(&az.to_le_bytes());
+                self.packet[o + 4..o + BLOCK_LEN].fill(0);
+                self.in_packet += 1;
+                k = (k + 1) % self.n_cols;
+            }
+            finish_packet(&mut self.packet, self.packet_t);
+            emit(self.packet_t, &self.packet)?;
         }
-        finish_packet(&mut packet, packet_t);
-        out.packets.push(EncodedPacket {
-            time_s: packet_t,
-            bytes: packet,
-        });
+        Ok(self.dropped)
     }
-    Ok(out)
 }
 
 fn finish_packet(packet: &mut [u8], t: f64) {
