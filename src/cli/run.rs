@@ -239,7 +239,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         if scan.sensor == SensorModel::Unknown {
             scan.sensor = cfg.sensor.model;
         }
-        if !scan.points.is_empty() && scan.points.iter().all(|p| p.ring == 0) {
+        if !scan.points.is_empty() && rings::rings_missing(&scan.points) {
             rings::infer_rings(&mut scan.points, scan.sensor);
         }
         let frame = frames;
