@@ -49,7 +49,6 @@ struct Entry {
 /// Reusable ground classifier.
 #[derive(Debug, Default)]
 pub struct GroundFilter {
-    entries: Vec<Entry>,
     sorted: Vec<Entry>,
     sector_start: Vec<u32>,
     sector_of: Vec<u32>,
@@ -77,32 +76,30 @@ impl GroundFilter {
         if n == 0 {
             return;
         }
-        let z0 = self.estimate_z0(points);
+        let (lowest, highest) = points.iter().fold((u16::MAX, 0u16), |(lo, hi), p| {
+            (lo.min(p.ring), hi.max(p.ring))
+        });
+        let z0 = self.estimate_z0(points, lowest, highest);
         self.ground_z0_m = z0 as f64;
         let sectors = ((360.0 / params.sector_deg).ceil() as usize).max(1);
         let per_rad = sectors as f32 / std::f32::consts::TAU;
-        let rings = points.iter().map(|p| p.ring as usize).max().unwrap_or(0) + 1;
+        let rings = highest as usize + 1;
         // One counting sort by (sector, ring); within a bin (a few returns) order by range.
         let bins = sectors * rings;
         self.sector_start.clear();
         self.sector_start.resize(bins + 1, 0);
-        self.entries.clear();
         self.sector_of.clear();
-        for (i, p) in points.iter().enumerate() {
-            let rho = (p.x * p.x + p.y * p.y).sqrt();
+        for p in points {
             // The point's azimuth is in [0, 2π) (see `Point::azimuth_rad`).
             let s = ((p.azimuth_rad * per_rad) as usize).min(sectors - 1);
             let bin = s * rings + p.ring as usize;
             self.sector_start[bin + 1] += 1;
             self.sector_of.push(bin as u32);
-            self.entries.push(Entry {
-                rho,
-                z: p.z,
-                idx: i as u32,
-            });
         }
-        for b in 0..bins {
-            self.sector_start[b + 1] += self.sector_start[b];
+        let mut sum = 0;
+        for v in self.sector_start.iter_mut() {
+            sum += *v;
+            *v = sum;
         }
         self.sorted.clear();
         self.sorted.resize(
@@ -115,17 +112,24 @@ impl GroundFilter {
         );
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.sector_start[..bins]);
-        for (e, &b) in self.entries.iter().zip(&self.sector_of) {
-            self.sorted[self.cursor[b as usize] as usize] = *e;
-            self.cursor[b as usize] += 1;
+        for (i, (p, &b)) in points.iter().zip(&self.sector_of).enumerate() {
+            let slot = &mut self.cursor[b as usize];
+            self.sorted[*slot as usize] = Entry {
+                rho: (p.x * p.x + p.y * p.y).sqrt(),
+                z: p.z,
+                idx: i as u32,
+            };
+            *slot += 1;
         }
         for b in 0..bins {
             let (lo, hi) = (
                 self.sector_start[b] as usize,
                 self.sector_start[b + 1] as usize,
             );
-            if hi - lo > 1 {
-                self.sorted[lo..hi].sort_unstable_by(|p, q| p.rho.total_cmp(&q.rho));
+            match hi - lo {
+                0 | 1 => {}
+                2..=SMALL_BIN => insertion_sort_by_rho(&mut self.sorted[lo..hi]),
+                _ => self.sorted[lo..hi].sort_unstable_by(|p, q| p.rho.total_cmp(&q.rho)),
             }
         }
         let tan_slope = params.max_slope_deg.to_radians().tan() as f32;
@@ -148,9 +152,8 @@ impl GroundFilter {
         }
     }
 
-    fn estimate_z0(&mut self, points: &[Point]) -> f32 {
-        let lowest = points.iter().map(|p| p.ring).min().unwrap_or(0);
-        let has_rings = points.iter().any(|p| p.ring != lowest);
+    fn estimate_z0(&mut self, points: &[Point], lowest: u16, highest: u16) -> f32 {
+        let has_rings = highest != lowest;
         self.zbuf.clear();
         for p in points {
             let rho2 = p.x * p.x + p.y * p.y;
@@ -166,6 +169,23 @@ impl GroundFilter {
         let k = ((self.zbuf.len() - 1) as f32 * q) as usize;
         let (_, m, _) = self.zbuf.select_nth_unstable_by(k, f32::total_cmp);
         *m
+    }
+}
+
+/// Bins up to this size are insertion-sorted.
+const SMALL_BIN: usize = 16;
+
+/// Stable sort by `rho` (`total_cmp` order) for the few returns of one bin; insertion sort
+/// beats a general sort call on these short runs.
+fn insertion_sort_by_rho(v: &mut [Entry]) {
+    for i in 1..v.len() {
+        let e = v[i];
+        let mut j = i;
+        while j > 0 && v[j - 1].rho.total_cmp(&e.rho).is_gt() {
+            v[j] = v[j - 1];
+            j -= 1;
+        }
+        v[j] = e;
     }
 }
 

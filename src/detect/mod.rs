@@ -246,6 +246,7 @@ pub struct Detector {
     is_ground: Vec<bool>,
     selected: Vec<u32>,
     selected_xyz: Vec<[f32; 3]>,
+    segment_xyz: Vec<[f64; 3]>,
     segments: Vec<Segment>,
     num_segments: usize,
     labels: Vec<i32>,
@@ -264,6 +265,7 @@ impl Detector {
             is_ground: Vec::new(),
             selected: Vec::new(),
             selected_xyz: Vec::new(),
+            segment_xyz: Vec::new(),
             segments: Vec::new(),
             num_segments: 0,
             labels: Vec::new(),
@@ -302,6 +304,8 @@ impl Detector {
             let mut rings = [0u64; 4];
             let mut lo = [f32::INFINITY; 3];
             let mut hi = [f32::NEG_INFINITY; 3];
+            // The members' coordinates in f64 once, for the features' several passes.
+            self.segment_xyz.clear();
             for &m in members {
                 let p = &pts[self.selected[m as usize] as usize];
                 let r = (p.ring as usize).min(255);
@@ -310,6 +314,7 @@ impl Detector {
                     lo[k] = lo[k].min(v);
                     hi[k] = hi[k].max(v);
                 }
+                self.segment_xyz.push([p.x as f64, p.y as f64, p.z as f64]);
             }
             let layers: usize = rings.iter().map(|w| w.count_ones() as usize).sum();
             let ext = [
@@ -325,11 +330,7 @@ impl Detector {
                 continue;
             }
             let tf = Instant::now();
-            let sel = &self.selected;
-            let shape = self.extractor.compute(members.iter().map(|&m| {
-                let p = &pts[sel[m as usize] as usize];
-                [p.x as f64, p.y as f64, p.z as f64]
-            }));
+            let shape = self.extractor.compute(self.segment_xyz.iter().copied());
             if self.segments.len() <= self.num_segments {
                 self.segments.push(Segment::default());
             }

@@ -16,7 +16,8 @@
 //! - cluster ids are numbered in the order of each cluster's smallest input index.
 //!
 //! **Speed**: a uniform grid of side `r/√3` (see [`Rbnn::cluster`]), flat sorted arrays, a
-//! neighbour count with early exit at `N_r`, and union-find over cells. No allocation per point;
+//! neighbour count with early exit at `N_r` (whole cells counted at once when their box lies
+//! within `r`), and union-find over cells. No allocation per point;
 //! all buffers live in [`Rbnn`] and are reused across frames. Points farther than about
 //! 1.8·10⁵·r from the origin are treated as noise (the cell index would overflow).
 
@@ -64,8 +65,9 @@ impl Clustering {
 #[derive(Debug, Default)]
 pub struct Rbnn {
     keyed: Vec<(u64, u32)>,
-    keyed_tmp: Vec<(u64, u32)>,
-    cell_idx: Vec<[i64; 3]>,
+    packed: Vec<u64>,
+    packed_tmp: Vec<u64>,
+    cell_idx: Vec<[i32; 3]>,
     hist: Vec<u32>,
     pts: Vec<[f32; 3]>,
     orig: Vec<u32>,
@@ -77,7 +79,14 @@ pub struct Rbnn {
     kept: Vec<bool>,
     parent: Vec<u32>,
     root_label: Vec<i32>,
-    pos_of: Vec<u32>,
+    root_min: Vec<u32>,
+    roots: Vec<(u32, u32)>,
+    nbuf: Vec<u32>,
+    nlen: usize,
+    col_key: Vec<u64>,
+    col_first: Vec<u32>,
+    col_lo: Vec<[f32; 2]>,
+    col_hi: Vec<[f32; 2]>,
     cursor: Vec<u32>,
     out: Clustering,
 }
@@ -85,7 +94,7 @@ pub struct Rbnn {
 /// Bits per axis in a cell key; cell indices are offset by `2^20` so they stay positive.
 const AXIS_BITS: u32 = 21;
 const AXIS_OFFSET: i64 = 1 << 20;
-const INVALID_KEY: u64 = u64::MAX;
+const INVALID_CELL: i32 = i32::MIN;
 
 impl Rbnn {
     /// An empty clusterer.
@@ -98,9 +107,14 @@ impl Rbnn {
     ///
     /// Grid: cells of side `s = r/√3 · (1 − 10⁻⁶)`, so two points of one cell are always
     /// neighbours and a neighbour is at most two cells away on each axis. Points are sorted by
-    /// cell key `(ix, iy, iz)`; the 25 columns `(ix+a, iy+b)` around a cell, each a contiguous run
-    /// of keys `iz−2 … iz+2`, are found by 25 cursors that only move forward as the sweep moves
-    /// through the sorted cells (no hashing). Kept points of one cell form one union-find node.
+    /// cell key `(ix, iy, iz)` (counting sort); cells with equal `(ix, iy)` form a column. The
+    /// occupied columns among the 25 `(ix+a, iy+b)` around a column are found once per column
+    /// by five cursors (one per `a`) that only move forward, and dropped when their tight x/y
+    /// box is farther than `r`; within each, the cells `iz−2 … iz+2` of each cell of the column
+    /// follow a forward-only pointer. A cell's neighbour cells (tight boxes within `r`) are
+    /// listed once and serve both its points' neighbour counts and its joins with earlier
+    /// cells, in one sweep. Kept points of one cell form one union-find node. Box tests are
+    /// conservative in the arithmetic of [`dist2`], so no pair is decided differently from it.
     pub fn cluster(
         &mut self,
         points: &[[f32; 3]],
@@ -115,32 +129,31 @@ impl Rbnn {
 
         // Cell indices, and the box they span (padded by 2 so a column never wraps).
         self.cell_idx.clear();
-        let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+        let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
         for p in points {
             let c = [
-                (p[0] as f64 * inv_side).floor(),
-                (p[1] as f64 * inv_side).floor(),
-                (p[2] as f64 * inv_side).floor(),
+                cell_index(p[0] as f64 * inv_side, limit),
+                cell_index(p[1] as f64 * inv_side, limit),
+                cell_index(p[2] as f64 * inv_side, limit),
             ];
-            let c = if c.iter().all(|v| v.abs() < limit) {
-                let c = [c[0] as i64, c[1] as i64, c[2] as i64];
+            let c = if c[0] != INVALID_CELL && c[1] != INVALID_CELL && c[2] != INVALID_CELL {
                 for k in 0..3 {
                     lo[k] = lo[k].min(c[k]);
                     hi[k] = hi[k].max(c[k]);
                 }
                 c
             } else {
-                [i64::MIN; 3] // non-finite or beyond ±10⁵ m: never a neighbour
+                [INVALID_CELL; 3] // non-finite or beyond ±10⁵ m: never a neighbour
             };
             self.cell_idx.push(c);
         }
-        let space = if lo[0] == i64::MAX {
+        let space = if lo[0] == i32::MAX {
             KeySpace::wide()
         } else {
-            let dims = [0, 1, 2].map(|k| (hi[k] - lo[k] + 5) as u128);
+            let dims = [0, 1, 2].map(|k| (hi[k] as i64 - lo[k] as i64 + 5) as u128);
             if dims[0] * dims[1] * dims[2] < (1u128 << 32) {
                 KeySpace {
-                    base: [lo[0] - 2, lo[1] - 2, lo[2] - 2],
+                    base: [lo[0] as i64 - 2, lo[1] as i64 - 2, lo[2] as i64 - 2],
                     ny: dims[1] as i64,
                     nz: dims[2] as i64,
                 }
@@ -148,190 +161,297 @@ impl Rbnn {
                 KeySpace::wide()
             }
         };
+        // Sort the valid points by cell key. Invalid points take no part. Compact keys (below
+        // 2³²) go with their index into one u64 for a two-pass counting sort.
+        let compact = space.ny < (1 << AXIS_BITS);
         self.keyed.clear();
+        self.packed.clear();
+        let mut max_key = 0u64;
         for (i, c) in self.cell_idx.iter().enumerate() {
-            let key = if c[0] == i64::MIN {
-                INVALID_KEY
-            } else {
-                space.key(*c)
-            };
-            self.keyed.push((key, i as u32));
+            if c[0] != INVALID_CELL {
+                let key = space.key([c[0] as i64, c[1] as i64, c[2] as i64]);
+                if compact {
+                    max_key = max_key.max(key);
+                    self.packed.push(key << 32 | i as u64);
+                } else {
+                    self.keyed.push((key, i as u32));
+                }
+            }
         }
-        // Invalid points take no part; dropping them keeps the 32-bit sort exact.
-        self.keyed.retain(|e| e.0 != INVALID_KEY);
-        if space.ny < (1 << AXIS_BITS) {
-            // Compact 32-bit keys (invalid keys kept apart): two 16-bit counting-sort passes.
-            radix_sort_u32_keys(&mut self.keyed, &mut self.keyed_tmp, &mut self.hist);
+        if compact {
+            radix_sort_packed(
+                &mut self.packed,
+                &mut self.packed_tmp,
+                &mut self.hist,
+                max_key,
+            );
         } else {
             self.keyed.sort_unstable();
+            self.packed
+                .extend(self.keyed.iter().map(|&(_, i)| i as u64));
         }
+        // Points in cell order, the cells, and the tight box of each cell's points: a cell whose
+        // box is farther than r from a point (or from another cell's box) holds no neighbour of
+        // it, which saves most corner-cell scans.
         self.pts.clear();
         self.orig.clear();
         self.cell_key.clear();
         self.cell_start.clear();
-        for (k, &(key, i)) in self.keyed.iter().enumerate() {
+        self.cell_lo.clear();
+        self.cell_hi.clear();
+        for (k, &e) in self.packed.iter().enumerate() {
+            let (key, i) = if compact {
+                (e >> 32, e as u32)
+            } else {
+                (self.keyed[k].0, e as u32)
+            };
+            let p = points[i as usize];
             if self.cell_key.last() != Some(&key) {
                 self.cell_key.push(key);
                 self.cell_start.push(k as u32);
-            }
-            self.pts.push(points[i as usize]);
-            self.orig.push(i);
-        }
-        let m = self.pts.len(); // valid points, sorted by cell
-        let cells = self.cell_key.len();
-        self.cell_start.push(m as u32);
-        // Tight box of each cell's points: a cell whose box is farther than r from a point (or
-        // from another cell's box) holds no neighbour of it, which saves most corner-cell scans.
-        self.cell_lo.clear();
-        self.cell_hi.clear();
-        for c in 0..cells {
-            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-            let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-            for p in &self.pts[s..e] {
+                self.cell_lo.push(p);
+                self.cell_hi.push(p);
+            } else if let (Some(lo), Some(hi)) = (self.cell_lo.last_mut(), self.cell_hi.last_mut())
+            {
                 for k in 0..3 {
                     lo[k] = lo[k].min(p[k]);
                     hi[k] = hi[k].max(p[k]);
                 }
             }
-            self.cell_lo.push(lo);
-            self.cell_hi.push(hi);
+            self.pts.push(p);
+            self.orig.push(i);
         }
-
-        // Sweep 1: kept (core) flags.
+        let m = self.pts.len(); // valid points, sorted by cell
+        let cells = self.cell_key.len();
+        self.cell_start.push(m as u32);
+        // One sweep over the cells. For cell c: its neighbour cells (boxes within r) from the 25
+        // columns, once; the kept flags of its points; then its kept pairs with earlier cells,
+        // whose flags are final, join the union-find (each unordered pair of cells once).
         self.kept.clear();
         self.kept.resize(m, false);
-        self.cursor.clear();
-        self.cursor.resize(25, 0);
-        for c in 0..cells {
-            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-            if e - s > min_neighbours {
-                // Every point of the cell has the other e − s − 1 ≥ N_r as neighbours.
-                self.kept[s..e].fill(true);
-                continue;
-            }
-            let key = self.cell_key[c];
-            for i in s..e {
-                let mut count = e - s - 1;
-                if count >= min_neighbours {
-                    self.kept[i] = true;
-                    continue;
+        self.cell_core.clear();
+        self.cell_core.resize(cells, 0);
+        self.parent.clear();
+        self.parent.extend(0..cells as u32);
+        // Columns (runs of cells with equal (ix, iy)); the columns around a column come from
+        // five cursors, one per x offset, that only move forward.
+        let (ny, nz) = (space.ny, space.nz);
+        self.col_key.clear();
+        self.col_first.clear();
+        self.col_lo.clear();
+        self.col_hi.clear();
+        for (c, &key) in self.cell_key.iter().enumerate() {
+            let ck = key / nz as u64;
+            let (lo, hi) = (self.cell_lo[c], self.cell_hi[c]);
+            if self.col_key.last() != Some(&ck) {
+                self.col_key.push(ck);
+                self.col_first.push(c as u32);
+                self.col_lo.push([lo[0], lo[1]]);
+                self.col_hi.push([hi[0], hi[1]]);
+            } else if let (Some(l), Some(h)) = (self.col_lo.last_mut(), self.col_hi.last_mut()) {
+                for k in 0..2 {
+                    l[k] = l[k].min(lo[k]);
+                    h[k] = h[k].max(hi[k]);
                 }
-                let p = self.pts[i];
-                'cols: for (col, &offset) in COLS.iter().enumerate() {
-                    let (lo, hi) = space.column_range(key, offset);
-                    let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
-                    while q < cells && self.cell_key[q] <= hi {
-                        if q != c && box_dist2(&p, &p, &self.cell_lo[q], &self.cell_hi[q]) <= r2 {
-                            let (qs, qe) =
-                                (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
-                            for j in qs..qe {
-                                if dist2(&p, &self.pts[j]) <= r2 {
-                                    count += 1;
+            }
+        }
+        let ncols = self.col_key.len();
+        self.col_first.push(cells as u32);
+        self.nbuf.clear();
+        self.nbuf.resize(128, 0);
+        let mut cursor = [0u32; 5];
+        for k in 0..ncols {
+            let ck = self.col_key[k] as i64;
+            // Neighbour columns present in the cloud, nearest first: (rank, column, a, b).
+            let mut around = [(0u8, 0u32, 0i64, 0i64); 25];
+            let mut na = 0;
+            for (ai, cur) in cursor.iter_mut().enumerate() {
+                let a = ai as i64 - 2;
+                let lo = (ck + a * ny - 2) as u64;
+                let mut p = advance(&self.col_key, cur, lo);
+                while p < ncols && self.col_key[p] <= lo + 4 {
+                    let b = self.col_key[p] as i64 - (ck + a * ny);
+                    let (l, h) = (self.col_lo[p], self.col_hi[p]);
+                    let (kl, kh) = (self.col_lo[k], self.col_hi[k]);
+                    let mut gap2 = 0.0;
+                    for d in 0..2 {
+                        let gap = (l[d] as f64 - kh[d] as f64)
+                            .max(kl[d] as f64 - h[d] as f64)
+                            .max(0.0);
+                        gap2 += gap * gap;
+                    }
+                    if gap2 > r2 {
+                        p += 1;
+                        continue;
+                    }
+                    around[na] = (COL_RANK[ai][(b + 2) as usize], p as u32, a, b);
+                    na += 1;
+                    p += 1;
+                }
+            }
+            let around = &mut around[..na];
+            around.sort_unstable_by_key(|e| e.0);
+            // Per neighbour column, the first cell not yet below the current cell's z window.
+            let mut ptr = [0u32; 25];
+            for (pt, e) in ptr.iter_mut().zip(around.iter()) {
+                *pt = self.col_first[e.1 as usize];
+            }
+            for c in self.col_first[k] as usize..self.col_first[k + 1] as usize {
+                let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+                let full = e - s > min_neighbours;
+                let key = self.cell_key[c] as i64;
+                let (clo, chi) = (self.cell_lo[c], self.cell_hi[c]);
+                self.nlen = 0;
+                for (pt, &(_, p, a, b)) in ptr.iter_mut().zip(around.iter()) {
+                    // A full cell only needs earlier cells (for the joins): columns at smaller x, or
+                    // equal x and smaller y, and its own column.
+                    if full && (a > 0 || (a == 0 && b > 0)) {
+                        continue;
+                    }
+                    let mid = key + (a * ny + b) * nz;
+                    let (lo, hi) = ((mid - 2) as u64, (mid + 2) as u64);
+                    let end = self.col_first[p as usize + 1] as usize;
+                    let mut q = *pt as usize;
+                    while q < end && self.cell_key[q] < lo {
+                        q += 1;
+                    }
+                    *pt = q as u32;
+                    // At most five cells (iz − 2 … iz + 2) are in the window: test them without
+                    // branching on each outcome.
+                    let stop = if full { end.min(c) } else { end };
+                    let last = stop.min(q + 5);
+                    while q < last {
+                        let ok = (self.cell_key[q] <= hi)
+                            & (q != c)
+                            & (box_dist2(&clo, &chi, &self.cell_lo[q], &self.cell_hi[q]) <= r2);
+                        self.nbuf[self.nlen] = q as u32;
+                        self.nlen += ok as usize;
+                        q += 1;
+                    }
+                }
+                let mut core = 0u32;
+                if full {
+                    // Every point of the cell has the other e − s − 1 ≥ N_r as neighbours.
+                    self.kept[s..e].fill(true);
+                    core = (e - s) as u32;
+                } else {
+                    for i in s..e {
+                        let mut count = e - s - 1;
+                        let p = self.pts[i];
+                        if count < min_neighbours {
+                            'cells: for &q in &self.nbuf[..self.nlen] {
+                                let q = q as usize;
+                                let (qlo, qhi) = (&self.cell_lo[q], &self.cell_hi[q]);
+                                if box_dist2(&p, &p, qlo, qhi) > r2 {
+                                    continue;
+                                }
+                                let (qs, qe) =
+                                    (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
+                                if box_far2(&p, qlo, qhi) <= r2 {
+                                    // The whole box is within r of p.
+                                    count += qe - qs;
                                     if count >= min_neighbours {
-                                        break 'cols;
+                                        break 'cells;
+                                    }
+                                    continue;
+                                }
+                                for j in qs..qe {
+                                    if dist2(&p, &self.pts[j]) <= r2 {
+                                        count += 1;
+                                        if count >= min_neighbours {
+                                            break 'cells;
+                                        }
                                     }
                                 }
                             }
                         }
-                        q += 1;
+                        if count >= min_neighbours {
+                            self.kept[i] = true;
+                            core += 1;
+                        }
                     }
                 }
-                self.kept[i] = count >= min_neighbours;
+                self.cell_core[c] = core;
+                if core == 0 {
+                    continue;
+                }
+                for &q in &self.nbuf[..self.nlen] {
+                    let q = q as usize;
+                    if q > c
+                        || self.cell_core[q] == 0
+                        || find(&mut self.parent, c as u32) == find(&mut self.parent, q as u32)
+                    {
+                        continue;
+                    }
+                    let (qs, qe) = (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
+                    let all = core as usize == e - s && self.cell_core[q] as usize == qe - qs;
+                    if all && box_far_boxes2(&clo, &chi, &self.cell_lo[q], &self.cell_hi[q]) <= r2 {
+                        // Every point of both cells is kept and every cross pair is within r.
+                        union(&mut self.parent, c as u32, q as u32);
+                        continue;
+                    }
+                    'pair: for i in s..e {
+                        if !self.kept[i] {
+                            continue;
+                        }
+                        let p = self.pts[i];
+                        for j in qs..qe {
+                            if self.kept[j] && dist2(&p, &self.pts[j]) <= r2 {
+                                union(&mut self.parent, c as u32, q as u32);
+                                break 'pair;
+                            }
+                        }
+                    }
+                }
             }
         }
-
-        // Cells with a kept point; a cell's kept points are one node.
-        self.cell_core.clear();
-        self.cell_core.extend((0..cells).map(|c| {
-            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-            self.kept[s..e].iter().filter(|k| **k).count() as u32
-        }));
-
-        // Sweep 2: join neighbouring cells that hold a kept pair within r.
-        self.parent.clear();
-        self.parent.extend(0..cells as u32);
-        self.cursor.clear();
-        self.cursor.resize(25, 0);
+        // Labels in order of each cluster's smallest input index: the smallest input index of
+        // each root, then roots ranked by it.
+        self.root_min.clear();
+        self.root_min.resize(cells, u32::MAX);
         for c in 0..cells {
             if self.cell_core[c] == 0 {
                 continue;
             }
-            let key = self.cell_key[c];
             let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-            for (col, &offset) in COLS.iter().enumerate() {
-                // Columns at smaller x, or equal x and smaller y, hold only cells before c.
-                let (a, b) = offset;
-                if a < 0 || (a == 0 && b < 0) {
-                    continue;
-                }
-                let (lo, hi) = space.column_range(key, offset);
-                let mut q = advance(&self.cell_key, &mut self.cursor[col], lo);
-                while q < cells && self.cell_key[q] <= hi {
-                    // Each unordered pair of cells once.
-                    if q > c
-                        && self.cell_core[q] > 0
-                        && find(&mut self.parent, c as u32) != find(&mut self.parent, q as u32)
-                        && box_dist2(
-                            &self.cell_lo[c],
-                            &self.cell_hi[c],
-                            &self.cell_lo[q],
-                            &self.cell_hi[q],
-                        ) <= r2
-                    {
-                        let (qs, qe) =
-                            (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
-                        'pair: for i in s..e {
-                            if !self.kept[i] {
-                                continue;
-                            }
-                            let p = self.pts[i];
-                            for j in qs..qe {
-                                if self.kept[j] && dist2(&p, &self.pts[j]) <= r2 {
-                                    union(&mut self.parent, c as u32, q as u32);
-                                    break 'pair;
-                                }
-                            }
-                        }
-                    }
-                    q += 1;
+            let mut lowest = u32::MAX;
+            for i in s..e {
+                if self.kept[i] {
+                    lowest = lowest.min(self.orig[i]);
                 }
             }
+            let root = find(&mut self.parent, c as u32) as usize;
+            self.parent[c] = root as u32; // flatten: later lookups are one step
+            self.root_min[root] = self.root_min[root].min(lowest);
         }
-
-        // Labels in order of each cluster's smallest input index.
-        self.pos_of.clear();
-        self.pos_of.resize(n, u32::MAX);
-        for (pos, &o) in self.orig.iter().enumerate() {
-            self.pos_of[o as usize] = pos as u32;
-        }
-        // cell of each sorted position, stored in `keyed` (reused) as (cell, _)
-        self.keyed.clear();
-        for c in 0..cells {
-            let (s, e) = (self.cell_start[c], self.cell_start[c + 1]);
-            for _ in s..e {
-                self.keyed.push((c as u64, 0));
+        self.roots.clear();
+        for (c, &mn) in self.root_min.iter().enumerate() {
+            if mn != u32::MAX {
+                self.roots.push((mn, c as u32));
             }
         }
+        self.roots.sort_unstable();
         self.root_label.clear();
         self.root_label.resize(cells, -1);
+        for (label, &(_, root)) in self.roots.iter().enumerate() {
+            self.root_label[root as usize] = label as i32;
+        }
+        let num_clusters = self.roots.len() as i32;
         let out = &mut self.out;
         out.labels.clear();
         out.labels.resize(n, -1);
-        let mut num_clusters = 0i32;
-        for orig in 0..n {
-            let pos = self.pos_of[orig];
-            if pos == u32::MAX || !self.kept[pos as usize] {
+        for c in 0..cells {
+            if self.cell_core[c] == 0 {
                 continue;
             }
-            let cell = self.keyed[pos as usize].0 as u32;
-            let root = find(&mut self.parent, cell) as usize;
-            if self.root_label[root] < 0 {
-                self.root_label[root] = num_clusters;
-                num_clusters += 1;
+            let label = self.root_label[self.parent[c] as usize];
+            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            for i in s..e {
+                if self.kept[i] {
+                    out.labels[self.orig[i] as usize] = label;
+                }
             }
-            out.labels[orig] = self.root_label[root];
         }
-
         if border == BorderRule::Dbscan {
             self.cursor.clear();
             self.cursor.resize(25, 0);
@@ -378,7 +498,6 @@ impl Rbnn {
                 }
             }
         }
-
         // CSR members by counting sort on the label.
         let k = num_clusters as usize;
         out.num_clusters = k;
@@ -441,6 +560,18 @@ impl KeySpace {
     }
 }
 
+/// Rank of column offset `(a, b)` (indexed `[a + 2][b + 2]`) in [`COLS`]: nearest first.
+const COL_RANK: [[u8; 5]; 5] = {
+    let mut rank = [[0u8; 5]; 5];
+    let mut i = 0;
+    while i < 25 {
+        let (a, b) = COLS[i];
+        rank[(a + 2) as usize][(b + 2) as usize] = i as u8;
+        i += 1;
+    }
+    rank
+};
+
 /// The 25 columns `(a, b)` around a cell, nearest first (early exits come sooner).
 const COLS: [(i64, i64); 25] = [
     (0, 0),
@@ -470,15 +601,19 @@ const COLS: [(i64, i64); 25] = [
     (2, 2),
 ];
 
-/// Sorts `(key, index)` pairs with keys below 2³² by two 16-bit counting-sort passes (stable).
-fn radix_sort_u32_keys(v: &mut Vec<(u64, u32)>, tmp: &mut Vec<(u64, u32)>, hist: &mut Vec<u32>) {
+/// Sorts `key << 32 | index` words with keys `≤ max_key < 2³²` by two counting-sort passes
+/// (stable) of just enough bits each: small digit tables stay in the L1 cache.
+fn radix_sort_packed(v: &mut Vec<u64>, tmp: &mut Vec<u64>, hist: &mut Vec<u32>, max_key: u64) {
+    let bits = 64 - max_key.leading_zeros();
+    let digit = bits.div_ceil(2).max(1);
+    let mask = (1u64 << digit) - 1;
     tmp.clear();
-    tmp.resize(v.len(), (0, 0));
-    for shift in [0u32, 16] {
+    tmp.resize(v.len(), 0);
+    for shift in [32, 32 + digit] {
         hist.clear();
-        hist.resize(1 << 16, 0);
-        for e in v.iter() {
-            hist[((e.0 >> shift) & 0xFFFF) as usize] += 1;
+        hist.resize(1 << digit, 0);
+        for &e in v.iter() {
+            hist[((e >> shift) & mask) as usize] += 1;
         }
         let mut sum = 0u32;
         for h in hist.iter_mut() {
@@ -486,13 +621,54 @@ fn radix_sort_u32_keys(v: &mut Vec<(u64, u32)>, tmp: &mut Vec<(u64, u32)>, hist:
             *h = sum;
             sum += c;
         }
-        for e in v.iter() {
-            let d = ((e.0 >> shift) & 0xFFFF) as usize;
-            tmp[hist[d] as usize] = *e;
+        for &e in v.iter() {
+            let d = ((e >> shift) & mask) as usize;
+            tmp[hist[d] as usize] = e;
             hist[d] += 1;
         }
         std::mem::swap(v, tmp);
     }
+}
+
+/// `floor(v)` as a cell index, or [`INVALID_CELL`] when `v` is not finite or the cell is
+/// beyond `±limit` (an integer). Same value as `v.floor()`, without the libm call.
+#[inline(always)]
+fn cell_index(v: f64, limit: f64) -> i32 {
+    // NaN fails this test too.
+    if v.abs() >= limit || v.is_nan() {
+        return INVALID_CELL;
+    }
+    let t = v as i64; // rounds toward zero
+    let f = t - ((t as f64) > v) as i64;
+    if (f.unsigned_abs() as f64) < limit {
+        f as i32
+    } else {
+        INVALID_CELL
+    }
+}
+
+/// Largest squared distance from `p` to a point of the box `[lo, hi]`, in the arithmetic of
+/// [`dist2`]: never below the `dist2` of `p` and any point inside (rounding is monotone).
+#[inline(always)]
+fn box_far2(p: &[f32; 3], lo: &[f32; 3], hi: &[f32; 3]) -> f64 {
+    let mut d2 = 0.0;
+    for k in 0..3 {
+        let far = (p[k] as f64 - lo[k] as f64).max(hi[k] as f64 - p[k] as f64);
+        d2 += far * far;
+    }
+    d2
+}
+
+/// Largest squared distance between a point of box `a` and a point of box `b`, in the
+/// arithmetic of [`dist2`] (an upper bound of every cross pair's `dist2`).
+#[inline(always)]
+fn box_far_boxes2(alo: &[f32; 3], ahi: &[f32; 3], blo: &[f32; 3], bhi: &[f32; 3]) -> f64 {
+    let mut d2 = 0.0;
+    for k in 0..3 {
+        let far = (bhi[k] as f64 - alo[k] as f64).max(ahi[k] as f64 - blo[k] as f64);
+        d2 += far * far;
+    }
+    d2
 }
 
 /// Squared distance between boxes `[alo, ahi]` and `[blo, bhi]` in the arithmetic of
