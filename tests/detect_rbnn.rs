@@ -155,3 +155,83 @@ fn non_finite_points_are_noise() {
     assert_eq!(c.labels[31], -1);
     assert_eq!(c.num_clusters, 1);
 }
+
+#[test]
+fn dense_cells_and_whole_cell_shortcuts_match_brute_force() {
+    // A fine 1/16 m lattice (exact in f32 and f64; many pairs at exactly r = 0.25) fills the
+    // grid's cells well beyond N_r, so cells are kept whole, whole neighbour cells are counted at
+    // once, and cell pairs are joined by their boxes alone; a sparse tail at exactly r spacing
+    // and a cloud of random points around it need the point-by-point paths.
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut pts = vec![];
+    for i in 0..10 {
+        for j in 0..8 {
+            for k in 0..4 {
+                pts.push([i as f32 / 16.0, j as f32 / 16.0, k as f32 / 16.0]);
+            }
+        }
+    }
+    for i in 1..12 {
+        pts.push([0.5625 + 0.25 * i as f32, 0.25, 0.0]);
+    }
+    for _ in 0..150 {
+        pts.push([
+            rng.gen_range(-0.5f32..3.5),
+            rng.gen_range(-0.5f32..1.0),
+            rng.gen_range(-0.3f32..0.5),
+        ]);
+    }
+    for (r, nr) in [
+        (0.25, 1),
+        (0.25, 4),
+        (0.25, 12),
+        (0.25, 40),
+        (0.125, 6),
+        (0.3, 25),
+    ] {
+        check("dense lattice", &pts, r, nr);
+    }
+}
+
+#[test]
+fn whole_cells_just_beyond_or_at_r() {
+    // Two tight blobs of 8 points (each inside one grid cell, so each cell is kept whole), the
+    // gap between their facing faces exactly r (joined) or one step over r (apart; every pair
+    // is then within 1.1 r, which a loose box shortcut would join), plus lone points whose
+    // whole-cell counts decide whether they are kept. Every coordinate is a multiple of
+    // 1/256, exact in f32 and f64.
+    const STEP: f32 = 1.0 / 256.0;
+    let blob = |x0: f32| -> Vec<[f32; 3]> {
+        let mut v = vec![];
+        for i in 0..2 {
+            for j in 0..2 {
+                for k in 0..2 {
+                    v.push([x0 + i as f32 * STEP, j as f32 * STEP, k as f32 * STEP]);
+                }
+            }
+        }
+        v
+    };
+    for gap in [0.25f32, 0.25 + STEP, 0.25 - STEP] {
+        let mut pts = blob(0.0);
+        pts.extend(blob(STEP + gap));
+        // Exactly r from the far face of the first blob: all 8 within r.
+        pts.push([-0.25 + STEP, 0.0, 0.0]);
+        // One step beyond r from the nearest face: none within r.
+        pts.push([0.0, 0.25 + 2.0 * STEP, 0.0]);
+        for nr in [1, 4, 7, 8] {
+            check(&format!("blobs gap {gap}"), &pts, 0.25, nr);
+        }
+    }
+    // Two cells whose boxes are exactly r apart while every cross pair is farther (the points
+    // sit on opposite corners): they must stay two clusters.
+    let pts = [
+        [0.0, STEP, 0.0],
+        [STEP, 0.0, 0.0],
+        [STEP + 0.25, STEP, 0.0],
+        [2.0 * STEP + 0.25, 0.0, 0.0],
+    ];
+    check("opposite corners", &pts, 0.25, 1);
+    let mut rb = Rbnn::new();
+    assert_eq!(rb.cluster(&pts, 0.25, 1, BorderRule::None).num_clusters, 2);
+}

@@ -725,6 +725,97 @@ mod tests {
     use super::*;
 
     #[test]
+    fn cell_index_is_floor() {
+        let limit = (AXIS_OFFSET - 3) as f64;
+        let mut vals = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999_999,
+            -2.000_000_001,
+        ];
+        vals.extend([
+            1e-300,
+            -1e-300,
+            123_456.7,
+            -123_456.7,
+            limit - 0.5,
+            -limit + 0.5,
+        ]);
+        for k in -2000..2000 {
+            vals.push(k as f64 * 0.173_205_08);
+            vals.push(k as f64);
+        }
+        for v in vals {
+            let want = v.floor();
+            let got = cell_index(v, limit);
+            if want.abs() < limit {
+                assert_eq!(got as f64, want, "{v}");
+            } else {
+                assert_eq!(got, INVALID_CELL, "{v}");
+            }
+        }
+        for v in [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            limit,
+            -limit,
+            1e30,
+            -1e30,
+        ] {
+            assert_eq!(cell_index(v, limit), INVALID_CELL, "{v}");
+        }
+    }
+
+    #[test]
+    fn box_bounds_enclose_every_pair() {
+        // The far bounds must be at least the dist2 of any pair inside the boxes (else a whole
+        // cell could be counted or joined wrongly); the near bound at most.
+        let a = [[0.1f32, -0.2, 0.3], [0.25, -0.05, 0.31], [0.11, -0.1, 0.45]];
+        let b = [[0.4f32, 0.1, 0.3], [0.41, 0.0, 0.2], [0.5, 0.05, 0.35]];
+        let bounds = |v: &[[f32; 3]]| {
+            let mut lo = v[0];
+            let mut hi = v[0];
+            for p in v {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            (lo, hi)
+        };
+        let ((alo, ahi), (blo, bhi)) = (bounds(&a), bounds(&b));
+        for p in &a {
+            for q in &b {
+                let d = dist2(p, q);
+                assert!(box_far_boxes2(&alo, &ahi, &blo, &bhi) >= d);
+                assert!(box_far2(p, &blo, &bhi) >= d);
+                assert!(box_dist2(&alo, &ahi, &blo, &bhi) <= d);
+                assert!(box_dist2(p, p, &blo, &bhi) <= d);
+            }
+        }
+    }
+
+    #[test]
+    fn radix_sort_orders_packed_keys() {
+        let mut v: Vec<u64> = (0..500u64)
+            .map(|i| ((i * 7919 % 1000) << 32) | (499 - i))
+            .collect();
+        let mut want = v.clone();
+        want.sort_by_key(|e| e >> 32); // stable: equal keys keep their order
+        let (mut tmp, mut hist) = (vec![], vec![]);
+        radix_sort_packed(&mut v, &mut tmp, &mut hist, 999);
+        assert_eq!(v, want);
+        let mut one = vec![5u64 << 32, 3];
+        radix_sort_packed(&mut one, &mut tmp, &mut hist, 5);
+        assert_eq!(one, vec![3, 5u64 << 32]);
+    }
+
+    #[test]
     fn hand_made_chain_and_noise() {
         // Five points 0.3 apart on a line (exactly representable: 0.25 spacing, r = 0.25):
         // ends have 1 neighbour, inner points 2. With N_r = 2 the inner three are kept.
