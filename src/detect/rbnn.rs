@@ -321,9 +321,11 @@ impl Rbnn {
                     let stop = if full { end.min(c) } else { end };
                     let last = stop.min(q + 5);
                     while q < last {
+                        // A full cell tests boxes later, only against cells not yet joined to it.
                         let ok = (self.cell_key[q] <= hi)
                             & (q != c)
-                            & (box_dist2(&clo, &chi, &self.cell_lo[q], &self.cell_hi[q]) <= r2);
+                            & (full
+                                || box_dist2(&clo, &chi, &self.cell_lo[q], &self.cell_hi[q]) <= r2);
                         self.nbuf[self.nlen] = q as u32;
                         self.nlen += ok as usize;
                         q += 1;
@@ -380,6 +382,7 @@ impl Rbnn {
                     if q > c
                         || self.cell_core[q] == 0
                         || find(&mut self.parent, c as u32) == find(&mut self.parent, q as u32)
+                        || box_dist2(&clo, &chi, &self.cell_lo[q], &self.cell_hi[q]) > r2
                     {
                         continue;
                     }
