@@ -235,3 +235,28 @@ fn whole_cells_just_beyond_or_at_r() {
     let mut rb = Rbnn::new();
     assert_eq!(rb.cluster(&pts, 0.25, 1, BorderRule::None).num_clusters, 2);
 }
+
+#[test]
+fn clouds_spanning_a_huge_box_use_wide_keys() {
+    // Blobs tens of kilometres apart on every axis: the box holds more than 2³² grid cells, so
+    // the clusterer falls back to 21-bit keys per axis and a comparison sort.
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut pts = vec![];
+    for centre in [
+        [-60_000.0f32, -40_000.0, -30_000.0],
+        [60_000.0, 40_000.0, 30_000.0],
+        [0.0, 0.0, 0.0],
+        [60_000.0, -40_000.0, 0.0],
+    ] {
+        for _ in 0..120 {
+            pts.push([
+                centre[0] + rng.gen_range(-1.0f32..1.0),
+                centre[1] + rng.gen_range(-1.0f32..1.0),
+                centre[2] + rng.gen_range(-0.5f32..0.5),
+            ]);
+        }
+    }
+    for (r, nr) in [(0.3, 2), (0.3, 4), (0.5, 8)] {
+        check("wide keys", &pts, r, nr);
+    }
+}
