@@ -675,8 +675,8 @@ fn box_far_boxes2(alo: &[f32; 3], ahi: &[f32; 3], blo: &[f32; 3], bhi: &[f32; 3]
 }
 
 /// Squared distance between boxes `[alo, ahi]` and `[blo, bhi]` in the arithmetic of
-/// [`dist2`]; never above the `dist2` of any pair of points inside them (per-axis differences of
-/// f32 values are exact in f64, and squaring and summing round monotonically).
+/// [`dist2`]; never above the `dist2` of any pair of points inside them (subtracting, squaring
+/// and summing each round monotonically, so a smaller per-axis gap never gives a larger sum).
 #[inline(always)]
 fn box_dist2(alo: &[f32; 3], ahi: &[f32; 3], blo: &[f32; 3], bhi: &[f32; 3]) -> f64 {
     let mut d2 = 0.0;
