@@ -70,4 +70,25 @@ pub trait ScanSource {
     fn skipped(&self) -> SkipCounts {
         SkipCounts::default()
     }
+
+    /// Hands a scan the consumer is done with back to the source, so that its point buffer is
+    /// reused for a later scan instead of allocating a new one. Optional: sources that do not
+    /// reuse buffers drop it.
+    fn recycle(&mut self, scan: Scan) {
+        drop(scan);
+    }
+
+    /// The next scan written into `scan` (whose previous buffer is recycled): the
+    /// allocation-free way to read a long stream. `None` at the end, as for
+    /// [`ScanSource::next_scan`]; on `None` or an error `scan` is left as it was.
+    fn next_scan_into(&mut self, scan: &mut Scan) -> Option<Result<()>> {
+        match self.next_scan()? {
+            Ok(next) => {
+                let old = std::mem::replace(scan, next);
+                self.recycle(old);
+                Some(Ok(()))
+            }
+            Err(e) => Some(Err(e)),
+        }
+    }
 }

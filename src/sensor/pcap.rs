@@ -502,6 +502,18 @@ impl CaptureSource {
         }
     }
 
+    /// Starts decoding another capture (for example the next file of a recording split into
+    /// several) with the same settings, as a new source would, but reusing the point buffers
+    /// already allocated. Fixes, skips, warnings and unread scans of the previous capture are
+    /// dropped.
+    pub fn restart(&mut self, reader: PcapReader) {
+        self.reader = reader;
+        self.asm.reset();
+        self.fixes.clear();
+        self.skipped = SkipCounts::default();
+        self.finished = false;
+    }
+
     /// Opens `path` with the configuration's `[sensor]` and `[velodyne]` settings.
     pub fn from_config(path: &Path, config: &Config) -> Result<Self> {
         Self::open(
@@ -588,5 +600,9 @@ impl ScanSource for CaptureSource {
         s.merge(&self.skipped);
         s.merge(self.asm.skipped());
         s
+    }
+
+    fn recycle(&mut self, scan: Scan) {
+        self.asm.recycle(scan.points);
     }
 }

@@ -161,6 +161,10 @@ impl ScanSource for UdpSource {
         s.merge(self.asm.skipped());
         s
     }
+
+    fn recycle(&mut self, scan: Scan) {
+        self.asm.recycle(scan.points);
+    }
 }
 
 /// What a replay sent.

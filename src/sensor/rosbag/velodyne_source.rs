@@ -78,4 +78,8 @@ impl ScanSource for VelodyneBagSource {
         s.merge(self.assembler.skipped());
         s
     }
+
+    fn recycle(&mut self, scan: Scan) {
+        self.assembler.recycle(scan.points);
+    }
 }

@@ -29,7 +29,7 @@ use std::sync::OnceLock;
 
 use super::calibration::Calibration;
 use super::packet::{
-    model_of_product_byte, DataPacket, ReturnMode, Timing, BLOCKS, CHANNELS, HOUR_US,
+    model_of_product_byte, DataPacket, ReturnMode, Timing, BLOCKS, BLOCK_LEN, CHANNELS, HOUR_US,
 };
 use crate::error::{Error, Result};
 use crate::sensor::SkipCounts;
@@ -99,11 +99,158 @@ struct Channel {
 
 #[derive(Default)]
 struct Building {
+    /// The scan's points are `points[..len]`; entries past `len` are slack the decoder writes
+    /// into without a capacity check per point (a recycled buffer keeps its old length, so the
+    /// slack costs nothing to set up). Truncated to `len` when the scan is handed out.
     points: Vec<Point>,
+    len: usize,
     start_s: Option<f64>,
     started_at_cut: bool,
     last_rel: Option<u32>,
     spans_gap: bool,
+}
+
+impl Building {
+    /// Appends one point (the reference decoder's way; the fast one writes into the slack).
+    #[cfg(test)]
+    fn push(&mut self, p: Point) {
+        if self.points.capacity() == 0 {
+            self.points.reserve(1000);
+        }
+        if self.len < self.points.len() {
+            self.points[self.len] = p;
+        } else {
+            self.points.push(p);
+        }
+        self.len += 1;
+    }
+}
+
+/// The per-return arithmetic of the decoder, written so that it has no branch that depends on
+/// the data: every return is computed and stored into the next free slot, and the slot index
+/// only advances for a return that is kept (distance ≠ 0; in dual mode, a second return that
+/// differs from the first). Dropped returns thus cost a few arithmetic operations instead of a
+/// mispredicted branch. The expressions are the same, in the same order, as the reference loop,
+/// so the points are bit-identical to it.
+struct Kernel {
+    table: &'static [(f32, f32); AZIMUTHS],
+    /// Metres per distance count.
+    res: f32,
+    cdeg_to_rad: f32,
+}
+
+/// What one channel's firing direction gives every return of it.
+struct Ray {
+    /// cos/sin of (azimuth − rotation correction).
+    cw: f32,
+    sw: f32,
+    azimuth_rad: f32,
+}
+
+impl Kernel {
+    #[inline(always)]
+    fn ray(&self, ch: &Channel, a: f32, step: f32) -> Ray {
+        // a ≥ 0 and step ≥ 0 and the sum < 36500: truncating x + 0.5 rounds (cheaper than
+        // f32::round), and `as i32` truncates like `as usize` on that range.
+        let mut az = (a + step * ch.frac + 0.5) as i32 as usize;
+        if az >= AZIMUTHS {
+            az -= AZIMUTHS;
+        }
+        let (c, s) = self.table[az.min(AZIMUTHS - 1)];
+        let mut azimuth_rad = ch.rot_rad - az as f32 * self.cdeg_to_rad;
+        if azimuth_rad < 0.0 {
+            azimuth_rad += std::f32::consts::TAU;
+        }
+        if azimuth_rad >= std::f32::consts::TAU {
+            azimuth_rad -= std::f32::consts::TAU;
+        }
+        Ray {
+            cw: c * ch.cos_rot + s * ch.sin_rot,
+            sw: s * ch.cos_rot - c * ch.sin_rot,
+            azimuth_rad,
+        }
+    }
+
+    #[inline(always)]
+    fn point(&self, ch: &Channel, ray: &Ray, d: u16, inten: u8, time: f32) -> Point {
+        let range = d as f32 * self.res + ch.dist_correction_m;
+        let xy = range * ch.cos_vert - ch.vert_offset_m * ch.sin_vert;
+        Point {
+            x: xy * ray.cw + ch.horiz_offset_m * ray.sw,
+            y: -xy * ray.sw + ch.horiz_offset_m * ray.cw,
+            z: range * ch.sin_vert + ch.vert_offset_m * ch.cos_vert,
+            intensity: inten as f32,
+            ring: ch.ring,
+            azimuth_rad: ray.azimuth_rad,
+            range_m: range,
+            time_offset_s: time,
+        }
+    }
+
+    /// One firing sequence, single return: `data` holds `chans.len()` × (distance u16 LE,
+    /// intensity); `out` has room for all of them. Returns the number of points kept.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn single(
+        &self,
+        out: &mut [Point],
+        chans: &[Channel],
+        data: &[u8],
+        a: f32,
+        step: f32,
+        base_dt: f32,
+    ) -> usize {
+        let mut n = 0;
+        for (ch, r) in chans.iter().zip(data.chunks_exact(3)) {
+            let d = u16::from_le_bytes([r[0], r[1]]);
+            let ray = self.ray(ch, a, step);
+            let p = self.point(ch, &ray, d, r[2], base_dt + ch.offset_s);
+            if let Some(slot) = out.get_mut(n) {
+                *slot = p;
+            }
+            n += (d != 0) as usize;
+        }
+        n
+    }
+
+    /// One firing sequence, dual return: `last` and `strongest` are the two blocks' channel
+    /// data (even block = last return, odd = strongest); a strongest return equal to the last
+    /// one is the same echo and is not repeated. `out` has room for two per channel.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn dual(
+        &self,
+        out: &mut [Point],
+        chans: &[Channel],
+        last: &[u8],
+        strongest: &[u8],
+        a: f32,
+        step: f32,
+        base_dt: f32,
+    ) -> usize {
+        let mut n = 0;
+        for ((ch, r0), r1) in chans
+            .iter()
+            .zip(last.chunks_exact(3))
+            .zip(strongest.chunks_exact(3))
+        {
+            let ray = self.ray(ch, a, step);
+            let time = base_dt + ch.offset_s;
+            let d0 = u16::from_le_bytes([r0[0], r0[1]]);
+            let p = self.point(ch, &ray, d0, r0[2], time);
+            if let Some(slot) = out.get_mut(n) {
+                *slot = p;
+            }
+            n += (d0 != 0) as usize;
+            let d1 = u16::from_le_bytes([r1[0], r1[1]]);
+            let p = self.point(ch, &ray, d1, r1[2], time);
+            if let Some(slot) = out.get_mut(n) {
+                *slot = p;
+            }
+            n += (d1 != 0 && (d1 != d0 || r1[2] != r0[2])) as usize;
+        }
+        n
+    }
 }
 
 /// Turns a stream of data packets into scans. See the module docs.
@@ -117,23 +264,36 @@ pub struct ScanAssembler {
     pending: Vec<(f64, Vec<u8>)>,
     current: Building,
     ready: VecDeque<Scan>,
+    /// Point buffers handed back by consumers ([`ScanAssembler::recycle`]), reused for new scans
+    /// so that a long stream does not allocate (and page-fault in) a fresh buffer per scan.
+    pool: Vec<Vec<Point>>,
     skipped: SkipCounts,
     warnings: Vec<String>,
     last_toh: Option<u32>,
     last_capacity: usize,
     lost: u64,
     first_scan: bool,
+    /// Tests only: decode with the straightforward per-point loop the fast path must match.
+    #[cfg(test)]
+    use_reference: bool,
 }
 
-fn trig_table() -> &'static [(f32, f32)] {
-    static TABLE: OnceLock<Vec<(f32, f32)>> = OnceLock::new();
+/// Buffers kept for reuse; more would only hold memory (a consumer recycles one per scan).
+const POOL_MAX: usize = 4;
+
+/// Azimuths on the sensor's 0.01° grid.
+const AZIMUTHS: usize = 36000;
+
+/// `(cos, sin)` of every azimuth on the 0.01° grid.
+fn trig_table() -> &'static [(f32, f32); AZIMUTHS] {
+    static TABLE: OnceLock<Box<[(f32, f32); AZIMUTHS]>> = OnceLock::new();
     TABLE.get_or_init(|| {
-        (0..36000)
-            .map(|i| {
-                let a = (i as f64 * 0.01).to_radians();
-                (a.cos() as f32, a.sin() as f32)
-            })
-            .collect()
+        let mut t = Box::new([(0f32, 0f32); AZIMUTHS]);
+        for (i, e) in t.iter_mut().enumerate() {
+            let a = (i as f64 * 0.01).to_radians();
+            *e = (a.cos() as f32, a.sin() as f32);
+        }
+        t
     })
 }
 
@@ -265,12 +425,15 @@ impl ScanAssembler {
             pending: Vec::new(),
             current: Building::default(),
             ready: VecDeque::new(),
+            pool: Vec::new(),
             skipped: SkipCounts::default(),
             warnings: Vec::new(),
             last_toh: None,
             last_capacity: 0,
             lost: 0,
             first_scan: true,
+            #[cfg(test)]
+            use_reference: false,
         }
     }
 
@@ -304,6 +467,14 @@ impl ScanAssembler {
         self.ready.pop_front()
     }
 
+    /// Hands a scan's point buffer back for reuse by a later scan (its contents are
+    /// overwritten). Consumers that recycle every buffer make decoding allocation-free.
+    pub fn recycle(&mut self, points: Vec<Point>) {
+        if self.pool.len() < POOL_MAX && points.capacity() > 0 {
+            self.pool.push(points);
+        }
+    }
+
     /// Feeds one UDP payload received at `recv_s`. Malformed packets are counted; the only error
     /// is a model that cannot be decided or that the data contradict (see the module docs).
     pub fn push_packet(&mut self, recv_s: f64, payload: &[u8]) -> Result<()> {
@@ -321,8 +492,17 @@ impl ScanAssembler {
             }
             return Ok(());
         }
-        self.decode(&pkt, recv_s);
+        self.decode_any(&pkt, recv_s);
         Ok(())
+    }
+
+    fn decode_any(&mut self, pkt: &DataPacket, recv_s: f64) {
+        #[cfg(test)]
+        if self.use_reference {
+            self.decode_reference(pkt, recv_s);
+            return;
+        }
+        self.decode(pkt, recv_s);
     }
 
     /// Ends the stream: decides the model if still open and flushes the last scan (partial).
@@ -440,22 +620,23 @@ impl ScanAssembler {
         let pending = std::mem::take(&mut self.pending);
         for (recv, bytes) in &pending {
             if let Ok(p) = DataPacket::parse(bytes) {
-                self.decode(&p, *recv);
+                self.decode_any(&p, *recv);
             }
         }
         Ok(())
     }
 
     fn flush(&mut self, ended_at_cut: bool) {
-        let b = std::mem::take(&mut self.current);
+        let mut b = std::mem::take(&mut self.current);
         if let Some(start) = b.start_s {
             let partial = !(b.started_at_cut && ended_at_cut) || b.spans_gap;
-            if partial && b.points.is_empty() {
+            if partial && b.len == 0 {
                 // a stub of firings without returns (the tail of the stream): not a scan
                 self.current.points = b.points;
                 return;
             }
-            self.last_capacity = b.points.len();
+            self.last_capacity = b.len;
+            b.points.truncate(b.len);
             self.ready.push_back(Scan {
                 timestamp_s: start,
                 sensor: self.model().or(self.decoding_model).unwrap_or_default(),
@@ -463,11 +644,141 @@ impl ScanAssembler {
                 partial,
             });
             self.first_scan = false;
+        } else {
+            // nothing started: keep the buffer
+            self.current.points = b.points;
         }
-        self.current.points = Vec::with_capacity(self.last_capacity + self.last_capacity / 8);
+        // the next scan's buffer is taken when its first points are written (`room`)
     }
 
+    /// Makes room for `n` more points in the current scan: a buffer from the pool (or a new one
+    /// sized like the last scan) for a scan's first points; growth past the slack otherwise.
+    #[inline]
+    fn room(&mut self, n: usize) -> &mut [Point] {
+        let need = self.current.len + n;
+        if self.current.points.len() < need {
+            if self.current.points.capacity() == 0 {
+                self.current.points = self.pool.pop().unwrap_or_else(|| {
+                    Vec::with_capacity(self.last_capacity + self.last_capacity / 8)
+                });
+            }
+            if self.current.points.len() < need {
+                self.current.points.resize(need, Point::default());
+            }
+        }
+        &mut self.current.points[self.current.len..need]
+    }
+
+    /// Starts over for a new stream (another capture) as a fresh assembler with the same
+    /// options would, but keeps the point buffers for reuse; scans not yet popped are dropped.
+    pub fn reset(&mut self) {
+        let mut fresh = ScanAssembler::new(self.options.clone());
+        fresh.last_capacity = self.last_capacity;
+        let mut buffers = std::mem::take(&mut self.pool);
+        buffers.push(std::mem::take(&mut self.current.points));
+        buffers.extend(self.ready.drain(..).map(|s| s.points));
+        *self = fresh;
+        for b in buffers {
+            self.recycle(b);
+        }
+    }
+
+    /// Decodes one packet into the current scan (ending scans at the cut).
     fn decode(&mut self, pkt: &DataPacket, recv_s: f64) {
+        let Some(dec) = self.decoder.take() else {
+            return;
+        };
+        if !self.account(&dec, pkt) {
+            self.decoder = Some(dec);
+            return;
+        }
+        let t0 = packet_time_s(pkt.toh_us, recv_s);
+        let dual = pkt.return_mode == ReturnMode::Dual;
+        let stride = if dual { 2 } else { 1 };
+        let ncols = BLOCKS / stride;
+        let seqs = dec.timing.sequences_per_block;
+        let per_seq = CHANNELS / seqs;
+        let k = Kernel {
+            table: trig_table(),
+            res: dec.calib.distance_resolution_m as f32,
+            cdeg_to_rad: (0.01f64).to_radians() as f32,
+        };
+        let mut prev_step = 0f32;
+        for col in 0..ncols {
+            let b = col * stride;
+            let a = pkt.azimuth_cdeg(b) as i32;
+            let mut step = if col + 1 < ncols {
+                (pkt.azimuth_cdeg(b + stride) as i32 - a).rem_euclid(36000) as f32
+            } else {
+                prev_step
+            };
+            // A jump of more than 5° between blocks is not rotation (corrupt or reordered data).
+            if step > 500.0 {
+                step = prev_step;
+            }
+            prev_step = step;
+            let col_t = t0 + col as f64 * dec.timing.block_s;
+            for seq in 0..seqs {
+                let seq_az =
+                    (a + (step * seq as f32 / seqs as f32).round() as i32).rem_euclid(36000) as u32;
+                self.cut_check(
+                    seq_az,
+                    col_t + seq as f64 * dec.timing.block_s / seqs as f64,
+                );
+                let start = self.current.start_s.unwrap_or(col_t);
+                let base_dt = (col_t - start) as f32;
+                let lo = seq * per_seq;
+                let chans = &dec.chan[lo..lo + per_seq];
+                let first = &pkt.bytes[b * BLOCK_LEN + 4 + lo * 3..][..per_seq * 3];
+                // room for every return of this sequence past the points written so far
+                let out = self.room(2 * per_seq);
+                let kept = if dual {
+                    let last = &pkt.bytes[(b + 1) * BLOCK_LEN + 4 + lo * 3..][..per_seq * 3];
+                    k.dual(out, chans, first, last, a as f32, step, base_dt)
+                } else {
+                    k.single(out, chans, first, a as f32, step, base_dt)
+                };
+                self.current.len += kept;
+            }
+        }
+        self.decoder = Some(dec);
+    }
+
+    /// Loss and duplicate accounting before a packet is decoded; `false` to drop the packet.
+    fn account(&mut self, dec: &Decoder, pkt: &DataPacket) -> bool {
+        self.decoding_model = Some(dec.model);
+        let period_us = dec.timing.packet_period_s(pkt.return_mode) * 1e6;
+        if let Some(last) = self.last_toh {
+            let dt = toh_diff_us(last, pkt.toh_us);
+            if dt == 0 {
+                self.skipped.add("duplicate packet (same timestamp)");
+                return false;
+            }
+            let dt = dt as f64;
+            if dt < 1.0e6 {
+                if dt > 1.5 * period_us {
+                    let missing = (dt / period_us).round() as u64 - 1;
+                    self.lost += missing;
+                    for _ in 0..missing {
+                        self.skipped.add(LOST_REASON);
+                    }
+                    self.current.spans_gap = true;
+                }
+            } else if dt < (HOUR_US / 2) as f64 {
+                // more than a second without data: do not let a scan span it
+                self.skipped.add("timestamp jump (> 1 s)");
+                self.current.spans_gap = true;
+                self.flush(false);
+            }
+        }
+        self.last_toh = Some(pkt.toh_us);
+        true
+    }
+
+    /// The straightforward decoding loop (one `push` per return) the fast [`Self::decode`]
+    /// must reproduce bit for bit; kept for the tests that compare the two.
+    #[cfg(test)]
+    fn decode_reference(&mut self, pkt: &DataPacket, recv_s: f64) {
         let Some(dec) = self.decoder.take() else {
             return;
         };
@@ -539,7 +850,7 @@ impl ScanAssembler {
                     if az >= 36000 {
                         az -= 36000;
                     }
-                    let (c, s) = table[az % 36000];
+                    let (c, s) = table[az % AZIMUTHS];
                     // cos/sin of (azimuth − rot_correction)
                     let cw = c * ch.cos_rot + s * ch.sin_rot;
                     let sw = s * ch.cos_rot - c * ch.sin_rot;
@@ -559,7 +870,7 @@ impl ScanAssembler {
                         }
                         let range = d as f32 * res + ch.dist_correction_m;
                         let xy = range * ch.cos_vert - ch.vert_offset_m * ch.sin_vert;
-                        self.current.points.push(Point {
+                        self.current.push(Point {
                             x: xy * cw + ch.horiz_offset_m * sw,
                             y: -xy * sw + ch.horiz_offset_m * cw,
                             z: range * ch.sin_vert + ch.vert_offset_m * ch.cos_vert,
@@ -595,5 +906,222 @@ impl ScanAssembler {
             }
         }
         self.current.last_rel = Some(rel);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The fast decoding loop against the reference loop it replaced: same scans, same points,
+    //! bit for bit, on the real captures and on random packets of every model and return mode.
+
+    use super::*;
+    use crate::sensor::pcap::PcapReader;
+    use crate::sensor::velodyne::packet::{product_byte_of, DATA_PACKET_LEN};
+
+    fn run(options: &DecodeOptions, reference: bool, packets: &[(f64, Vec<u8>)]) -> Vec<Scan> {
+        let mut asm = ScanAssembler::new(options.clone());
+        asm.use_reference = reference;
+        let mut scans = Vec::new();
+        for (t, p) in packets {
+            asm.push_packet(*t, p).unwrap();
+            while let Some(s) = asm.pop_scan() {
+                // hand every other buffer back, so reused (dirty) buffers are exercised too
+                if scans.len() % 2 == 1 {
+                    let mut copy = Vec::new();
+                    copy.extend_from_slice(&s.points);
+                    scans.push(Scan {
+                        points: copy,
+                        ..s.clone()
+                    });
+                    asm.recycle(s.points);
+                } else {
+                    scans.push(s);
+                }
+            }
+        }
+        asm.finish().unwrap();
+        while let Some(s) = asm.pop_scan() {
+            scans.push(s);
+        }
+        scans
+    }
+
+    fn bits(p: &Point) -> [u32; 8] {
+        [
+            p.x.to_bits(),
+            p.y.to_bits(),
+            p.z.to_bits(),
+            p.intensity.to_bits(),
+            p.ring as u32,
+            p.azimuth_rad.to_bits(),
+            p.range_m.to_bits(),
+            p.time_offset_s.to_bits(),
+        ]
+    }
+
+    /// Decodes with both loops and asserts identical output; returns the point count.
+    fn assert_same(what: &str, options: &DecodeOptions, packets: &[(f64, Vec<u8>)]) -> usize {
+        let fast = run(options, false, packets);
+        let slow = run(options, true, packets);
+        assert_eq!(fast.len(), slow.len(), "{what}: scan count");
+        let mut n = 0;
+        for (i, (f, s)) in fast.iter().zip(&slow).enumerate() {
+            assert_eq!(
+                f.timestamp_s.to_bits(),
+                s.timestamp_s.to_bits(),
+                "{what} scan {i}"
+            );
+            assert_eq!(
+                (f.partial, f.sensor),
+                (s.partial, s.sensor),
+                "{what} scan {i}"
+            );
+            assert_eq!(f.points.len(), s.points.len(), "{what} scan {i}: points");
+            for (k, (a, b)) in f.points.iter().zip(&s.points).enumerate() {
+                assert_eq!(
+                    bits(a),
+                    bits(b),
+                    "{what} scan {i} point {k}: {a:?} vs {b:?}"
+                );
+            }
+            n += f.points.len();
+        }
+        n
+    }
+
+    fn capture_packets(path: &std::path::Path) -> Vec<(f64, Vec<u8>)> {
+        let mut r = PcapReader::open(path).unwrap();
+        let mut out = Vec::new();
+        while let Some(d) = r.next_datagram() {
+            if d.dst.port() == 2368 {
+                out.push((d.time_s, d.payload.to_vec()));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn fast_loop_matches_reference_on_real_captures() {
+        let test = "fast_loop_matches_reference_on_real_captures";
+        for (file, model) in [
+            ("velodyne/hdl32e_drive.pcap", ModelChoice::Auto),
+            ("velodyne/vlp16_indoor.pcap", ModelChoice::Auto),
+            (
+                "velodyne/vlp16_mislabelled_product.pcap",
+                ModelChoice::Fixed(SensorModel::Vlp16),
+            ),
+        ] {
+            let Some(path) = crate::testing::data_file(test, file) else {
+                return;
+            };
+            let packets = capture_packets(&path);
+            for cut in [0.0, 137.5] {
+                let options = DecodeOptions {
+                    model,
+                    cut_azimuth_deg: cut,
+                    ..DecodeOptions::default()
+                };
+                let n = assert_same(file, &options, &packets);
+                assert!(n > 10_000, "{file}: only {n} points");
+            }
+        }
+    }
+
+    /// A small deterministic generator (xorshift), so the random packets are reproducible.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+        fn below(&mut self, n: u64) -> u64 {
+            self.next() % n
+        }
+    }
+
+    /// Random but well-formed packets of `model`: azimuth advancing with jitter, occasional
+    /// jumps and wraps, distances with many zeros, dual-mode pairs that often repeat.
+    fn random_packets(rng: &mut Rng, model: SensorModel, mode: ReturnMode) -> Vec<(f64, Vec<u8>)> {
+        let timing = Timing::of(model).unwrap();
+        let period_us = timing.packet_period_s(mode) * 1e6;
+        let cols = if mode == ReturnMode::Dual { 6 } else { 12 };
+        let step = (timing.block_s * 10.0 * 36000.0).round() as u64; // 10 Hz
+        let mut az = rng.below(36000);
+        let mut toh = 3_599_000_000u64; // crosses the hour
+        let mut out = Vec::new();
+        for i in 0..600 {
+            let mut p = vec![0u8; DATA_PACKET_LEN];
+            for c in 0..cols {
+                let a = if rng.below(200) == 0 {
+                    rng.below(36000) // a corrupt jump
+                } else {
+                    az
+                };
+                az = (az + step + rng.below(3)) % 36000;
+                let blocks = if mode == ReturnMode::Dual {
+                    vec![2 * c, 2 * c + 1]
+                } else {
+                    vec![c]
+                };
+                let mut prev = [0u8; 96];
+                for (r, &b) in blocks.iter().enumerate() {
+                    let o = b * BLOCK_LEN;
+                    p[o] = 0xFF;
+                    p[o + 1] = 0xEE;
+                    p[o + 2..o + 4].copy_from_slice(&(a as u16).to_le_bytes());
+                    for j in 0..96 {
+                        p[o + 4 + j] = if r == 1 && rng.below(2) == 0 {
+                            prev[j]
+                        } else if j % 3 != 2 && rng.below(4) == 0 {
+                            0
+                        } else {
+                            rng.below(256) as u8
+                        };
+                    }
+                    prev.copy_from_slice(&p[o + 4..o + 100]);
+                }
+            }
+            p[1200..1204].copy_from_slice(&((toh % 3_600_000_000) as u32).to_le_bytes());
+            p[1204] = mode.to_byte();
+            p[1205] = product_byte_of(model).unwrap();
+            // occasional loss and duplicates
+            toh += match rng.below(50) {
+                0 => 3 * period_us as u64,
+                1 => 0,
+                _ => period_us.round() as u64,
+            };
+            out.push((1_700_000_000.0 + i as f64 * period_us * 1e-6, p));
+        }
+        out
+    }
+
+    #[test]
+    fn fast_loop_matches_reference_on_random_packets() {
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        for model in [SensorModel::Hdl32e, SensorModel::Vlp16, SensorModel::Vlp32c] {
+            for mode in [ReturnMode::Strongest, ReturnMode::Last, ReturnMode::Dual] {
+                // a calibration with rotation, distance and offset corrections on every laser
+                let mut calib = Calibration::builtin(model).unwrap();
+                for l in &mut calib.lasers {
+                    l.rot_rad = (rng.below(2000) as f64 - 1000.0) * 1e-4;
+                    l.dist_correction_m = (rng.below(200) as f64 - 100.0) * 1e-3;
+                    l.vert_offset_m = rng.below(50) as f64 * 1e-3;
+                    l.horiz_offset_m = (rng.below(100) as f64 - 50.0) * 1e-3;
+                }
+                for calibration in [None, Some(calib)] {
+                    let options = DecodeOptions {
+                        model: ModelChoice::Fixed(model),
+                        calibration: calibration.clone(),
+                        cut_azimuth_deg: rng.below(360) as f64,
+                    };
+                    let packets = random_packets(&mut rng, model, mode);
+                    let what = format!("{model} {mode:?} calibrated {}", calibration.is_some());
+                    let n = assert_same(&what, &options, &packets);
+                    assert!(n > 100_000, "{what}: only {n} points");
+                }
+            }
+        }
     }
 }
