@@ -76,7 +76,10 @@ struct Decoder {
     timing: Timing,
     calib: Calibration,
     /// Everything the hot loop needs per channel, precomputed once.
+    /// Read by the test-only reference loop; the fast loop uses `lanes`.
+    #[cfg_attr(not(test), allow(dead_code))]
     chan: [Channel; CHANNELS],
+    lanes: Lanes,
 }
 
 /// Per-channel constants (f32) for the decoding loop.
@@ -126,12 +129,74 @@ impl Building {
     }
 }
 
-/// The per-return arithmetic of the decoder, written so that it has no branch that depends on
-/// the data: every return is computed and stored into the next free slot, and the slot index
+/// The per-channel constants again, as structure of arrays (one array per quantity, indexed by
+/// channel) so the decoding loops run over whole firing sequences in SIMD lanes.
+#[derive(Debug, Clone, Copy, Default)]
+struct Lanes {
+    frac: [f32; CHANNELS],
+    offset_s: [f32; CHANNELS],
+    cos_rot: [f32; CHANNELS],
+    sin_rot: [f32; CHANNELS],
+    rot_rad: [f32; CHANNELS],
+    sin_vert: [f32; CHANNELS],
+    cos_vert: [f32; CHANNELS],
+    /// vert_offset_m × sin_vert and × cos_vert: the same products the reference loop forms per
+    /// point, formed once.
+    vert_sin: [f32; CHANNELS],
+    vert_cos: [f32; CHANNELS],
+    horiz_offset_m: [f32; CHANNELS],
+    dist_correction_m: [f32; CHANNELS],
+    ring: [u16; CHANNELS],
+}
+
+impl Lanes {
+    fn of(chan: &[Channel; CHANNELS]) -> Self {
+        let mut l = Lanes::default();
+        for (j, c) in chan.iter().enumerate() {
+            l.frac[j] = c.frac;
+            l.offset_s[j] = c.offset_s;
+            l.cos_rot[j] = c.cos_rot;
+            l.sin_rot[j] = c.sin_rot;
+            l.rot_rad[j] = c.rot_rad;
+            l.sin_vert[j] = c.sin_vert;
+            l.cos_vert[j] = c.cos_vert;
+            l.vert_sin[j] = c.vert_offset_m * c.sin_vert;
+            l.vert_cos[j] = c.vert_offset_m * c.cos_vert;
+            l.horiz_offset_m[j] = c.horiz_offset_m;
+            l.dist_correction_m[j] = c.dist_correction_m;
+            l.ring[j] = c.ring;
+        }
+        l
+    }
+}
+
+/// `v as i32` for `0 ≤ v < 2²³`, without the saturation checks that keep `as` from being
+/// vectorised: adding 2²³ leaves `v` rounded to the nearest integer in the low mantissa bits,
+/// and one comparison turns that rounding into truncation.
+#[inline(always)]
+fn trunc_small(v: f32) -> i32 {
+    const TWO_23: f32 = 8_388_608.0;
+    let r = (v + TWO_23).to_bits() as i32 - TWO_23.to_bits() as i32;
+    r - (r as f32 > v) as i32
+}
+
+/// The direction of each of `N` channels of one firing sequence.
+struct Rays<const N: usize> {
+    /// cos/sin of (azimuth − rotation correction).
+    cw: [f32; N],
+    sw: [f32; N],
+    azimuth_rad: [f32; N],
+    time_s: [f32; N],
+}
+
+/// The per-return arithmetic of the decoder, over one firing sequence of `N` channels (32, or
+/// 16 for the VLP-16) at a time: the directions first, then the returns, in loops over arrays
+/// that the compiler turns into SIMD, and last the points, written without a branch that
+/// depends on the data: every return is stored into the next free slot, and the slot index
 /// only advances for a return that is kept (distance ≠ 0; in dual mode, a second return that
-/// differs from the first). Dropped returns thus cost a few arithmetic operations instead of a
-/// mispredicted branch. The expressions are the same, in the same order, as the reference loop,
-/// so the points are bit-identical to it.
+/// differs from the first). Dropped returns thus cost a few operations instead of a
+/// mispredicted branch. The expressions are those of the reference loop in the same order, so
+/// the points are bit-identical to it.
 struct Kernel {
     table: &'static [(f32, f32); AZIMUTHS],
     /// Metres per distance count.
@@ -139,115 +204,173 @@ struct Kernel {
     cdeg_to_rad: f32,
 }
 
-/// What one channel's firing direction gives every return of it.
-struct Ray {
-    /// cos/sin of (azimuth − rotation correction).
-    cw: f32,
-    sw: f32,
-    azimuth_rad: f32,
-}
-
 impl Kernel {
     #[inline(always)]
-    fn ray(&self, ch: &Channel, a: f32, step: f32) -> Ray {
-        // a ≥ 0 and step ≥ 0 and the sum < 36500: truncating x + 0.5 rounds (cheaper than
-        // f32::round), and `as i32` truncates like `as usize` on that range.
-        let mut az = (a + step * ch.frac + 0.5) as i32 as usize;
-        if az >= AZIMUTHS {
-            az -= AZIMUTHS;
+    fn rays<const N: usize>(
+        &self,
+        l: &Lanes,
+        lo: usize,
+        a: f32,
+        step: f32,
+        base_dt: f32,
+    ) -> Rays<N> {
+        let frac = &l.frac[lo..lo + N];
+        let mut idx = [0i32; N];
+        for j in 0..N {
+            // a ≥ 0 and step ≥ 0 and the sum < 36500: truncating x + 0.5 rounds (cheaper than
+            // f32::round); `trunc_small` truncates like `as usize` on that range, in SIMD lanes.
+            let az = trunc_small(a + step * frac[j] + 0.5);
+            let az = az - AZIMUTHS as i32 * (az >= AZIMUTHS as i32) as i32;
+            idx[j] = az.clamp(0, AZIMUTHS as i32 - 1);
         }
-        let (c, s) = self.table[az.min(AZIMUTHS - 1)];
-        let mut azimuth_rad = ch.rot_rad - az as f32 * self.cdeg_to_rad;
-        if azimuth_rad < 0.0 {
-            azimuth_rad += std::f32::consts::TAU;
+        let mut c = [0f32; N];
+        let mut s = [0f32; N];
+        for j in 0..N {
+            (c[j], s[j]) = self.table[(idx[j] as usize).min(AZIMUTHS - 1)];
         }
-        if azimuth_rad >= std::f32::consts::TAU {
-            azimuth_rad -= std::f32::consts::TAU;
+        let (cos_rot, sin_rot) = (&l.cos_rot[lo..lo + N], &l.sin_rot[lo..lo + N]);
+        let (rot_rad, offset_s) = (&l.rot_rad[lo..lo + N], &l.offset_s[lo..lo + N]);
+        let mut r = Rays {
+            cw: [0f32; N],
+            sw: [0f32; N],
+            azimuth_rad: [0f32; N],
+            time_s: [0f32; N],
+        };
+        for j in 0..N {
+            r.cw[j] = c[j] * cos_rot[j] + s[j] * sin_rot[j];
+            r.sw[j] = s[j] * cos_rot[j] - c[j] * sin_rot[j];
+            let mut az = rot_rad[j] - idx[j] as f32 * self.cdeg_to_rad;
+            if az < 0.0 {
+                az += std::f32::consts::TAU;
+            }
+            if az >= std::f32::consts::TAU {
+                az -= std::f32::consts::TAU;
+            }
+            r.azimuth_rad[j] = az;
+            r.time_s[j] = base_dt + offset_s[j];
         }
-        Ray {
-            cw: c * ch.cos_rot + s * ch.sin_rot,
-            sw: s * ch.cos_rot - c * ch.sin_rot,
-            azimuth_rad,
-        }
+        r
     }
 
-    #[inline(always)]
-    fn point(&self, ch: &Channel, ray: &Ray, d: u16, inten: u8, time: f32) -> Point {
-        let range = d as f32 * self.res + ch.dist_correction_m;
-        let xy = range * ch.cos_vert - ch.vert_offset_m * ch.sin_vert;
-        Point {
-            x: xy * ray.cw + ch.horiz_offset_m * ray.sw,
-            y: -xy * ray.sw + ch.horiz_offset_m * ray.cw,
-            z: range * ch.sin_vert + ch.vert_offset_m * ch.cos_vert,
-            intensity: inten as f32,
-            ring: ch.ring,
-            azimuth_rad: ray.azimuth_rad,
-            range_m: range,
-            time_offset_s: time,
-        }
-    }
-
-    /// One firing sequence, single return: `data` holds `chans.len()` × (distance u16 LE,
-    /// intensity); `out` has room for all of them. Returns the number of points kept.
+    /// The returns of one block's `N` channels (`data`: N × (distance u16 LE, intensity)) at
+    /// the directions `rays`, written from `out[n]` on where `keep` allows; the new `n`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn single(
+    fn returns<const N: usize>(
         &self,
+        l: &Lanes,
+        lo: usize,
+        rays: &Rays<N>,
+        data: &[u8],
+        keep: &[bool; N],
         out: &mut [Point],
-        chans: &[Channel],
+        mut n: usize,
+    ) -> usize {
+        let data = &data[..3 * N];
+        let mut d = [0f32; N];
+        for j in 0..N {
+            d[j] = u16::from_le_bytes([data[3 * j], data[3 * j + 1]]) as f32;
+        }
+        let (cos_vert, sin_vert) = (&l.cos_vert[lo..lo + N], &l.sin_vert[lo..lo + N]);
+        let (vert_sin, vert_cos) = (&l.vert_sin[lo..lo + N], &l.vert_cos[lo..lo + N]);
+        let horiz = &l.horiz_offset_m[lo..lo + N];
+        let dist = &l.dist_correction_m[lo..lo + N];
+        let mut range = [0f32; N];
+        let mut x = [0f32; N];
+        let mut y = [0f32; N];
+        let mut z = [0f32; N];
+        for j in 0..N {
+            range[j] = d[j] * self.res + dist[j];
+            let xy = range[j] * cos_vert[j] - vert_sin[j];
+            x[j] = xy * rays.cw[j] + horiz[j] * rays.sw[j];
+            y[j] = -xy * rays.sw[j] + horiz[j] * rays.cw[j];
+            z[j] = range[j] * sin_vert[j] + vert_cos[j];
+        }
+        let ring = &l.ring[lo..lo + N];
+        for j in 0..N {
+            if let Some(slot) = out.get_mut(n) {
+                *slot = Point {
+                    x: x[j],
+                    y: y[j],
+                    z: z[j],
+                    intensity: data[3 * j + 2] as f32,
+                    ring: ring[j],
+                    azimuth_rad: rays.azimuth_rad[j],
+                    range_m: range[j],
+                    time_offset_s: rays.time_s[j],
+                };
+            }
+            n += keep[j] as usize;
+        }
+        n
+    }
+
+    /// One firing sequence of channels `lo..lo + N`, single return; `out` has room for `N`
+    /// points. Returns the number of points kept.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn single<const N: usize>(
+        &self,
+        l: &Lanes,
+        lo: usize,
+        out: &mut [Point],
         data: &[u8],
         a: f32,
         step: f32,
         base_dt: f32,
     ) -> usize {
-        let mut n = 0;
-        for (ch, r) in chans.iter().zip(data.chunks_exact(3)) {
-            let d = u16::from_le_bytes([r[0], r[1]]);
-            let ray = self.ray(ch, a, step);
-            let p = self.point(ch, &ray, d, r[2], base_dt + ch.offset_s);
-            if let Some(slot) = out.get_mut(n) {
-                *slot = p;
-            }
-            n += (d != 0) as usize;
+        let rays = self.rays::<N>(l, lo, a, step, base_dt);
+        let data = &data[..3 * N];
+        let mut keep = [false; N];
+        for j in 0..N {
+            keep[j] = data[3 * j] | data[3 * j + 1] != 0;
         }
-        n
+        self.returns(l, lo, &rays, data, &keep, out, 0)
     }
 
     /// One firing sequence, dual return: `last` and `strongest` are the two blocks' channel
     /// data (even block = last return, odd = strongest); a strongest return equal to the last
-    /// one is the same echo and is not repeated. `out` has room for two per channel.
+    /// one is the same echo and is not repeated. `out` has room for `2 N` points, written in
+    /// the reference order (per channel, last then strongest).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn dual(
+    fn dual<const N: usize>(
         &self,
+        l: &Lanes,
+        lo: usize,
         out: &mut [Point],
-        chans: &[Channel],
         last: &[u8],
         strongest: &[u8],
         a: f32,
         step: f32,
         base_dt: f32,
     ) -> usize {
+        let rays = self.rays::<N>(l, lo, a, step, base_dt);
+        let (r0, r1) = (&last[..3 * N], &strongest[..3 * N]);
+        // both returns into a scratch sequence each, then interleaved per channel
+        let mut keep0 = [false; N];
+        let mut keep1 = [false; N];
+        for j in 0..N {
+            let d0 = u16::from_le_bytes([r0[3 * j], r0[3 * j + 1]]);
+            let d1 = u16::from_le_bytes([r1[3 * j], r1[3 * j + 1]]);
+            keep0[j] = d0 != 0;
+            keep1[j] = d1 != 0 && (d1 != d0 || r1[3 * j + 2] != r0[3 * j + 2]);
+        }
+        let mut first = [Point::default(); N];
+        let mut second = [Point::default(); N];
+        let all = [true; N];
+        self.returns(l, lo, &rays, r0, &all, &mut first, 0);
+        self.returns(l, lo, &rays, r1, &all, &mut second, 0);
         let mut n = 0;
-        for ((ch, r0), r1) in chans
-            .iter()
-            .zip(last.chunks_exact(3))
-            .zip(strongest.chunks_exact(3))
-        {
-            let ray = self.ray(ch, a, step);
-            let time = base_dt + ch.offset_s;
-            let d0 = u16::from_le_bytes([r0[0], r0[1]]);
-            let p = self.point(ch, &ray, d0, r0[2], time);
+        for j in 0..N {
             if let Some(slot) = out.get_mut(n) {
-                *slot = p;
+                *slot = first[j];
             }
-            n += (d0 != 0) as usize;
-            let d1 = u16::from_le_bytes([r1[0], r1[1]]);
-            let p = self.point(ch, &ray, d1, r1[2], time);
+            n += keep0[j] as usize;
             if let Some(slot) = out.get_mut(n) {
-                *slot = p;
+                *slot = second[j];
             }
-            n += (d1 != 0 && (d1 != d0 || r1[2] != r0[2])) as usize;
+            n += keep1[j] as usize;
         }
         n
     }
@@ -616,6 +739,7 @@ impl ScanAssembler {
             timing,
             calib,
             chan,
+            lanes: Lanes::of(&chan),
         });
         let pending = std::mem::take(&mut self.pending);
         for (recv, bytes) in &pending {
@@ -719,8 +843,12 @@ impl ScanAssembler {
             prev_step = step;
             let col_t = t0 + col as f64 * dec.timing.block_s;
             for seq in 0..seqs {
-                let seq_az =
-                    (a + (step * seq as f32 / seqs as f32).round() as i32).rem_euclid(36000) as u32;
+                // (sequence 0 is at the block azimuth; no f32::round call for it)
+                let seq_az = if seq == 0 {
+                    a as u32
+                } else {
+                    (a + (step * seq as f32 / seqs as f32).round() as i32).rem_euclid(36000) as u32
+                };
                 self.cut_check(
                     seq_az,
                     col_t + seq as f64 * dec.timing.block_s / seqs as f64,
@@ -728,15 +856,16 @@ impl ScanAssembler {
                 let start = self.current.start_s.unwrap_or(col_t);
                 let base_dt = (col_t - start) as f32;
                 let lo = seq * per_seq;
-                let chans = &dec.chan[lo..lo + per_seq];
-                let first = &pkt.bytes[b * BLOCK_LEN + 4 + lo * 3..][..per_seq * 3];
+                let first = &pkt.bytes[b * BLOCK_LEN + 4 + lo * 3..];
+                let second = &pkt.bytes[(b + 1).min(BLOCKS - 1) * BLOCK_LEN + 4 + lo * 3..];
+                let (a, l) = (a as f32, &dec.lanes);
                 // room for every return of this sequence past the points written so far
                 let out = self.room(2 * per_seq);
-                let kept = if dual {
-                    let last = &pkt.bytes[(b + 1) * BLOCK_LEN + 4 + lo * 3..][..per_seq * 3];
-                    k.dual(out, chans, first, last, a as f32, step, base_dt)
-                } else {
-                    k.single(out, chans, first, a as f32, step, base_dt)
+                let kept = match (dual, per_seq) {
+                    (false, 32) => k.single::<32>(l, lo, out, first, a, step, base_dt),
+                    (false, _) => k.single::<16>(l, lo, out, first, a, step, base_dt),
+                    (true, 32) => k.dual::<32>(l, lo, out, first, second, a, step, base_dt),
+                    (true, _) => k.dual::<16>(l, lo, out, first, second, a, step, base_dt),
                 };
                 self.current.len += kept;
             }
@@ -998,6 +1127,33 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn trunc_small_truncates_like_as() {
+        let mut rng = Rng(12345);
+        let check = |v: f32| assert_eq!(trunc_small(v), v as i32, "{v}");
+        for i in 0..80_000 {
+            let f = i as f32;
+            for v in [f, f + 0.5, f - 0.5, f + 0.25, f + 0.75] {
+                if v >= 0.0 {
+                    check(v);
+                    check(f32::from_bits(v.to_bits() + 1));
+                    if v > 0.0 {
+                        check(f32::from_bits(v.to_bits() - 1));
+                    }
+                }
+            }
+        }
+        for _ in 0..1_000_000 {
+            let v = (f32::from_bits(rng.next() as u32) % 40_000.0).abs();
+            if v.is_finite() {
+                check(v);
+            }
+            check((rng.below(36_000) as f32 + (rng.below(500) as f32) * 0.025) + 0.5);
+        }
+        check(0.0);
+        check(8_388_607.5);
     }
 
     #[test]
