@@ -56,7 +56,9 @@ pub struct PcapReader {
     skipped: SkipCounts,
     warnings: Vec<String>,
     done: bool,
-    payload: Vec<u8>,
+    /// Bytes of the record last returned, consumed at the next call: the datagram borrows its
+    /// payload straight from the reader's buffer instead of a copy.
+    unconsumed: usize,
     last_time: f64,
 }
 
@@ -97,7 +99,7 @@ impl PcapReader {
             skipped: SkipCounts::default(),
             warnings: Vec::new(),
             done: false,
-            payload: Vec::with_capacity(2048),
+            unconsumed: 0,
             last_time: 0.0,
         })
     }
@@ -125,8 +127,12 @@ impl PcapReader {
     /// The next IPv4 UDP datagram, `None` at the end. Never fails after the header: problems
     /// are counted and end the stream where it cannot go on.
     pub fn next_datagram(&mut self) -> Option<Datagram<'_>> {
+        if self.unconsumed > 0 {
+            self.reader.consume(self.unconsumed);
+            self.unconsumed = 0;
+        }
         let mut grown = false;
-        loop {
+        let (t, src, dst, start, end) = loop {
             if self.done {
                 return None;
             }
@@ -146,7 +152,7 @@ impl PcapReader {
                                 Frame::Skip("truncated record (snap length)")
                             } else {
                                 let len = (b.caplen as usize).min(b.data.len());
-                                parse_frame(link, &b.data[..len], t, &mut self.payload)
+                                parse_frame(link, &b.data[..len], t)
                             }
                         }
                         PcapBlockOwned::NG(Block::SectionHeader(_)) => {
@@ -170,7 +176,7 @@ impl PcapReader {
                                 Some(i) => {
                                     let t = epb.decode_ts_f64(i.offset, i.resolution.max(1));
                                     let len = (epb.caplen as usize).min(epb.data.len());
-                                    parse_frame(i.linktype, &epb.data[..len], t, &mut self.payload)
+                                    parse_frame(i.linktype, &epb.data[..len], t)
                                 }
                             }
                         }
@@ -179,18 +185,17 @@ impl PcapReader {
                                 None => Frame::Skip("packet on an undeclared interface"),
                                 Some(i) => {
                                     let len = (spb.origlen as usize).min(spb.data.len());
-                                    parse_frame(
-                                        i.linktype,
-                                        &spb.data[..len],
-                                        f64::NAN,
-                                        &mut self.payload,
-                                    )
+                                    parse_frame(i.linktype, &spb.data[..len], f64::NAN)
                                 }
                             }
                         }
                         PcapBlockOwned::NG(_) => Frame::Other,
                     };
-                    self.reader.consume(offset);
+                    if matches!(f, Frame::Udp(..)) {
+                        self.unconsumed = offset;
+                    } else {
+                        self.reader.consume(offset);
+                    }
                     f
                 }
                 Err(PcapError::Eof) => {
@@ -221,20 +226,27 @@ impl PcapReader {
                 }
             };
             match frame {
-                Frame::Udp(t, src, dst, start, end) => {
-                    let t = if t.is_finite() { t } else { self.last_time };
-                    self.last_time = t;
-                    return Some(Datagram {
-                        time_s: t,
-                        src,
-                        dst,
-                        payload: &self.payload[start..end],
-                    });
-                }
+                Frame::Udp(t, src, dst, start, end) => break (t, src, dst, start, end),
                 Frame::Skip(reason) => self.skipped.add(reason),
                 Frame::Other => {}
             }
-        }
+        };
+        let t = if t.is_finite() { t } else { self.last_time };
+        self.last_time = t;
+        // The record just parsed, again (it is not consumed yet): returning its payload from
+        // inside the loop above would keep the reader borrowed across iterations.
+        let payload = match self.reader.next() {
+            Ok((_, PcapBlockOwned::Legacy(b))) => b.data.get(start..end),
+            Ok((_, PcapBlockOwned::NG(Block::EnhancedPacket(b)))) => b.data.get(start..end),
+            Ok((_, PcapBlockOwned::NG(Block::SimplePacket(b)))) => b.data.get(start..end),
+            _ => None,
+        };
+        Some(Datagram {
+            time_s: t,
+            src,
+            dst,
+            payload: payload.unwrap_or_default(),
+        })
     }
 }
 
@@ -242,10 +254,10 @@ fn be16(d: &[u8], o: usize) -> u16 {
     u16::from_be_bytes([d[o], d[o + 1]])
 }
 
-/// Finds the IPv4 UDP payload in a link-layer frame; copies it into `out`.
-fn parse_frame(link: Linktype, data: &[u8], t: f64, out: &mut Vec<u8>) -> Frame {
+/// Finds the IPv4 UDP payload in a link-layer frame: its byte range in `data`.
+fn parse_frame(link: Linktype, data: &[u8], t: f64) -> Frame {
     const TRUNC: Frame = Frame::Skip("truncated record");
-    let ip = match link {
+    let ip_off = match link {
         Linktype::ETHERNET => {
             if data.len() < 14 {
                 return TRUNC;
@@ -262,7 +274,7 @@ fn parse_frame(link: Linktype, data: &[u8], t: f64, out: &mut Vec<u8>) -> Frame 
             if et != 0x0800 {
                 return Frame::Skip("non-IPv4 frame");
             }
-            &data[off..]
+            off
         }
         Linktype::LINUX_SLL => {
             if data.len() < 16 {
@@ -271,7 +283,7 @@ fn parse_frame(link: Linktype, data: &[u8], t: f64, out: &mut Vec<u8>) -> Frame 
             if be16(data, 14) != 0x0800 {
                 return Frame::Skip("non-IPv4 frame");
             }
-            &data[16..]
+            16
         }
         Linktype::LINUX_SLL2 => {
             if data.len() < 20 {
@@ -280,9 +292,9 @@ fn parse_frame(link: Linktype, data: &[u8], t: f64, out: &mut Vec<u8>) -> Frame 
             if be16(data, 0) != 0x0800 {
                 return Frame::Skip("non-IPv4 frame");
             }
-            &data[20..]
+            20
         }
-        Linktype::RAW | Linktype::IPV4 => data,
+        Linktype::RAW | Linktype::IPV4 => 0,
         Linktype::NULL => {
             if data.len() < 4 {
                 return TRUNC;
@@ -292,10 +304,11 @@ fn parse_frame(link: Linktype, data: &[u8], t: f64, out: &mut Vec<u8>) -> Frame 
             if fam_le != 2 && fam_be != 2 {
                 return Frame::Skip("non-IPv4 frame");
             }
-            &data[4..]
+            4
         }
         _ => return Frame::Skip("unsupported link type"),
     };
+    let ip = &data[ip_off..];
     if ip.len() < 20 {
         return TRUNC;
     }
@@ -326,14 +339,13 @@ fn parse_frame(link: Linktype, data: &[u8], t: f64, out: &mut Vec<u8>) -> Frame 
     if ulen < 8 || ulen > udp.len() {
         return Frame::Skip("malformed UDP header");
     }
-    out.clear();
-    out.extend_from_slice(&udp[8..ulen]);
+    let udp_off = ip_off + ihl;
     Frame::Udp(
         t,
         SocketAddrV4::new(src_ip, be16(udp, 0)),
         SocketAddrV4::new(dst_ip, be16(udp, 2)),
-        0,
-        ulen - 8,
+        udp_off + 8,
+        udp_off + ulen,
     )
 }
 
