@@ -80,6 +80,10 @@ struct Decoder {
     #[cfg_attr(not(test), allow(dead_code))]
     chan: [Channel; CHANNELS],
     lanes: Lanes,
+    /// Working arrays of the kernel, kept so they are not zeroed for every firing sequence.
+    scratch: Scratch,
+    /// Dual mode: the two returns of each channel before they are interleaved.
+    pair: [[Point; CHANNELS]; 2],
 }
 
 /// Per-channel constants (f32) for the decoding loop.
@@ -180,13 +184,43 @@ fn trunc_small(v: f32) -> i32 {
     r - (r as f32 > v) as i32
 }
 
-/// The direction of each of `N` channels of one firing sequence.
-struct Rays<const N: usize> {
+/// The kernel's working arrays for one firing sequence (the first `N` entries are used).
+#[derive(Debug, Clone, Copy)]
+struct Scratch {
+    idx: [i32; CHANNELS],
+    cos: [f32; CHANNELS],
+    sin: [f32; CHANNELS],
     /// cos/sin of (azimuth − rotation correction).
-    cw: [f32; N],
-    sw: [f32; N],
-    azimuth_rad: [f32; N],
-    time_s: [f32; N],
+    cw: [f32; CHANNELS],
+    sw: [f32; CHANNELS],
+    azimuth_rad: [f32; CHANNELS],
+    time_s: [f32; CHANNELS],
+    d: [f32; CHANNELS],
+    range: [f32; CHANNELS],
+    x: [f32; CHANNELS],
+    y: [f32; CHANNELS],
+    z: [f32; CHANNELS],
+    keep: [[bool; CHANNELS]; 2],
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Self {
+            idx: [0; CHANNELS],
+            cos: [0.0; CHANNELS],
+            sin: [0.0; CHANNELS],
+            cw: [0.0; CHANNELS],
+            sw: [0.0; CHANNELS],
+            azimuth_rad: [0.0; CHANNELS],
+            time_s: [0.0; CHANNELS],
+            d: [0.0; CHANNELS],
+            range: [0.0; CHANNELS],
+            x: [0.0; CHANNELS],
+            y: [0.0; CHANNELS],
+            z: [0.0; CHANNELS],
+            keep: [[false; CHANNELS]; 2],
+        }
+    }
 }
 
 /// The per-return arithmetic of the decoder, over one firing sequence of `N` channels (32, or
@@ -204,103 +238,99 @@ struct Kernel {
     cdeg_to_rad: f32,
 }
 
+// The loops index several arrays in lockstep by channel; iterator zips of five or six slices
+// would say the same less clearly.
+#[allow(clippy::needless_range_loop)]
 impl Kernel {
+    /// Directions and times of channels `lo..lo + N` into `sc`.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn rays<const N: usize>(
         &self,
         l: &Lanes,
+        sc: &mut Scratch,
         lo: usize,
         a: f32,
         step: f32,
         base_dt: f32,
-    ) -> Rays<N> {
+    ) {
         let frac = &l.frac[lo..lo + N];
-        let mut idx = [0i32; N];
         for j in 0..N {
             // a ≥ 0 and step ≥ 0 and the sum < 36500: truncating x + 0.5 rounds (cheaper than
             // f32::round); `trunc_small` truncates like `as usize` on that range, in SIMD lanes.
             let az = trunc_small(a + step * frac[j] + 0.5);
             let az = az - AZIMUTHS as i32 * (az >= AZIMUTHS as i32) as i32;
-            idx[j] = az.clamp(0, AZIMUTHS as i32 - 1);
+            sc.idx[j] = az.clamp(0, AZIMUTHS as i32 - 1);
         }
-        let mut c = [0f32; N];
-        let mut s = [0f32; N];
         for j in 0..N {
-            (c[j], s[j]) = self.table[(idx[j] as usize).min(AZIMUTHS - 1)];
+            (sc.cos[j], sc.sin[j]) = self.table[(sc.idx[j] as usize).min(AZIMUTHS - 1)];
         }
         let (cos_rot, sin_rot) = (&l.cos_rot[lo..lo + N], &l.sin_rot[lo..lo + N]);
         let (rot_rad, offset_s) = (&l.rot_rad[lo..lo + N], &l.offset_s[lo..lo + N]);
-        let mut r = Rays {
-            cw: [0f32; N],
-            sw: [0f32; N],
-            azimuth_rad: [0f32; N],
-            time_s: [0f32; N],
-        };
         for j in 0..N {
-            r.cw[j] = c[j] * cos_rot[j] + s[j] * sin_rot[j];
-            r.sw[j] = s[j] * cos_rot[j] - c[j] * sin_rot[j];
-            let mut az = rot_rad[j] - idx[j] as f32 * self.cdeg_to_rad;
+            let (c, s) = (sc.cos[j], sc.sin[j]);
+            sc.cw[j] = c * cos_rot[j] + s * sin_rot[j];
+            sc.sw[j] = s * cos_rot[j] - c * sin_rot[j];
+            let mut az = rot_rad[j] - sc.idx[j] as f32 * self.cdeg_to_rad;
             if az < 0.0 {
                 az += std::f32::consts::TAU;
             }
             if az >= std::f32::consts::TAU {
                 az -= std::f32::consts::TAU;
             }
-            r.azimuth_rad[j] = az;
-            r.time_s[j] = base_dt + offset_s[j];
+            sc.azimuth_rad[j] = az;
+            sc.time_s[j] = base_dt + offset_s[j];
         }
-        r
     }
 
     /// The returns of one block's `N` channels (`data`: N × (distance u16 LE, intensity)) at
-    /// the directions `rays`, written from `out[n]` on where `keep` allows; the new `n`.
+    /// the directions in `sc`, written from `out[n]` on where `keep` allows; the new `n`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn returns<const N: usize>(
         &self,
         l: &Lanes,
+        sc: &mut Scratch,
         lo: usize,
-        rays: &Rays<N>,
         data: &[u8],
-        keep: &[bool; N],
+        keep: Option<usize>,
         out: &mut [Point],
         mut n: usize,
     ) -> usize {
         let data = &data[..3 * N];
-        let mut d = [0f32; N];
         for j in 0..N {
-            d[j] = u16::from_le_bytes([data[3 * j], data[3 * j + 1]]) as f32;
+            sc.d[j] = u16::from_le_bytes([data[3 * j], data[3 * j + 1]]) as f32;
         }
         let (cos_vert, sin_vert) = (&l.cos_vert[lo..lo + N], &l.sin_vert[lo..lo + N]);
         let (vert_sin, vert_cos) = (&l.vert_sin[lo..lo + N], &l.vert_cos[lo..lo + N]);
         let horiz = &l.horiz_offset_m[lo..lo + N];
         let dist = &l.dist_correction_m[lo..lo + N];
-        let mut range = [0f32; N];
-        let mut x = [0f32; N];
-        let mut y = [0f32; N];
-        let mut z = [0f32; N];
         for j in 0..N {
-            range[j] = d[j] * self.res + dist[j];
-            let xy = range[j] * cos_vert[j] - vert_sin[j];
-            x[j] = xy * rays.cw[j] + horiz[j] * rays.sw[j];
-            y[j] = -xy * rays.sw[j] + horiz[j] * rays.cw[j];
-            z[j] = range[j] * sin_vert[j] + vert_cos[j];
+            let range = sc.d[j] * self.res + dist[j];
+            let xy = range * cos_vert[j] - vert_sin[j];
+            sc.x[j] = xy * sc.cw[j] + horiz[j] * sc.sw[j];
+            sc.y[j] = -xy * sc.sw[j] + horiz[j] * sc.cw[j];
+            sc.z[j] = range * sin_vert[j] + vert_cos[j];
+            sc.range[j] = range;
         }
         let ring = &l.ring[lo..lo + N];
         for j in 0..N {
             if let Some(slot) = out.get_mut(n) {
                 *slot = Point {
-                    x: x[j],
-                    y: y[j],
-                    z: z[j],
+                    x: sc.x[j],
+                    y: sc.y[j],
+                    z: sc.z[j],
                     intensity: data[3 * j + 2] as f32,
                     ring: ring[j],
-                    azimuth_rad: rays.azimuth_rad[j],
-                    range_m: range[j],
-                    time_offset_s: rays.time_s[j],
+                    azimuth_rad: sc.azimuth_rad[j],
+                    range_m: sc.range[j],
+                    time_offset_s: sc.time_s[j],
                 };
             }
-            n += keep[j] as usize;
+            n += match keep {
+                Some(k) => sc.keep[k & 1][j] as usize,
+                None => 1,
+            };
         }
         n
     }
@@ -312,6 +342,7 @@ impl Kernel {
     fn single<const N: usize>(
         &self,
         l: &Lanes,
+        sc: &mut Scratch,
         lo: usize,
         out: &mut [Point],
         data: &[u8],
@@ -319,13 +350,12 @@ impl Kernel {
         step: f32,
         base_dt: f32,
     ) -> usize {
-        let rays = self.rays::<N>(l, lo, a, step, base_dt);
+        self.rays::<N>(l, sc, lo, a, step, base_dt);
         let data = &data[..3 * N];
-        let mut keep = [false; N];
         for j in 0..N {
-            keep[j] = data[3 * j] | data[3 * j + 1] != 0;
+            sc.keep[0][j] = data[3 * j] | data[3 * j + 1] != 0;
         }
-        self.returns(l, lo, &rays, data, &keep, out, 0)
+        self.returns::<N>(l, sc, lo, data, Some(0), out, 0)
     }
 
     /// One firing sequence, dual return: `last` and `strongest` are the two blocks' channel
@@ -337,6 +367,8 @@ impl Kernel {
     fn dual<const N: usize>(
         &self,
         l: &Lanes,
+        sc: &mut Scratch,
+        pair: &mut [[Point; CHANNELS]; 2],
         lo: usize,
         out: &mut [Point],
         last: &[u8],
@@ -345,32 +377,28 @@ impl Kernel {
         step: f32,
         base_dt: f32,
     ) -> usize {
-        let rays = self.rays::<N>(l, lo, a, step, base_dt);
+        self.rays::<N>(l, sc, lo, a, step, base_dt);
         let (r0, r1) = (&last[..3 * N], &strongest[..3 * N]);
-        // both returns into a scratch sequence each, then interleaved per channel
-        let mut keep0 = [false; N];
-        let mut keep1 = [false; N];
         for j in 0..N {
             let d0 = u16::from_le_bytes([r0[3 * j], r0[3 * j + 1]]);
             let d1 = u16::from_le_bytes([r1[3 * j], r1[3 * j + 1]]);
-            keep0[j] = d0 != 0;
-            keep1[j] = d1 != 0 && (d1 != d0 || r1[3 * j + 2] != r0[3 * j + 2]);
+            sc.keep[0][j] = d0 != 0;
+            sc.keep[1][j] = d1 != 0 && (d1 != d0 || r1[3 * j + 2] != r0[3 * j + 2]);
         }
-        let mut first = [Point::default(); N];
-        let mut second = [Point::default(); N];
-        let all = [true; N];
-        self.returns(l, lo, &rays, r0, &all, &mut first, 0);
-        self.returns(l, lo, &rays, r1, &all, &mut second, 0);
+        // both returns of every channel into the pair buffers, then interleaved per channel
+        let [p0, p1] = pair;
+        self.returns::<N>(l, sc, lo, r0, None, p0, 0);
+        self.returns::<N>(l, sc, lo, r1, None, p1, 0);
         let mut n = 0;
         for j in 0..N {
             if let Some(slot) = out.get_mut(n) {
-                *slot = first[j];
+                *slot = p0[j];
             }
-            n += keep0[j] as usize;
+            n += sc.keep[0][j] as usize;
             if let Some(slot) = out.get_mut(n) {
-                *slot = second[j];
+                *slot = p1[j];
             }
-            n += keep1[j] as usize;
+            n += sc.keep[1][j] as usize;
         }
         n
     }
@@ -380,7 +408,8 @@ impl Kernel {
 pub struct ScanAssembler {
     options: DecodeOptions,
     cut_cdeg: u32,
-    decoder: Option<Decoder>,
+    /// Boxed: it is taken out and put back for every packet.
+    decoder: Option<Box<Decoder>>,
     /// The model being decoded, kept while `decoder` is taken out during a packet, so a scan
     /// flushed mid-packet is labelled with it and not with the default.
     decoding_model: Option<SensorModel>,
@@ -734,13 +763,15 @@ impl ScanAssembler {
                 ring: l.ring,
             };
         }
-        self.decoder = Some(Decoder {
+        self.decoder = Some(Box::new(Decoder {
             model,
             timing,
             calib,
             chan,
             lanes: Lanes::of(&chan),
-        });
+            scratch: Scratch::default(),
+            pair: [[Point::default(); CHANNELS]; 2],
+        }));
         let pending = std::mem::take(&mut self.pending);
         for (recv, bytes) in &pending {
             if let Ok(p) = DataPacket::parse(bytes) {
@@ -809,7 +840,7 @@ impl ScanAssembler {
 
     /// Decodes one packet into the current scan (ending scans at the cut).
     fn decode(&mut self, pkt: &DataPacket, recv_s: f64) {
-        let Some(dec) = self.decoder.take() else {
+        let Some(mut dec) = self.decoder.take() else {
             return;
         };
         if !self.account(&dec, pkt) {
@@ -859,13 +890,18 @@ impl ScanAssembler {
                 let first = &pkt.bytes[b * BLOCK_LEN + 4 + lo * 3..];
                 let second = &pkt.bytes[(b + 1).min(BLOCKS - 1) * BLOCK_LEN + 4 + lo * 3..];
                 let (a, l) = (a as f32, &dec.lanes);
+                let (sc, pair) = (&mut dec.scratch, &mut dec.pair);
                 // room for every return of this sequence past the points written so far
                 let out = self.room(2 * per_seq);
                 let kept = match (dual, per_seq) {
-                    (false, 32) => k.single::<32>(l, lo, out, first, a, step, base_dt),
-                    (false, _) => k.single::<16>(l, lo, out, first, a, step, base_dt),
-                    (true, 32) => k.dual::<32>(l, lo, out, first, second, a, step, base_dt),
-                    (true, _) => k.dual::<16>(l, lo, out, first, second, a, step, base_dt),
+                    (false, 32) => k.single::<32>(l, sc, lo, out, first, a, step, base_dt),
+                    (false, _) => k.single::<16>(l, sc, lo, out, first, a, step, base_dt),
+                    (true, 32) => {
+                        k.dual::<32>(l, sc, pair, lo, out, first, second, a, step, base_dt)
+                    }
+                    (true, _) => {
+                        k.dual::<16>(l, sc, pair, lo, out, first, second, a, step, base_dt)
+                    }
                 };
                 self.current.len += kept;
             }
