@@ -236,3 +236,34 @@ fn decode_packets_matches_the_capture_source() {
     assert_eq!(decoded.scans, scans);
     assert_eq!(decoded.model, Some(SensorModel::Hdl32e));
 }
+
+#[test]
+fn reused_buffers_give_the_same_scans_as_fresh_ones() {
+    // next_scan_into (buffers handed back and overwritten) and a restarted source must give
+    // exactly what a fresh source read with next_scan gives.
+    let Some(path) = data_file(
+        "reused_buffers_give_the_same_scans_as_fresh_ones",
+        "velodyne/hdl32e_drive.pcap",
+    ) else {
+        return;
+    };
+    let (fresh, fresh_src) = read_all(&path, DecodeOptions::default());
+    assert!(fresh.len() >= 3);
+    let mut src =
+        CaptureSource::open(&path, DecodeOptions::default(), CaptureFilter::default()).unwrap();
+    for pass in 0..3 {
+        if pass > 0 {
+            src.restart(PcapReader::open(&path).unwrap());
+        }
+        let mut scan = Scan::default();
+        let mut i = 0;
+        while let Some(r) = src.next_scan_into(&mut scan) {
+            r.unwrap();
+            assert_eq!(scan, fresh[i], "pass {pass} scan {i}");
+            i += 1;
+        }
+        assert_eq!(i, fresh.len(), "pass {pass}");
+        assert_eq!(src.skipped(), fresh_src.skipped(), "pass {pass}");
+        assert_eq!(src.positions().len(), fresh_src.positions().len());
+    }
+}
