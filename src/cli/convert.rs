@@ -103,6 +103,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
             scan.points.len()
         )?;
         n += 1;
+        src.recycle(scan); // its buffer decodes a later scan: no allocation per scan
     }
     for w in src.warnings() {
         eprintln!("warning: {w}");

@@ -279,6 +279,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
                 rows.push(TrackRow::new(frame, scan.timestamp_s, t));
             }
         }
+        input.source.recycle(scan); // its buffer decodes a later scan: no allocation per scan
         frames += 1;
         if stop.load(Ordering::SeqCst) {
             eprintln!("lidartrack run: interrupted, writing what was tracked");

@@ -284,7 +284,8 @@ impl Kernel {
     }
 
     /// The returns of one block's `N` channels (`data`: N × (distance u16 LE, intensity)) at
-    /// the directions in `sc`, written from `out[n]` on where `keep` allows; the new `n`.
+    /// the directions in `sc`, written from `out[n]` on; the new `n`. With `drop_zero`, a
+    /// return of distance 0 is overwritten by the next one; without, every return is kept.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn returns<const N: usize>(
@@ -293,7 +294,7 @@ impl Kernel {
         sc: &mut Scratch,
         lo: usize,
         data: &[u8],
-        keep: Option<usize>,
+        drop_zero: bool,
         out: &mut [Point],
         mut n: usize,
     ) -> usize {
@@ -327,9 +328,10 @@ impl Kernel {
                     time_offset_s: sc.time_s[j],
                 };
             }
-            n += match keep {
-                Some(k) => sc.keep[k & 1][j] as usize,
-                None => 1,
+            n += if drop_zero {
+                (sc.d[j] != 0.0) as usize
+            } else {
+                1
             };
         }
         n
@@ -351,11 +353,7 @@ impl Kernel {
         base_dt: f32,
     ) -> usize {
         self.rays::<N>(l, sc, lo, a, step, base_dt);
-        let data = &data[..3 * N];
-        for j in 0..N {
-            sc.keep[0][j] = data[3 * j] | data[3 * j + 1] != 0;
-        }
-        self.returns::<N>(l, sc, lo, data, Some(0), out, 0)
+        self.returns::<N>(l, sc, lo, data, true, out, 0)
     }
 
     /// One firing sequence, dual return: `last` and `strongest` are the two blocks' channel
@@ -387,8 +385,8 @@ impl Kernel {
         }
         // both returns of every channel into the pair buffers, then interleaved per channel
         let [p0, p1] = pair;
-        self.returns::<N>(l, sc, lo, r0, None, p0, 0);
-        self.returns::<N>(l, sc, lo, r1, None, p1, 0);
+        self.returns::<N>(l, sc, lo, r0, false, p0, 0);
+        self.returns::<N>(l, sc, lo, r1, false, p1, 0);
         let mut n = 0;
         for j in 0..N {
             if let Some(slot) = out.get_mut(n) {
