@@ -23,6 +23,10 @@
 //!   with [`ModelChoice::Fixed`] it is a warning and the configured model is used.
 //! - **Loss.** A timestamp gap of more than 1.5 packet periods counts the missing packets under
 //!   `"lost packet (timestamp gap)"`; loss is never fatal.
+//! - **Buffers.** Scan point buffers handed back with [`ScanAssembler::recycle`] are reused for
+//!   later scans, so a consumer that recycles decodes without allocating. The decoding loop
+//!   works on a whole firing sequence at a time (see `Kernel`), bit-identical to the plain
+//!   per-return loop kept for the tests.
 
 use std::collections::VecDeque;
 use std::sync::OnceLock;
