@@ -417,3 +417,67 @@ fn cut_angle_and_hour_rollover() {
         );
     }
 }
+
+#[test]
+fn live_position_packets_on_a_second_socket() {
+    let Some(path) = data_file("live_positions", "velodyne/hdl32e_drive.pcap") else {
+        return;
+    };
+    let mut file =
+        CaptureSource::open(&path, DecodeOptions::default(), CaptureFilter::default()).unwrap();
+    while let Some(s) = file.next_scan() {
+        s.unwrap();
+    }
+    let expected = file.positions().to_vec();
+    assert_eq!(expected.len(), 100);
+    let mut reader = PcapReader::open(&path).unwrap();
+    let (mut data, mut position) = (Vec::new(), Vec::new());
+    while let Some(d) = reader.next_datagram() {
+        match d.dst.port() {
+            2368 => data.push(d.payload.to_vec()),
+            8308 => position.push(d.payload.to_vec()),
+            _ => {}
+        }
+    }
+    let local: SocketAddr = "127.0.0.1:0".parse().unwrap();
+    let mut live = UdpSource::bind(local, DecodeOptions::default())
+        .unwrap()
+        .with_position_socket(local)
+        .unwrap()
+        .with_idle_timeout(Duration::from_secs(2));
+    let (to_data, to_position) = (live.local_addr().unwrap(), live.position_addr().unwrap());
+    assert_ne!(to_data, to_position);
+    let sender = std::thread::spawn(move || {
+        let s = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        // 100 × 512 bytes: well within a socket's receive buffer
+        for p in &position {
+            s.send_to(p, to_position).unwrap();
+        }
+        s.send_to(b"not a position packet", to_position).unwrap();
+        for p in data.iter().take(100) {
+            s.send_to(p, to_data).unwrap();
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    });
+    while let Some(s) = live.next_scan() {
+        s.unwrap();
+    }
+    sender.join().unwrap();
+    let got = live.positions();
+    assert_eq!(got.len(), expected.len());
+    for (a, b) in expected.iter().zip(got) {
+        assert_eq!(a.toh_us, b.toh_us);
+        assert_eq!(a.gprmc, b.gprmc);
+    }
+    assert!(expected.iter().any(|f| f.gprmc.is_some()));
+    assert!(live.pose_track().is_some() == file.pose_track().is_some());
+    let skipped = live.skipped();
+    assert_eq!(
+        skipped
+            .iter()
+            .find(|(k, _)| *k == "wrong-length position packet")
+            .map(|(_, v)| v),
+        Some(1),
+        "{skipped}"
+    );
+}

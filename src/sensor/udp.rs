@@ -6,6 +6,9 @@
 //!   the sensor timestamps and counted (`"lost packet (timestamp gap)"`), never fatal. With an
 //!   idle timeout the stream ends after that long without a packet (for tests and replays);
 //!   without one it waits for the sensor indefinitely.
+//! - Position packets: with [`UdpSource::with_position_socket`] a second socket (the sensor
+//!   sends them to port 8308) is read between data packets, without blocking; their `$GPRMC`
+//!   fixes are kept ([`UdpSource::positions`], [`UdpSource::pose_track`]), bad ones counted.
 //! - [`replay`]: sends a capture's data packets to an address with their original spacing
 //!   (scaled by a rate factor), as a sensor would.
 
@@ -15,9 +18,10 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use crate::error::{Error, Result};
 use crate::sensor::pcap::{CaptureFilter, PcapReader};
+use crate::sensor::velodyne::position::{parse_position_packet, pose_track, PositionFix};
 use crate::sensor::velodyne::{DecodeOptions, ScanAssembler};
 use crate::sensor::{ScanSource, SkipCounts};
-use crate::types::{Scan, SensorModel};
+use crate::types::{PoseTrack, Scan, SensorModel};
 
 /// Scans from Velodyne data packets arriving on a UDP socket.
 pub struct UdpSource {
@@ -30,7 +34,16 @@ pub struct UdpSource {
     received: u64,
     skipped: SkipCounts,
     finished: bool,
+    /// Non-blocking socket of position packets, if any.
+    position: Option<UdpSocket>,
+    fixes: Vec<PositionFix>,
+    /// Data packets since the position socket was last read.
+    since_position_read: u32,
 }
+
+/// Data packets between two reads of the position socket (about 20 ms of an HDL-32E): position
+/// packets come a few times a second, so this keeps the extra system calls few.
+const POSITION_READ_EVERY: u32 = 32;
 
 const POLL: Duration = Duration::from_millis(100);
 
@@ -51,7 +64,68 @@ impl UdpSource {
             received: 0,
             skipped: SkipCounts::default(),
             finished: false,
+            position: None,
+            fixes: Vec::new(),
+            since_position_read: 0,
         })
+    }
+
+    /// Also receives position (GPS) packets on `addr`, for example `0.0.0.0:8308`.
+    pub fn with_position_socket(mut self, addr: SocketAddr) -> Result<Self> {
+        let socket = UdpSocket::bind(addr).map_err(|e| Error::io(format!("udp {addr}"), e))?;
+        socket
+            .set_nonblocking(true)
+            .map_err(|e| Error::io(format!("udp {addr}"), e))?;
+        self.position = Some(socket);
+        Ok(self)
+    }
+
+    /// The bound address of the position socket, if there is one.
+    pub fn position_addr(&self) -> Option<SocketAddr> {
+        self.position.as_ref().and_then(|s| s.local_addr().ok())
+    }
+
+    /// Position fixes received so far.
+    pub fn positions(&self) -> &[PositionFix] {
+        &self.fixes
+    }
+
+    /// A coarse ego pose track from the valid `$GPRMC` fixes received so far.
+    pub fn pose_track(&self) -> Option<PoseTrack> {
+        pose_track(&self.fixes)
+    }
+
+    /// Reads every position packet waiting on the position socket.
+    fn read_positions(&mut self) {
+        self.since_position_read = 0;
+        let Some(socket) = &self.position else {
+            return;
+        };
+        loop {
+            match socket.recv_from(&mut self.buf) {
+                Ok((n, from)) => {
+                    let ok_source = match (self.source, from) {
+                        (None, _) => true,
+                        (Some(s), SocketAddr::V4(a)) => *a.ip() == s,
+                        (Some(_), SocketAddr::V6(_)) => false,
+                    };
+                    if !ok_source {
+                        self.skipped.add("packet from another source address");
+                        continue;
+                    }
+                    match parse_position_packet(&self.buf[..n], unix_now_s()) {
+                        Ok(fix) => self.fixes.push(fix),
+                        Err(reason) => self.skipped.add(reason),
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => return,
+                Err(_) => {
+                    self.skipped.add("position socket receive error");
+                    return;
+                }
+            }
+        }
     }
 
     /// Ends the stream after `timeout` without a packet (counted from the first packet, or from
@@ -111,8 +185,12 @@ impl ScanSource for UdpSource {
             if self.finished {
                 return None;
             }
+            if self.since_position_read >= POSITION_READ_EVERY {
+                self.read_positions();
+            }
             match self.socket.recv_from(&mut self.buf) {
                 Ok((n, from)) => {
+                    self.since_position_read += 1;
                     self.last_packet = Instant::now();
                     self.received += 1;
                     let ok_source = match (self.source, from) {
@@ -124,10 +202,7 @@ impl ScanSource for UdpSource {
                         self.skipped.add("packet from another source address");
                         continue;
                     }
-                    let now = SystemTime::now()
-                        .duration_since(UNIX_EPOCH)
-                        .map(|d| d.as_secs_f64())
-                        .unwrap_or(0.0);
+                    let now = unix_now_s();
                     if let Err(e) = self.asm.push_packet(now, &self.buf[..n]) {
                         self.finished = true;
                         return Some(Err(e));
@@ -137,6 +212,7 @@ impl ScanSource for UdpSource {
                     if e.kind() == std::io::ErrorKind::WouldBlock
                         || e.kind() == std::io::ErrorKind::TimedOut =>
                 {
+                    self.read_positions();
                     if self
                         .idle_timeout
                         .is_some_and(|t| self.last_packet.elapsed() >= t)
@@ -165,6 +241,13 @@ impl ScanSource for UdpSource {
     fn recycle(&mut self, scan: Scan) {
         self.asm.recycle(scan.points);
     }
+}
+
+fn unix_now_s() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
 }
 
 /// What a replay sent.
