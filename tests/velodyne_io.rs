@@ -340,7 +340,7 @@ fn live_replay_on_loopback_equals_the_file() {
     let to = live.local_addr().unwrap();
     let sender = {
         let path = path.clone();
-        std::thread::spawn(move || replay(&path, to, 1.0, &CaptureFilter::default()).unwrap())
+        std::thread::spawn(move || replay(&path, to, None, 1.0, &CaptureFilter::default()).unwrap())
     };
     let mut got = Vec::new();
     while let Some(s) = live.next_scan() {
@@ -470,7 +470,15 @@ fn live_position_packets_on_a_second_socket() {
         assert_eq!(a.gprmc, b.gprmc);
     }
     assert!(expected.iter().any(|f| f.gprmc.is_some()));
-    assert!(live.pose_track().is_some() == file.pose_track().is_some());
+    // The poses built as the fixes arrived are the file's (same projection and origin; the
+    // time differs only by the hour each clock puts the sensor's µs-past-the-hour into).
+    let (lp, fp) = (live.pose_track().unwrap(), file.pose_track().unwrap());
+    assert_eq!(lp.poses().len(), fp.poses().len());
+    for (a, b) in lp.poses().iter().zip(fp.poses()) {
+        assert_eq!((a.x_m, a.y_m, a.yaw_rad), (b.x_m, b.y_m, b.yaw_rad));
+        assert!(((a.time_s - b.time_s).rem_euclid(3600.0) + 1e-6) % 3600.0 < 2e-6);
+    }
+    assert!(live.live_poses().is_some());
     let skipped = live.skipped();
     assert_eq!(
         skipped

@@ -1,4 +1,4 @@
-//! `lidartrack replay`: sends a capture's Velodyne data packets over UDP with their recorded
+//! `lidartrack replay`: sends a capture's Velodyne data (and optionally position) packets over UDP with their recorded
 //! timing (scaled by `--rate`), as a live sensor would, for `run --udp` or other drivers.
 
 use std::net::SocketAddr;
@@ -19,6 +19,9 @@ pub struct ReplayArgs {
     /// Destination address and port.
     #[arg(long, default_value = "127.0.0.1:2368")]
     to: SocketAddr,
+    /// Also send the capture's position (GPS) packets to this address (for `run --gps-udp`).
+    #[arg(long, value_name = "ADDR:PORT")]
+    gps_to: Option<SocketAddr>,
     /// Speed factor: 1.0 = as recorded, 2.0 = twice as fast.
     #[arg(long, default_value_t = 1.0)]
     rate: f64,
@@ -33,9 +36,14 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
         None => Config::default(),
     };
     let filter = CaptureFilter::from_config(&config)?;
-    let stats = lidartrack::sensor::udp::replay(&args.capture, args.to, args.rate, &filter)?;
+    let stats =
+        lidartrack::sensor::udp::replay(&args.capture, args.to, args.gps_to, args.rate, &filter)?;
+    let positions = match args.gps_to {
+        Some(p) => format!(" and {} position packets to {p}", stats.sent_positions),
+        None => String::new(),
+    };
     eprintln!(
-        "sent {} packets to {} in {:.2} s; not sent: {}",
+        "sent {} packets to {}{positions} in {:.2} s; not sent: {}",
         stats.sent, args.to, stats.duration_s, stats.skipped
     );
     Ok(())

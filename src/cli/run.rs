@@ -48,6 +48,11 @@ pub struct RunArgs {
     /// Live Velodyne sensor: receive its data packets on this address (e.g. 0.0.0.0:2368).
     #[arg(long, value_name = "ADDR:PORT", conflicts_with = "input")]
     udp: Option<SocketAddr>,
+    /// Live sensor: also receive its position (GPS) packets on this address (the sensor sends
+    /// them to port 8308, e.g. 0.0.0.0:8308) and take the ego pose from their $GPRMC fixes;
+    /// scans before the first valid fix are skipped and counted.
+    #[arg(long, value_name = "ADDR:PORT", requires = "udp")]
+    gps_udp: Option<SocketAddr>,
     /// Live sensor: stop after this many seconds without a packet (0 = wait until Ctrl-C).
     #[arg(long, default_value_t = 10.0, value_name = "SECONDS")]
     idle_timeout: f64,
@@ -97,6 +102,7 @@ fn input_spec(args: &RunArgs) -> InputSpec {
     InputSpec {
         path: args.input.clone(),
         udp: args.udp,
+        udp_position: args.gps_udp,
         poses: args.poses.clone(),
         rate_hz: args.rate,
         sensor: args.sensor,
@@ -188,7 +194,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         input.truth = Some(eval::csv::read_rows(gt)?);
         input.moving_only = false;
     }
-    if input.poses.is_none() {
+    if input.poses.is_none() && args.gps_udp.is_none() {
         eprintln!(
             "lidartrack run: no ego poses given: the vehicle frame is used as the world frame"
         );
@@ -234,8 +240,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut frames = 0usize;
     let mut segments = 0usize;
     let started = std::time::Instant::now();
+    let mut run_skipped = SkipCounts::default();
     while let Some(scan) = input.source.next_scan() {
         let mut scan = scan?;
+        // A live GPS gives the world frame; until its first fix there is none to track in.
+        let live = input.source.live_poses();
+        if args.gps_udp.is_some() && live.is_none() {
+            run_skipped.add("scan before the first GPS fix");
+            input.source.recycle(scan);
+            continue;
+        }
+        let poses = live.as_ref().unwrap_or(&poses);
         if scan.sensor == SensorModel::Unknown {
             scan.sensor = cfg.sensor.model;
         }
@@ -244,7 +259,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         }
         let frame = frames;
         let result = pipeline
-            .process(&scan, &poses)
+            .process(&scan, poses)
             .with_context(|| format!("frame {frame}"))?;
         segments += result.segments.len();
         if let Some(w) = fox.as_mut() {
@@ -285,6 +300,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let elapsed = started.elapsed().as_secs_f64();
     let mut skipped: SkipCounts = input.source.skipped();
     skipped.merge(&input.pose_skipped);
+    skipped.merge(&run_skipped);
     if let Some(w) = fox.take() {
         let c = w.finish()?;
         println!(

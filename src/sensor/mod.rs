@@ -17,7 +17,7 @@ pub mod velodyne;
 use std::collections::BTreeMap;
 
 use crate::error::Result;
-use crate::types::Scan;
+use crate::types::{PoseTrack, Scan};
 
 /// Counts of input the reader skipped, by reason (for example `"truncated record"`), so a run
 /// can report what it could not use instead of dropping it silently.
@@ -69,6 +69,12 @@ pub trait ScanSource {
     /// What the source skipped so far.
     fn skipped(&self) -> SkipCounts {
         SkipCounts::default()
+    }
+
+    /// Ego poses the source itself receives while it runs (a live sensor's GPS), for the scans
+    /// it has delivered so far: `None` when it has none, so the caller keeps its own poses.
+    fn live_poses(&self) -> Option<PoseTrack> {
+        None
     }
 
     /// Hands a scan the consumer is done with back to the source, so that its point buffer is

@@ -37,6 +37,8 @@ pub struct InputSpec {
     pub path: Option<PathBuf>,
     /// Or a UDP address to receive a live sensor on.
     pub udp: Option<SocketAddr>,
+    /// With `udp`: an address to receive the sensor's position (GPS) packets on.
+    pub udp_position: Option<SocketAddr>,
     /// A poses file (CSV `time,x,y,yaw` or KITTI odometry rows), used when the input has none.
     pub poses: Option<PathBuf>,
     /// Frame rate of a scan folder without times, hertz.
@@ -143,6 +145,14 @@ pub fn open_input(spec: &InputSpec, cfg: &Config) -> Result<OpenedInput> {
             src = src.with_idle_timeout(t);
         }
         notes.push(format!("listening on udp {}", src.local_addr()?));
+        if let Some(p) = spec.udp_position {
+            src = src.with_position_socket(p)?;
+            if let Some(a) = src.position_addr() {
+                notes.push(format!(
+                    "position packets on udp {a}: ego poses from their $GPRMC fixes"
+                ));
+            }
+        }
         return Ok(OpenedInput {
             kind: InputKind::Udp,
             source: Box::new(src),

@@ -8,8 +8,9 @@
 //!   without one it waits for the sensor indefinitely.
 //! - Position packets: with [`UdpSource::with_position_socket`] a second socket (the sensor
 //!   sends them to port 8308) is read between data packets, without blocking; their `$GPRMC`
-//!   fixes are kept ([`UdpSource::positions`], [`UdpSource::pose_track`]), bad ones counted.
-//! - [`replay`]: sends a capture's data packets to an address with their original spacing
+//!   fixes become poses as they arrive ([`UdpSource::pose_track`]; the live track with one
+//!   second of dead reckoning is [`ScanSource::live_poses`]), bad ones counted.
+//! - [`replay`]: sends a capture's data (and optionally position) packets with their original spacing
 //!   (scaled by a rate factor), as a sensor would.
 
 use std::net::{SocketAddr, UdpSocket};
@@ -18,7 +19,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use crate::error::{Error, Result};
 use crate::sensor::pcap::{CaptureFilter, PcapReader};
-use crate::sensor::velodyne::position::{parse_position_packet, pose_track, PositionFix};
+use crate::sensor::velodyne::position::{parse_position_packet, PoseBuilder, PositionFix};
 use crate::sensor::velodyne::{DecodeOptions, ScanAssembler};
 use crate::sensor::{ScanSource, SkipCounts};
 use crate::types::{PoseTrack, Scan, SensorModel};
@@ -37,6 +38,8 @@ pub struct UdpSource {
     /// Non-blocking socket of position packets, if any.
     position: Option<UdpSocket>,
     fixes: Vec<PositionFix>,
+    /// Ego poses from the fixes as they arrive.
+    live_poses: PoseBuilder,
     /// Data packets since the position socket was last read.
     since_position_read: u32,
 }
@@ -46,6 +49,14 @@ pub struct UdpSource {
 const POSITION_READ_EVERY: u32 = 32;
 
 const POLL: Duration = Duration::from_millis(100);
+
+/// Poses (one per new `$GPRMC` fix, usually 1 Hz) in the track [`ScanSource::live_poses`]
+/// hands out: enough to interpolate at the newest scans, without copying hours of them.
+const LIVE_POSE_WINDOW: usize = 16;
+
+/// Position fixes kept for [`UdpSource::positions`] (the sensor sends a few hundred a second
+/// for hours; the poses are built as they arrive, so older fixes are not needed).
+const MAX_KEPT_FIXES: usize = 4096;
 
 impl UdpSource {
     /// Binds `addr` (for example `0.0.0.0:2368`; port 0 for an ephemeral port).
@@ -66,6 +77,7 @@ impl UdpSource {
             finished: false,
             position: None,
             fixes: Vec::new(),
+            live_poses: PoseBuilder::default(),
             since_position_read: 0,
         })
     }
@@ -85,14 +97,16 @@ impl UdpSource {
         self.position.as_ref().and_then(|s| s.local_addr().ok())
     }
 
-    /// Position fixes received so far.
+    /// The most recent position fixes received (at most a few thousand; older ones are dropped
+    /// once their poses are built).
     pub fn positions(&self) -> &[PositionFix] {
         &self.fixes
     }
 
-    /// A coarse ego pose track from the valid `$GPRMC` fixes received so far.
+    /// A coarse ego pose track from the valid `$GPRMC` fixes received so far (all of them,
+    /// projected around the first).
     pub fn pose_track(&self) -> Option<PoseTrack> {
-        pose_track(&self.fixes)
+        PoseTrack::new(self.live_poses.poses().to_vec()).ok()
     }
 
     /// Reads every position packet waiting on the position socket.
@@ -114,7 +128,13 @@ impl UdpSource {
                         continue;
                     }
                     match parse_position_packet(&self.buf[..n], unix_now_s()) {
-                        Ok(fix) => self.fixes.push(fix),
+                        Ok(fix) => {
+                            self.live_poses.push(&fix);
+                            if self.fixes.len() == MAX_KEPT_FIXES {
+                                self.fixes.drain(..MAX_KEPT_FIXES / 2);
+                            }
+                            self.fixes.push(fix);
+                        }
                         Err(reason) => self.skipped.add(reason),
                     }
                 }
@@ -241,6 +261,10 @@ impl ScanSource for UdpSource {
     fn recycle(&mut self, scan: Scan) {
         self.asm.recycle(scan.points);
     }
+
+    fn live_poses(&self) -> Option<PoseTrack> {
+        self.live_poses.recent_track(LIVE_POSE_WINDOW)
+    }
 }
 
 fn unix_now_s() -> f64 {
@@ -253,8 +277,10 @@ fn unix_now_s() -> f64 {
 /// What a replay sent.
 #[derive(Debug, Clone, Default)]
 pub struct ReplayStats {
-    /// Datagrams sent.
+    /// Data packets sent.
     pub sent: u64,
+    /// Position packets sent (with a position address).
+    pub sent_positions: u64,
     /// Datagrams of the capture not sent (other ports, undecodable frames), by reason.
     pub skipped: SkipCounts,
     /// Wall-clock duration of the replay, seconds.
@@ -262,10 +288,13 @@ pub struct ReplayStats {
 }
 
 /// Sends the data packets (destination port `filter.data_port`, optional source filter) of the
-/// capture at `path` to `to`, spaced as recorded divided by `rate` (2.0 = twice as fast).
+/// capture at `path` to `to`, spaced as recorded divided by `rate` (2.0 = twice as fast); with
+/// `positions_to`, also its position packets (port `filter.position_port`) to that address,
+/// interleaved in their recorded order.
 pub fn replay(
     path: &Path,
     to: SocketAddr,
+    positions_to: Option<SocketAddr>,
     rate: f64,
     filter: &CaptureFilter,
 ) -> Result<ReplayStats> {
@@ -286,10 +315,15 @@ pub fn replay(
     let start = Instant::now();
     let mut first: Option<f64> = None;
     while let Some(d) = reader.next_datagram() {
-        if d.dst.port() != filter.data_port || filter.source.is_some_and(|s| s != *d.src.ip()) {
-            stats.skipped.add("not a data packet of the filter");
-            continue;
-        }
+        let from_source = filter.source.is_none_or(|s| s == *d.src.ip());
+        let dest = match positions_to {
+            Some(p) if from_source && d.dst.port() == filter.position_port => p,
+            _ if from_source && d.dst.port() == filter.data_port => to,
+            _ => {
+                stats.skipped.add("not a data packet of the filter");
+                continue;
+            }
+        };
         let t0 = *first.get_or_insert(d.time_s);
         let due = Duration::from_secs_f64(((d.time_s - t0) / rate).max(0.0));
         let now = start.elapsed();
@@ -297,9 +331,13 @@ pub fn replay(
             std::thread::sleep(due - now);
         }
         socket
-            .send_to(d.payload, to)
-            .map_err(|e| Error::io(format!("udp send to {to}"), e))?;
-        stats.sent += 1;
+            .send_to(d.payload, dest)
+            .map_err(|e| Error::io(format!("udp send to {dest}"), e))?;
+        if dest == to {
+            stats.sent += 1;
+        } else {
+            stats.sent_positions += 1;
+        }
     }
     stats.skipped.merge(reader.skipped());
     stats.duration_s = start.elapsed().as_secs_f64();

@@ -227,22 +227,48 @@ fn days_from_civil(y: i32, m: u32, d: u32) -> i64 {
 /// comparable with [`crate::types::Scan::timestamp_s`] of the same capture). `None` without a
 /// valid fix.
 pub fn pose_track(fixes: &[PositionFix]) -> Option<PoseTrack> {
-    let mut poses: Vec<Pose> = Vec::new();
-    let mut origin: Option<(f64, f64)> = None;
-    let mut last_fix_time = f64::NAN;
+    let mut b = PoseBuilder::default();
     for fix in fixes {
+        b.push(fix);
+    }
+    PoseTrack::new(b.poses).ok()
+}
+
+/// [`pose_track`]'s rule applied one fix at a time, for a live stream: the poses so far (one
+/// per new valid fix, projected around the first), without keeping the fixes.
+#[derive(Debug, Clone, Default)]
+pub struct PoseBuilder {
+    poses: Vec<Pose>,
+    origin: Option<(f64, f64)>,
+    last_fix_time: Option<f64>,
+    /// Velocity over ground of the last fix (east, north), m/s.
+    last_velocity_mps: [f64; 2],
+}
+
+/// Metres per second in a knot.
+const KNOT_MPS: f64 = 1852.0 / 3600.0;
+
+/// How far ahead [`PoseBuilder::recent_track`] dead-reckons from the last fix, seconds: one
+/// fix interval of a 1 Hz GPS, after which the track holds its last pose.
+const DEAD_RECKONING_S: f64 = 1.0;
+
+impl PoseBuilder {
+    /// Adds `fix` if it holds a valid sentence of a new fix time.
+    pub fn push(&mut self, fix: &PositionFix) {
         let Some(g) = fix.gprmc.as_ref().filter(|g| g.valid) else {
-            continue;
+            return;
         };
-        if g.utc_time_of_day_s == last_fix_time {
-            continue; // the sensor repeats the sentence until the next fix
+        if self.last_fix_time == Some(g.utc_time_of_day_s) {
+            return; // the sensor repeats the sentence until the next fix
         }
-        last_fix_time = g.utc_time_of_day_s;
-        let (lat0, lon0) = *origin.get_or_insert((g.latitude_deg, g.longitude_deg));
+        self.last_fix_time = Some(g.utc_time_of_day_s);
+        let (lat0, lon0) = *self.origin.get_or_insert((g.latitude_deg, g.longitude_deg));
         let x = EARTH_RADIUS_M * (g.longitude_deg - lon0).to_radians() * lat0.to_radians().cos();
         let y = EARTH_RADIUS_M * (g.latitude_deg - lat0).to_radians();
         let toh_us = ((g.utc_time_of_day_s % 3600.0) * 1e6).round() as u32 % HOUR_US;
-        poses.push(Pose {
+        let (s, c) = g.course_deg.to_radians().sin_cos();
+        self.last_velocity_mps = [g.speed_knots * KNOT_MPS * s, g.speed_knots * KNOT_MPS * c];
+        self.poses.push(Pose {
             time_s: packet_time_s(toh_us, fix.time_s),
             x_m: x,
             y_m: y,
@@ -252,12 +278,80 @@ pub fn pose_track(fixes: &[PositionFix]) -> Option<PoseTrack> {
             ),
         });
     }
-    PoseTrack::new(poses).ok()
+
+    /// The poses so far, in arrival order.
+    pub fn poses(&self) -> &[Pose] {
+        &self.poses
+    }
+
+    /// A live track: the last `n` poses (all projected around the same first fix) plus one
+    /// dead-reckoned from the last fix's speed and course [`DEAD_RECKONING_S`] ahead, so a scan
+    /// after the last fix gets the pose the vehicle has moved on to, not the stale fix (at
+    /// 15 m/s and 1 Hz that is up to 15 m). `None` before the first valid fix.
+    pub fn recent_track(&self, n: usize) -> Option<PoseTrack> {
+        let from = self.poses.len().saturating_sub(n.max(1));
+        let mut poses = self.poses[from..].to_vec();
+        let last = *poses.last()?;
+        poses.push(Pose {
+            time_s: last.time_s + DEAD_RECKONING_S,
+            x_m: last.x_m + self.last_velocity_mps[0] * DEAD_RECKONING_S,
+            y_m: last.y_m + self.last_velocity_mps[1] * DEAD_RECKONING_S,
+            ..last
+        });
+        PoseTrack::new(poses).ok()
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn fix(t: f64, lat: f64, lon: f64, knots: f64, course: f64) -> PositionFix {
+        PositionFix {
+            toh_us: ((t % 3600.0) * 1e6) as u32,
+            time_s: t,
+            gprmc: Some(Gprmc {
+                utc_time_of_day_s: t,
+                date: None,
+                valid: true,
+                latitude_deg: lat,
+                longitude_deg: lon,
+                speed_knots: knots,
+                course_deg: course,
+            }),
+        }
+    }
+
+    #[test]
+    fn live_track_dead_reckons_one_second_from_the_last_fix() {
+        let mut b = PoseBuilder::default();
+        assert!(b.recent_track(4).is_none());
+        // Due east (course 90°) at 10 knots = 5.1444 m/s; the repeat of a fix adds nothing.
+        b.push(&fix(100.0, 0.0, 0.0, 10.0, 90.0));
+        b.push(&fix(100.0, 0.0, 0.0, 10.0, 90.0));
+        assert_eq!(b.poses().len(), 1);
+        let t = b.recent_track(4).unwrap();
+        let v = 10.0 * 1852.0 / 3600.0;
+        let p = t.at(100.5);
+        assert!(
+            (p.x_m - 0.5 * v).abs() < 1e-9 && p.y_m.abs() < 1e-9,
+            "{p:?}"
+        );
+        // yaw is counter-clockwise from east: course 90° is yaw 0
+        assert!(p.yaw_rad.abs() < 1e-12);
+        // Beyond the dead-reckoning second the track holds the predicted pose.
+        assert!((t.at(103.0).x_m - v).abs() < 1e-9);
+        // Heading north (course 0°) from a second fix 1 s later: the prediction follows it.
+        b.push(&fix(101.0, 0.0, 0.0, 10.0, 0.0));
+        let p = b.recent_track(4).unwrap().at(101.25);
+        assert!(
+            p.x_m.abs() < 1e-9 && (p.y_m - 0.25 * v).abs() < 1e-9,
+            "{p:?}"
+        );
+        // The window keeps the last n fixes plus the prediction.
+        assert_eq!(b.recent_track(1).unwrap().poses().len(), 2);
+        assert_eq!(b.recent_track(9).unwrap().poses().len(), 3);
+    }
 
     #[test]
     fn parses_the_capture_sentence_by_hand() {
