@@ -132,6 +132,9 @@ impl PcapReader {
             self.unconsumed = 0;
         }
         let mut grown = false;
+        // Address of the returned record's data: the payload is found again in the reader's
+        // buffer from it, without parsing the record a second time.
+        let mut data_at = 0usize;
         let (t, src, dst, start, end) = loop {
             if self.done {
                 return None;
@@ -152,6 +155,7 @@ impl PcapReader {
                                 Frame::Skip("truncated record (snap length)")
                             } else {
                                 let len = (b.caplen as usize).min(b.data.len());
+                                data_at = b.data.as_ptr() as usize;
                                 parse_frame(link, &b.data[..len], t)
                             }
                         }
@@ -176,6 +180,7 @@ impl PcapReader {
                                 Some(i) => {
                                     let t = epb.decode_ts_f64(i.offset, i.resolution.max(1));
                                     let len = (epb.caplen as usize).min(epb.data.len());
+                                    data_at = epb.data.as_ptr() as usize;
                                     parse_frame(i.linktype, &epb.data[..len], t)
                                 }
                             }
@@ -185,6 +190,7 @@ impl PcapReader {
                                 None => Frame::Skip("packet on an undeclared interface"),
                                 Some(i) => {
                                     let len = (spb.origlen as usize).min(spb.data.len());
+                                    data_at = spb.data.as_ptr() as usize;
                                     parse_frame(i.linktype, &spb.data[..len], f64::NAN)
                                 }
                             }
@@ -233,14 +239,16 @@ impl PcapReader {
         };
         let t = if t.is_finite() { t } else { self.last_time };
         self.last_time = t;
-        // The record just parsed, again (it is not consumed yet): returning its payload from
-        // inside the loop above would keep the reader borrowed across iterations.
-        let payload = match self.reader.next() {
-            Ok((_, PcapBlockOwned::Legacy(b))) => b.data.get(start..end),
-            Ok((_, PcapBlockOwned::NG(Block::EnhancedPacket(b)))) => b.data.get(start..end),
-            Ok((_, PcapBlockOwned::NG(Block::SimplePacket(b)))) => b.data.get(start..end),
-            _ => None,
-        };
+        // The record just parsed is still in the reader's buffer (it is consumed at the next
+        // call), which has not moved since: its data start `data_at − buffer start` bytes in.
+        // Returning the payload from inside the loop above would keep the reader borrowed
+        // across iterations; a bounds-checked `get` keeps this safe even if that failed.
+        let buf = self.reader.data();
+        let rel = data_at.wrapping_sub(buf.as_ptr() as usize);
+        let payload = rel
+            .checked_add(start)
+            .zip(rel.checked_add(end))
+            .and_then(|(a, b)| buf.get(a..b));
         Some(Datagram {
             time_s: t,
             src,
