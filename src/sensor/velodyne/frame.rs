@@ -200,6 +200,7 @@ struct Scratch {
     azimuth_rad: [f32; CHANNELS],
     time_s: [f32; CHANNELS],
     d: [f32; CHANNELS],
+    intensity: [f32; CHANNELS],
     range: [f32; CHANNELS],
     x: [f32; CHANNELS],
     y: [f32; CHANNELS],
@@ -218,6 +219,7 @@ impl Default for Scratch {
             azimuth_rad: [0.0; CHANNELS],
             time_s: [0.0; CHANNELS],
             d: [0.0; CHANNELS],
+            intensity: [0.0; CHANNELS],
             range: [0.0; CHANNELS],
             x: [0.0; CHANNELS],
             y: [0.0; CHANNELS],
@@ -288,7 +290,7 @@ impl Kernel {
     }
 
     /// The returns of one block's `N` channels (`data`: N × (distance u16 LE, intensity)) at
-    /// the directions in `sc`, written from `out[n]` on; the new `n`. With `drop_zero`, a
+    /// the directions in `sc`, written from `out[0]` on (room for `N`); how many were kept. With `drop_zero`, a
     /// return of distance 0 is overwritten by the next one; without, every return is kept.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -300,11 +302,15 @@ impl Kernel {
         data: &[u8],
         drop_zero: bool,
         out: &mut [Point],
-        mut n: usize,
     ) -> usize {
+        const { assert!(N.is_power_of_two()) };
         let data = &data[..3 * N];
+        let Some(out) = out.get_mut(..N) else {
+            return 0;
+        };
         for j in 0..N {
             sc.d[j] = u16::from_le_bytes([data[3 * j], data[3 * j + 1]]) as f32;
+            sc.intensity[j] = data[3 * j + 2] as f32;
         }
         let (cos_vert, sin_vert) = (&l.cos_vert[lo..lo + N], &l.sin_vert[lo..lo + N]);
         let (vert_sin, vert_cos) = (&l.vert_sin[lo..lo + N], &l.vert_cos[lo..lo + N]);
@@ -319,19 +325,20 @@ impl Kernel {
             sc.range[j] = range;
         }
         let ring = &l.ring[lo..lo + N];
+        let mut n = 0;
         for j in 0..N {
-            if let Some(slot) = out.get_mut(n) {
-                *slot = Point {
-                    x: sc.x[j],
-                    y: sc.y[j],
-                    z: sc.z[j],
-                    intensity: data[3 * j + 2] as f32,
-                    ring: ring[j],
-                    azimuth_rad: sc.azimuth_rad[j],
-                    range_m: sc.range[j],
-                    time_offset_s: sc.time_s[j],
-                };
-            }
+            // n ≤ j < N, a power of two, so the mask changes nothing but lets the compiler
+            // drop the bounds check from the store loop.
+            out[n & (N - 1)] = Point {
+                x: sc.x[j],
+                y: sc.y[j],
+                z: sc.z[j],
+                intensity: sc.intensity[j],
+                ring: ring[j],
+                azimuth_rad: sc.azimuth_rad[j],
+                range_m: sc.range[j],
+                time_offset_s: sc.time_s[j],
+            };
             n += if drop_zero {
                 (sc.d[j] != 0.0) as usize
             } else {
@@ -357,7 +364,7 @@ impl Kernel {
         base_dt: f32,
     ) -> usize {
         self.rays::<N>(l, sc, lo, a, step, base_dt);
-        self.returns::<N>(l, sc, lo, data, true, out, 0)
+        self.returns::<N>(l, sc, lo, data, true, out)
     }
 
     /// One firing sequence, dual return: `last` and `strongest` are the two blocks' channel
@@ -389,17 +396,17 @@ impl Kernel {
         }
         // both returns of every channel into the pair buffers, then interleaved per channel
         let [p0, p1] = pair;
-        self.returns::<N>(l, sc, lo, r0, false, p0, 0);
-        self.returns::<N>(l, sc, lo, r1, false, p1, 0);
+        self.returns::<N>(l, sc, lo, r0, false, p0);
+        self.returns::<N>(l, sc, lo, r1, false, p1);
+        let Some(out) = out.get_mut(..2 * N) else {
+            return 0;
+        };
         let mut n = 0;
         for j in 0..N {
-            if let Some(slot) = out.get_mut(n) {
-                *slot = p0[j];
-            }
+            // n ≤ 2 j + 1 < 2 N, a power of two: the mask only drops the bounds checks
+            out[n & (2 * N - 1)] = p0[j];
             n += sc.keep[0][j] as usize;
-            if let Some(slot) = out.get_mut(n) {
-                *slot = p1[j];
-            }
+            out[n & (2 * N - 1)] = p1[j];
             n += sc.keep[1][j] as usize;
         }
         n
