@@ -260,11 +260,16 @@ impl Rbnn {
         self.nbuf.clear();
         self.nbuf.resize(128, 0);
         let mut cursor = [0u32; 5];
+        // Per column: its neighbour columns present in the cloud, by rank (nearest first) in
+        // `slot` with a bit per rank in `mask`, then packed in rank order into `around` as
+        // (column, key offset of the column, whether it comes after this column). Declared once:
+        // only the entries just written are read.
+        let mut slot = [(0u32, 0i64, false); 25];
+        let mut around = [(0u32, 0i64, false); 25];
+        let mut ptr = [0u32; 25];
         for k in 0..ncols {
             let ck = self.col_key[k] as i64;
-            // Neighbour columns present in the cloud, nearest first: (rank, column, a, b).
-            let mut around = [(0u8, 0u32, 0i64, 0i64); 25];
-            let mut na = 0;
+            let mut mask = 0u32;
             for (ai, cur) in cursor.iter_mut().enumerate() {
                 let a = ai as i64 - 2;
                 let lo = (ck + a * ny - 2) as u64;
@@ -284,17 +289,24 @@ impl Rbnn {
                         p += 1;
                         continue;
                     }
-                    around[na] = (COL_RANK[ai][(b + 2) as usize], p as u32, a, b);
-                    na += 1;
+                    let rank = COL_RANK[ai][(b + 2) as usize];
+                    // Column keys are ix·ny + iy with |b| ≤ 2 < ny: a later column has a > 0,
+                    // or a = 0 and b > 0.
+                    slot[rank as usize] = (p as u32, (a * ny + b) * nz, a > 0 || (a == 0 && b > 0));
+                    mask |= 1 << rank;
                     p += 1;
                 }
             }
-            let around = &mut around[..na];
-            around.sort_unstable_by_key(|e| e.0);
+            let mut na = 0;
+            while mask != 0 {
+                around[na] = slot[mask.trailing_zeros() as usize];
+                mask &= mask - 1;
+                na += 1;
+            }
+            let around = &around[..na];
             // Per neighbour column, the first cell not yet below the current cell's z window.
-            let mut ptr = [0u32; 25];
             for (pt, e) in ptr.iter_mut().zip(around.iter()) {
-                *pt = self.col_first[e.1 as usize];
+                *pt = self.col_first[e.0 as usize];
             }
             for c in self.col_first[k] as usize..self.col_first[k + 1] as usize {
                 let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
@@ -302,13 +314,13 @@ impl Rbnn {
                 let key = self.cell_key[c] as i64;
                 let (clo, chi) = (self.cell_lo[c], self.cell_hi[c]);
                 self.nlen = 0;
-                for (pt, &(_, p, a, b)) in ptr.iter_mut().zip(around.iter()) {
+                for (pt, &(p, off, later)) in ptr.iter_mut().zip(around.iter()) {
                     // A full cell only needs earlier cells (for the joins): columns at smaller x, or
                     // equal x and smaller y, and its own column.
-                    if full && (a > 0 || (a == 0 && b > 0)) {
+                    if full && later {
                         continue;
                     }
-                    let mid = key + (a * ny + b) * nz;
+                    let mid = key + off;
                     let (lo, hi) = ((mid - 2) as u64, (mid + 2) as u64);
                     let end = self.col_first[p as usize + 1] as usize;
                     let mut q = *pt as usize;
