@@ -79,8 +79,6 @@ impl GroundFilter {
         let (lowest, highest) = points.iter().fold((u16::MAX, 0u16), |(lo, hi), p| {
             (lo.min(p.ring), hi.max(p.ring))
         });
-        let z0 = self.estimate_z0(points, lowest, highest);
-        self.ground_z0_m = z0 as f64;
         let sectors = ((360.0 / params.sector_deg).ceil() as usize).max(1);
         let per_rad = sectors as f32 / std::f32::consts::TAU;
         let rings = highest as usize + 1;
@@ -112,15 +110,26 @@ impl GroundFilter {
         );
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.sector_start[..bins]);
+        // The heights for the ground under the sensor (see `z0`) are gathered in the same pass.
+        let has_rings = highest != lowest;
+        self.zbuf.clear();
+        let mut min_z = f32::INFINITY;
         for (i, (p, &b)) in points.iter().zip(&self.sector_of).enumerate() {
             let slot = &mut self.cursor[b as usize];
+            let rho2 = p.x * p.x + p.y * p.y;
             self.sorted[*slot as usize] = Entry {
-                rho: (p.x * p.x + p.y * p.y).sqrt(),
+                rho: rho2.sqrt(),
                 z: p.z,
                 idx: i as u32,
             };
             *slot += 1;
+            if rho2 < 900.0 && rho2 > 1.0 && (!has_rings || p.ring == lowest) {
+                self.zbuf.push(p.z);
+            }
+            min_z = min_z.min(p.z);
         }
+        let z0 = self.z0(has_rings, min_z);
+        self.ground_z0_m = z0 as f64;
         for b in 0..bins {
             let (lo, hi) = (
                 self.sector_start[b] as usize,
@@ -152,19 +161,13 @@ impl GroundFilter {
         }
     }
 
-    fn estimate_z0(&mut self, points: &[Point], lowest: u16, highest: u16) -> f32 {
-        let has_rings = highest != lowest;
-        self.zbuf.clear();
-        for p in points {
-            let rho2 = p.x * p.x + p.y * p.y;
-            if rho2 < 900.0 && rho2 > 1.0 && (!has_rings || p.ring == lowest) {
-                self.zbuf.push(p.z);
-            }
-        }
+    /// The ground under the sensor from the heights in `zbuf`: the median of the lowest ring's
+    /// returns at 1–30 m horizontal range; without rings, a low quantile of all returns there
+    /// stands in for the ground; with none there, the lowest height `min_z`.
+    fn z0(&mut self, has_rings: bool, min_z: f32) -> f32 {
         if self.zbuf.is_empty() {
-            return points.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+            return min_z;
         }
-        // Without rings, a low quantile of the nearby heights stands in for the ground.
         let q = if has_rings { 0.5 } else { 0.1 };
         let k = ((self.zbuf.len() - 1) as f32 * q) as usize;
         let (_, m, _) = self.zbuf.select_nth_unstable_by(k, f32::total_cmp);
