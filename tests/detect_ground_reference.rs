@@ -1,0 +1,103 @@
+//! The fast ground filter (counting sort into bins, one scatter pass that also gathers the
+//! heights for the ground under the sensor, insertion sorts) against a plain restatement of the
+//! method in its module docs (a comparison sort of each sector's returns by ring and range, a
+//! separate median), on the real HDL-32E and KITTI scans: the masks must be identical.
+
+use lidartrack::detect::input::read_scan_file;
+use lidartrack::detect::{DetectionConfig, GroundFilter, GroundParams};
+use lidartrack::testing;
+use lidartrack::types::{Point, SensorModel};
+
+/// The method as the module docs state it, with no shortcut.
+fn reference(points: &[Point], p: &GroundParams) -> Vec<bool> {
+    let lowest = points.iter().map(|q| q.ring).min().unwrap_or(0);
+    let highest = points.iter().map(|q| q.ring).max().unwrap_or(0);
+    let has_rings = lowest != highest;
+    let mut near: Vec<f32> = points
+        .iter()
+        .filter(|q| {
+            let rho2 = q.x * q.x + q.y * q.y;
+            rho2 < 900.0 && rho2 > 1.0 && (!has_rings || q.ring == lowest)
+        })
+        .map(|q| q.z)
+        .collect();
+    near.sort_by(f32::total_cmp);
+    let z0 = if near.is_empty() {
+        points.iter().map(|q| q.z).fold(f32::INFINITY, f32::min)
+    } else {
+        let quantile = if has_rings { 0.5 } else { 0.1 };
+        near[((near.len() - 1) as f32 * quantile) as usize]
+    };
+    let sectors = ((360.0 / p.sector_deg).ceil() as usize).max(1);
+    let per_rad = sectors as f32 / std::f32::consts::TAU;
+    let mut order: Vec<(usize, u16, f32, usize)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, q)| {
+            let s = ((q.azimuth_rad * per_rad) as usize).min(sectors - 1);
+            (s, q.ring, (q.x * q.x + q.y * q.y).sqrt(), i)
+        })
+        .collect();
+    order.sort_by(|a, b| {
+        (a.0, a.1)
+            .cmp(&(b.0, b.1))
+            .then(a.2.total_cmp(&b.2))
+            .then(a.3.cmp(&b.3))
+    });
+    let tan_slope = p.max_slope_deg.to_radians().tan() as f32;
+    let (tol, cap) = (p.height_tolerance_m as f32, p.slope_run_cap_m as f32);
+    let mut ground = vec![false; points.len()];
+    let mut sector = usize::MAX;
+    let (mut g_rho, mut g_z) = (0.0f32, z0);
+    for &(s, _, rho, i) in &order {
+        if s != sector {
+            sector = s;
+            (g_rho, g_z) = (0.0, z0);
+        }
+        let z = points[i].z;
+        if z - g_z <= tol + tan_slope * (rho - g_rho).clamp(0.0, cap) {
+            ground[i] = true;
+            (g_rho, g_z) = (rho, z);
+        }
+    }
+    ground
+}
+
+#[test]
+fn ground_mask_equals_the_plain_method_on_real_scans() {
+    let cfg = DetectionConfig::default();
+    let params = GroundParams {
+        sector_deg: cfg.ground_sector_deg,
+        max_slope_deg: cfg.ground_max_slope_deg,
+        height_tolerance_m: cfg.ground_height_tolerance_m,
+        slope_run_cap_m: cfg.ground_slope_run_cap_m,
+    };
+    let mut filter = GroundFilter::new();
+    let mut mask = vec![];
+    for (rel, sensor) in [
+        ("pcd/hdl32e/251370668.pcd", SensorModel::Hdl32e),
+        ("pcd/hdl32e/251371071.pcd", SensorModel::Hdl32e),
+        ("pcd/kitti-drive/0000000000.pcd", SensorModel::Hdl64e),
+        ("pcd/kitti-drive/0000000001.pcd", SensorModel::Hdl64e),
+    ] {
+        let Some(path) = testing::data_file("ground_reference", rel) else {
+            return;
+        };
+        let points = read_scan_file(&path, sensor).unwrap().scan.points;
+        // The same filter reused across scans, as in a run.
+        filter.classify(&points, &params, &mut mask);
+        let want = reference(&points, &params);
+        let differ = mask.iter().zip(&want).filter(|(a, b)| a != b).count();
+        let ground = want.iter().filter(|g| **g).count();
+        assert!(
+            ground > points.len() / 5,
+            "{rel}: only {ground} ground points"
+        );
+        assert_eq!(
+            differ,
+            0,
+            "{rel}: {differ} of {} points differ",
+            points.len()
+        );
+    }
+}
