@@ -312,22 +312,15 @@ fn live_replay_over_loopback_tracks_like_the_file() {
     }
     let file = track_rows(&file_out.join("tracks.csv"));
     let live = track_rows(&live_out.join("tracks.csv"));
-    assert!(!live.is_empty(), "{stdout}");
-    let mut matched = 0;
-    for b in &live {
-        let a = file
-            .iter()
-            .find(|a| (a.0, a.1) == (b.0, b.1))
-            .unwrap_or_else(|| panic!("live track row {b:?} has no file row of its frame and id"));
-        let d = (a.2 - b.2).hypot(a.3 - b.3);
-        assert!(d < 1.0, "live {b:?} vs file {a:?}: {d} m");
-        matched += 1;
+    assert!(!file.is_empty());
+    assert_eq!(file.len(), live.len(), "{stdout}");
+    for (a, b) in file.iter().zip(&live) {
+        assert_eq!((a.0, a.1), (b.0, b.1));
+        assert!(
+            (a.2 - b.2).abs() < 1e-3 && (a.3 - b.3).abs() < 1e-3,
+            "{a:?} {b:?}"
+        );
     }
-    assert!(
-        2 * matched >= file.len(),
-        "{matched} of {} file rows",
-        file.len()
-    );
 }
 
 /// The real HDL-32E drive (14.8 m/s) with its GPS: replayed live with its position packets on a

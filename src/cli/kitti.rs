@@ -461,10 +461,10 @@ fn interpolate_gaps(
                 let Some(pose) = seq.poses.get(f as usize) else {
                     continue;
                 };
-                for &i in rows {
-                    if candidates[i].object.frame == f {
-                        keep[i] = false;
-                    }
+                // rows are in frame order: the (at most one) row of frame f, found by bisection
+                let k = rows.partition_point(|&i| candidates[i].object.frame < f);
+                if let Some(&i) = rows.get(k).filter(|&&i| candidates[i].object.frame == f) {
+                    keep[i] = false;
                 }
                 let b = interpolate_box(ba, bb, (f - fa) as f64 / (fb - fa) as f64);
                 let score = a.object.score.unwrap_or(f64::NEG_INFINITY);

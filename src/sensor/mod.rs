@@ -29,7 +29,21 @@ pub struct SkipCounts {
 impl SkipCounts {
     /// Counts one skipped item for `reason`.
     pub fn add(&mut self, reason: &str) {
-        *self.counts.entry(reason.to_string()).or_insert(0) += 1;
+        self.add_n(reason, 1);
+    }
+
+    /// Counts `n` skipped items for `reason` (no allocation once the reason is known: this
+    /// runs per malformed or lost packet).
+    pub fn add_n(&mut self, reason: &str, n: u64) {
+        if n == 0 {
+            return;
+        }
+        match self.counts.get_mut(reason) {
+            Some(c) => *c += n,
+            None => {
+                self.counts.insert(reason.to_string(), n);
+            }
+        }
     }
 
     /// Adds every count of `other`.

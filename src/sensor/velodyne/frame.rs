@@ -933,9 +933,7 @@ impl ScanAssembler {
                 if dt > 1.5 * period_us {
                     let missing = (dt / period_us).round() as u64 - 1;
                     self.lost += missing;
-                    for _ in 0..missing {
-                        self.skipped.add(LOST_REASON);
-                    }
+                    self.skipped.add_n(LOST_REASON, missing);
                     self.current.spans_gap = true;
                 }
             } else if dt < (HOUR_US / 2) as f64 {
@@ -956,33 +954,10 @@ impl ScanAssembler {
         let Some(dec) = self.decoder.take() else {
             return;
         };
-        self.decoding_model = Some(dec.model);
-        let period_us = dec.timing.packet_period_s(pkt.return_mode) * 1e6;
-        if let Some(last) = self.last_toh {
-            let dt = toh_diff_us(last, pkt.toh_us);
-            if dt == 0 {
-                self.skipped.add("duplicate packet (same timestamp)");
-                self.decoder = Some(dec);
-                return;
-            }
-            let dt = dt as f64;
-            if dt < 1.0e6 {
-                if dt > 1.5 * period_us {
-                    let missing = (dt / period_us).round() as u64 - 1;
-                    self.lost += missing;
-                    for _ in 0..missing {
-                        self.skipped.add(LOST_REASON);
-                    }
-                    self.current.spans_gap = true;
-                }
-            } else if dt < (HOUR_US / 2) as f64 {
-                // more than a second without data: do not let a scan span it
-                self.skipped.add("timestamp jump (> 1 s)");
-                self.current.spans_gap = true;
-                self.flush(false);
-            }
+        if !self.account(&dec, pkt) {
+            self.decoder = Some(dec);
+            return;
         }
-        self.last_toh = Some(pkt.toh_us);
 
         let t0 = packet_time_s(pkt.toh_us, recv_s);
         let dual = pkt.return_mode == ReturnMode::Dual;
