@@ -81,8 +81,6 @@ pub struct Rbnn {
     root_label: Vec<i32>,
     root_min: Vec<u32>,
     roots: Vec<(u32, u32)>,
-    nbuf: Vec<u32>,
-    nlen: usize,
     col_key: Vec<u64>,
     col_first: Vec<u32>,
     col_lo: Vec<[f32; 2]>,
@@ -257,8 +255,16 @@ impl Rbnn {
         }
         let ncols = self.col_key.len();
         self.col_first.push(cells as u32);
-        self.nbuf.clear();
-        self.nbuf.resize(128, 0);
+        // Sentinel cells past the last one: a key above every window and an empty box, so a
+        // window of five cells never needs a bounds test.
+        for _ in 0..5 {
+            self.cell_key.push(u64::MAX);
+            self.cell_lo.push([f32::INFINITY; 3]);
+            self.cell_hi.push([f32::NEG_INFINITY; 3]);
+        }
+        let (keys, cell_lo, cell_hi) = (&self.cell_key[..], &self.cell_lo[..], &self.cell_hi[..]);
+        let mut nb_lo = [0u32; 128];
+        let mut nb_hi = [0u32; 128];
         let mut cursor = [0u32; 5];
         // Per column: its neighbour columns present in the cloud, by rank (nearest first) in
         // `slot` with a bit per rank in `mask`, then packed in rank order into `around` as
@@ -304,43 +310,52 @@ impl Rbnn {
                 na += 1;
             }
             let around = &around[..na];
-            // Per neighbour column, the first cell not yet below the current cell's z window.
-            for (pt, e) in ptr.iter_mut().zip(around.iter()) {
+            // Per neighbour column, the first cell not yet below the current cell's z window;
+            // and the positions in `around` of the columns a full cell looks at (earlier ones
+            // and its own).
+            let mut early = [0u8; 25];
+            let mut ne = 0;
+            for (i, (pt, e)) in ptr.iter_mut().zip(around.iter()).enumerate() {
                 *pt = self.col_first[e.0 as usize];
+                early[ne] = i as u8;
+                ne += !e.2 as usize;
             }
             for c in self.col_first[k] as usize..self.col_first[k + 1] as usize {
                 let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
                 let full = e - s > min_neighbours;
                 let key = self.cell_key[c] as i64;
                 let (clo, chi) = (self.cell_lo[c], self.cell_hi[c]);
-                self.nlen = 0;
-                for (pt, &(p, off, later)) in ptr.iter_mut().zip(around.iter()) {
-                    // A full cell only needs earlier cells (for the joins): columns at smaller x, or
-                    // equal x and smaller y, and its own column.
-                    if full && later {
-                        continue;
+                // Candidate cells: earlier ones (q < c) into `nb_lo`, later ones into `nb_hi`,
+                // each in rank order. The window of a neighbour column is the first five cells
+                // from the first key ≥ iz − 2; all five are tested with one flag each (no
+                // branch on the outcome), which the sentinel keys past the last cell allow.
+                let (mut nl, mut nh) = (0usize, 0usize);
+                if full {
+                    // A full cell only needs earlier cells (for the joins), and tests boxes
+                    // later, only against cells not yet joined to it.
+                    for &i in &early[..ne] {
+                        let i = i as usize;
+                        let mid = key + around[i].1;
+                        let (lo, hi) = ((mid - 2) as u64, (mid + 2) as u64);
+                        let q = skip_below(keys, &mut ptr[i], lo);
+                        for (t, &kq) in keys[q..q + 5].iter().enumerate() {
+                            nb_lo[nl & 127] = (q + t) as u32;
+                            nl += ((kq <= hi) & (q + t < c)) as usize;
+                        }
                     }
-                    let mid = key + off;
-                    let (lo, hi) = ((mid - 2) as u64, (mid + 2) as u64);
-                    let end = self.col_first[p as usize + 1] as usize;
-                    let mut q = *pt as usize;
-                    while q < end && self.cell_key[q] < lo {
-                        q += 1;
-                    }
-                    *pt = q as u32;
-                    // At most five cells (iz − 2 … iz + 2) are in the window: test them without
-                    // branching on each outcome.
-                    let stop = if full { end.min(c) } else { end };
-                    let last = stop.min(q + 5);
-                    while q < last {
-                        // A full cell tests boxes later, only against cells not yet joined to it.
-                        let ok = (self.cell_key[q] <= hi)
-                            & (q != c)
-                            & (full
-                                || box_dist2(&clo, &chi, &self.cell_lo[q], &self.cell_hi[q]) <= r2);
-                        self.nbuf[self.nlen] = q as u32;
-                        self.nlen += ok as usize;
-                        q += 1;
+                } else {
+                    for (i, &(_, off, _)) in around.iter().enumerate() {
+                        let mid = key + off;
+                        let (lo, hi) = ((mid - 2) as u64, (mid + 2) as u64);
+                        let mut q = skip_below(keys, &mut ptr[i], lo);
+                        while keys[q] <= hi {
+                            let ok = box_dist2(&clo, &chi, &cell_lo[q], &cell_hi[q]) <= r2;
+                            nb_lo[nl & 127] = q as u32;
+                            nl += (ok & (q < c)) as usize;
+                            nb_hi[nh & 127] = q as u32;
+                            nh += (ok & (q > c)) as usize;
+                            q += 1;
+                        }
                     }
                 }
                 let mut core = 0u32;
@@ -353,9 +368,9 @@ impl Rbnn {
                         let mut count = e - s - 1;
                         let p = self.pts[i];
                         if count < min_neighbours {
-                            'cells: for &q in &self.nbuf[..self.nlen] {
+                            'cells: for &q in nb_lo[..nl].iter().chain(&nb_hi[..nh]) {
                                 let q = q as usize;
-                                let (qlo, qhi) = (&self.cell_lo[q], &self.cell_hi[q]);
+                                let (qlo, qhi) = (&cell_lo[q], &cell_hi[q]);
                                 if box_dist2(&p, &p, qlo, qhi) > r2 {
                                     continue;
                                 }
@@ -389,18 +404,17 @@ impl Rbnn {
                 if core == 0 {
                     continue;
                 }
-                for &q in &self.nbuf[..self.nlen] {
+                for &q in &nb_lo[..nl] {
                     let q = q as usize;
-                    if q > c
-                        || self.cell_core[q] == 0
+                    if self.cell_core[q] == 0
                         || find(&mut self.parent, c as u32) == find(&mut self.parent, q as u32)
-                        || box_dist2(&clo, &chi, &self.cell_lo[q], &self.cell_hi[q]) > r2
+                        || box_dist2(&clo, &chi, &cell_lo[q], &cell_hi[q]) > r2
                     {
                         continue;
                     }
                     let (qs, qe) = (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
                     let all = core as usize == e - s && self.cell_core[q] as usize == qe - qs;
-                    if all && box_far_boxes2(&clo, &chi, &self.cell_lo[q], &self.cell_hi[q]) <= r2 {
+                    if all && box_far_boxes2(&clo, &chi, &cell_lo[q], &cell_hi[q]) <= r2 {
                         // Every point of both cells is kept and every cross pair is within r.
                         union(&mut self.parent, c as u32, q as u32);
                         continue;
@@ -699,6 +713,18 @@ fn box_dist2(alo: &[f32; 3], ahi: &[f32; 3], blo: &[f32; 3], bhi: &[f32; 3]) -> 
         d2 += gap * gap;
     }
     d2
+}
+
+/// Moves `cursor` forward to the first cell with key ≥ `lo` and returns it; the keys end with
+/// a sentinel above every `lo`, so no bounds test is needed.
+#[inline(always)]
+fn skip_below(keys: &[u64], cursor: &mut u32, lo: u64) -> usize {
+    let mut q = *cursor as usize;
+    while keys[q] < lo {
+        q += 1;
+    }
+    *cursor = q as u32;
+    q
 }
 
 /// Moves `cursor` forward to the first cell with key ≥ `lo` and returns it. Targets only grow
