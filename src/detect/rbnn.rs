@@ -74,8 +74,9 @@ pub struct Rbnn {
     cell_key: Vec<u64>,
     cell_start: Vec<u32>,
     cell_core: Vec<u32>,
-    cell_lo: Vec<[f32; 3]>,
-    cell_hi: Vec<[f32; 3]>,
+    /// Tight boxes of the cells' points, widened to `f64` once (the box tests' arithmetic).
+    cell_lo: Vec<[f64; 3]>,
+    cell_hi: Vec<[f64; 3]>,
     kept: Vec<bool>,
     parent: Vec<u32>,
     root_label: Vec<i32>,
@@ -83,8 +84,8 @@ pub struct Rbnn {
     roots: Vec<(u32, u32)>,
     col_key: Vec<u64>,
     col_first: Vec<u32>,
-    col_lo: Vec<[f32; 2]>,
-    col_hi: Vec<[f32; 2]>,
+    col_lo: Vec<[f64; 2]>,
+    col_hi: Vec<[f64; 2]>,
     cursor: Vec<u32>,
     out: Clustering,
 }
@@ -204,16 +205,17 @@ impl Rbnn {
                 (self.keyed[k].0, e as u32)
             };
             let p = points[i as usize];
+            let pw = wide(&p);
             if self.cell_key.last() != Some(&key) {
                 self.cell_key.push(key);
                 self.cell_start.push(k as u32);
-                self.cell_lo.push(p);
-                self.cell_hi.push(p);
+                self.cell_lo.push(pw);
+                self.cell_hi.push(pw);
             } else if let (Some(lo), Some(hi)) = (self.cell_lo.last_mut(), self.cell_hi.last_mut())
             {
                 for k in 0..3 {
-                    lo[k] = lo[k].min(p[k]);
-                    hi[k] = hi[k].max(p[k]);
+                    lo[k] = lo[k].min(pw[k]);
+                    hi[k] = hi[k].max(pw[k]);
                 }
             }
             self.pts.push(p);
@@ -259,8 +261,8 @@ impl Rbnn {
         // window of five cells never needs a bounds test.
         for _ in 0..5 {
             self.cell_key.push(u64::MAX);
-            self.cell_lo.push([f32::INFINITY; 3]);
-            self.cell_hi.push([f32::NEG_INFINITY; 3]);
+            self.cell_lo.push([f64::INFINITY; 3]);
+            self.cell_hi.push([f64::NEG_INFINITY; 3]);
         }
         let (keys, cell_lo, cell_hi) = (&self.cell_key[..], &self.cell_lo[..], &self.cell_hi[..]);
         let mut nb_lo = [0u32; 128];
@@ -286,9 +288,7 @@ impl Rbnn {
                     let (kl, kh) = (self.col_lo[k], self.col_hi[k]);
                     let mut gap2 = 0.0;
                     for d in 0..2 {
-                        let gap = (l[d] as f64 - kh[d] as f64)
-                            .max(kl[d] as f64 - h[d] as f64)
-                            .max(0.0);
+                        let gap = (l[d] - kh[d]).max(kl[d] - h[d]).max(0.0);
                         gap2 += gap * gap;
                     }
                     if gap2 > r2 {
@@ -367,16 +367,17 @@ impl Rbnn {
                     for i in s..e {
                         let mut count = e - s - 1;
                         let p = self.pts[i];
+                        let pw = wide(&p);
                         if count < min_neighbours {
                             'cells: for &q in nb_lo[..nl].iter().chain(&nb_hi[..nh]) {
                                 let q = q as usize;
                                 let (qlo, qhi) = (&cell_lo[q], &cell_hi[q]);
-                                if box_dist2(&p, &p, qlo, qhi) > r2 {
+                                if box_dist2(&pw, &pw, qlo, qhi) > r2 {
                                     continue;
                                 }
                                 let (qs, qe) =
                                     (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
-                                if box_far2(&p, qlo, qhi) <= r2 {
+                                if box_far2(&pw, qlo, qhi) <= r2 {
                                     // The whole box is within r of p.
                                     count += qe - qs;
                                     if count >= min_neighbours {
@@ -676,13 +677,19 @@ fn cell_index(v: f64, limit: f64) -> i32 {
     }
 }
 
+/// A point widened to `f64`, exactly (the arithmetic of [`dist2`] and the box tests).
+#[inline(always)]
+fn wide(p: &[f32; 3]) -> [f64; 3] {
+    [p[0] as f64, p[1] as f64, p[2] as f64]
+}
+
 /// Largest squared distance from `p` to a point of the box `[lo, hi]`, in the arithmetic of
 /// [`dist2`]: never below the `dist2` of `p` and any point inside (rounding is monotone).
 #[inline(always)]
-fn box_far2(p: &[f32; 3], lo: &[f32; 3], hi: &[f32; 3]) -> f64 {
+fn box_far2(p: &[f64; 3], lo: &[f64; 3], hi: &[f64; 3]) -> f64 {
     let mut d2 = 0.0;
     for k in 0..3 {
-        let far = (p[k] as f64 - lo[k] as f64).max(hi[k] as f64 - p[k] as f64);
+        let far = (p[k] - lo[k]).max(hi[k] - p[k]);
         d2 += far * far;
     }
     d2
@@ -691,10 +698,10 @@ fn box_far2(p: &[f32; 3], lo: &[f32; 3], hi: &[f32; 3]) -> f64 {
 /// Largest squared distance between a point of box `a` and a point of box `b`, in the
 /// arithmetic of [`dist2`] (an upper bound of every cross pair's `dist2`).
 #[inline(always)]
-fn box_far_boxes2(alo: &[f32; 3], ahi: &[f32; 3], blo: &[f32; 3], bhi: &[f32; 3]) -> f64 {
+fn box_far_boxes2(alo: &[f64; 3], ahi: &[f64; 3], blo: &[f64; 3], bhi: &[f64; 3]) -> f64 {
     let mut d2 = 0.0;
     for k in 0..3 {
-        let far = (bhi[k] as f64 - alo[k] as f64).max(ahi[k] as f64 - blo[k] as f64);
+        let far = (bhi[k] - alo[k]).max(ahi[k] - blo[k]);
         d2 += far * far;
     }
     d2
@@ -704,12 +711,10 @@ fn box_far_boxes2(alo: &[f32; 3], ahi: &[f32; 3], blo: &[f32; 3], bhi: &[f32; 3]
 /// [`dist2`]; never above the `dist2` of any pair of points inside them (subtracting, squaring
 /// and summing each round monotonically, so a smaller per-axis gap never gives a larger sum).
 #[inline(always)]
-fn box_dist2(alo: &[f32; 3], ahi: &[f32; 3], blo: &[f32; 3], bhi: &[f32; 3]) -> f64 {
+fn box_dist2(alo: &[f64; 3], ahi: &[f64; 3], blo: &[f64; 3], bhi: &[f64; 3]) -> f64 {
     let mut d2 = 0.0;
     for k in 0..3 {
-        let gap = (blo[k] as f64 - ahi[k] as f64)
-            .max(alo[k] as f64 - bhi[k] as f64)
-            .max(0.0);
+        let gap = (blo[k] - ahi[k]).max(alo[k] - bhi[k]).max(0.0);
         d2 += gap * gap;
     }
     d2
@@ -830,13 +835,15 @@ mod tests {
             (lo, hi)
         };
         let ((alo, ahi), (blo, bhi)) = (bounds(&a), bounds(&b));
+        let [alo, ahi, blo, bhi] = [alo, ahi, blo, bhi].map(|v| wide(&v));
         for p in &a {
             for q in &b {
                 let d = dist2(p, q);
+                let pw = wide(p);
                 assert!(box_far_boxes2(&alo, &ahi, &blo, &bhi) >= d);
-                assert!(box_far2(p, &blo, &bhi) >= d);
+                assert!(box_far2(&pw, &blo, &bhi) >= d);
                 assert!(box_dist2(&alo, &ahi, &blo, &bhi) <= d);
-                assert!(box_dist2(p, p, &blo, &bhi) <= d);
+                assert!(box_dist2(&pw, &pw, &blo, &bhi) <= d);
             }
         }
     }
