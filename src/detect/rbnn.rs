@@ -405,19 +405,23 @@ impl Rbnn {
                 if core == 0 {
                     continue;
                 }
+                // The root of this cell's set, kept current through the joins below (a join
+                // makes the smaller root the root of both).
+                let mut rc = find(&mut self.parent, c as u32);
                 for &q in &nb_lo[..nl] {
                     let q = q as usize;
-                    if self.cell_core[q] == 0
-                        || find(&mut self.parent, c as u32) == find(&mut self.parent, q as u32)
-                        || box_dist2(&clo, &chi, &cell_lo[q], &cell_hi[q]) > r2
-                    {
+                    if self.cell_core[q] == 0 {
+                        continue;
+                    }
+                    let rq = find(&mut self.parent, q as u32);
+                    if rq == rc || box_dist2(&clo, &chi, &cell_lo[q], &cell_hi[q]) > r2 {
                         continue;
                     }
                     let (qs, qe) = (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
                     let all = core as usize == e - s && self.cell_core[q] as usize == qe - qs;
                     if all && box_far_boxes2(&clo, &chi, &cell_lo[q], &cell_hi[q]) <= r2 {
                         // Every point of both cells is kept and every cross pair is within r.
-                        union(&mut self.parent, c as u32, q as u32);
+                        rc = link(&mut self.parent, rc, rq);
                         continue;
                     }
                     'pair: for i in s..e {
@@ -427,7 +431,7 @@ impl Rbnn {
                         let p = self.pts[i];
                         for j in qs..qe {
                             if self.kept[j] && dist2(&p, &self.pts[j]) <= r2 {
-                                union(&mut self.parent, c as u32, q as u32);
+                                rc = link(&mut self.parent, rc, rq);
                                 break 'pair;
                             }
                         }
@@ -754,16 +758,13 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
     x
 }
 
+/// Joins the sets of the distinct roots `ra` and `rb`; the smaller becomes the root of both
+/// and is returned.
 #[inline]
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        if ra < rb {
-            parent[rb as usize] = ra;
-        } else {
-            parent[ra as usize] = rb;
-        }
-    }
+fn link(parent: &mut [u32], ra: u32, rb: u32) -> u32 {
+    let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
+    parent[hi as usize] = lo;
+    lo
 }
 
 #[cfg(test)]
