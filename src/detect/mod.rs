@@ -246,6 +246,9 @@ pub struct Detector {
     is_ground: Vec<bool>,
     selected: Vec<u32>,
     selected_xyz: Vec<[f32; 3]>,
+    /// Rings of the selected points (with `selected_xyz`, what segmentation reads, so it
+    /// never goes back to the large input points).
+    selected_ring: Vec<u16>,
     segment_xyz: Vec<[f64; 3]>,
     segments: Vec<Segment>,
     num_segments: usize,
@@ -265,6 +268,7 @@ impl Detector {
             is_ground: Vec::new(),
             selected: Vec::new(),
             selected_xyz: Vec::new(),
+            selected_ring: Vec::new(),
             segment_xyz: Vec::new(),
             segments: Vec::new(),
             num_segments: 0,
@@ -307,14 +311,15 @@ impl Detector {
             // The members' coordinates in f64 once, for the features' several passes.
             self.segment_xyz.clear();
             for &m in members {
-                let p = &pts[self.selected[m as usize] as usize];
-                let r = (p.ring as usize).min(255);
+                let p = self.selected_xyz[m as usize];
+                let r = (self.selected_ring[m as usize] as usize).min(255);
                 rings[r / 64] |= 1 << (r % 64);
-                for (k, v) in [p.x, p.y, p.z].into_iter().enumerate() {
-                    lo[k] = lo[k].min(v);
-                    hi[k] = hi[k].max(v);
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
                 }
-                self.segment_xyz.push([p.x as f64, p.y as f64, p.z as f64]);
+                self.segment_xyz
+                    .push([p[0] as f64, p[1] as f64, p[2] as f64]);
             }
             let layers: usize = rings.iter().map(|w| w.count_ones() as usize).sum();
             let ext = [
@@ -404,8 +409,10 @@ impl Detector {
         self.times
     }
 
+    /// Ground removal and the points that go on to clustering. A non-finite coordinate is an
+    /// error; it is checked in the selection pass (ground removal tolerates such points
+    /// without panicking), which saves a pass over the scan.
     fn select(&mut self, scan: &Scan, ground: bool) -> Result<()> {
-        check_finite(scan)?;
         let pts = &scan.points;
         if ground {
             self.ground
@@ -417,10 +424,15 @@ impl Detector {
         let min_r2 = (self.cfg.min_range_m * self.cfg.min_range_m) as f32;
         self.selected.clear();
         self.selected_xyz.clear();
+        self.selected_ring.clear();
         for (i, p) in pts.iter().enumerate() {
+            if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
+                return Err(non_finite(i));
+            }
             if !self.is_ground[i] && p.x * p.x + p.y * p.y >= min_r2 {
                 self.selected.push(i as u32);
                 self.selected_xyz.push([p.x, p.y, p.z]);
+                self.selected_ring.push(p.ring);
             }
         }
         Ok(())
@@ -428,17 +440,18 @@ impl Detector {
 }
 
 fn check_finite(scan: &Scan) -> Result<()> {
-    if let Some(i) = scan
+    match scan
         .points
         .iter()
         .position(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
     {
-        return Err(Error::invalid(
-            "scan",
-            format!("point {i} has a non-finite coordinate"),
-        ));
+        Some(i) => Err(non_finite(i)),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+fn non_finite(i: usize) -> Error {
+    Error::invalid("scan", format!("point {i} has a non-finite coordinate"))
 }
 
 #[cfg(test)]
@@ -493,6 +506,38 @@ mod tests {
         assert_eq!(again, segs);
         let labelled = det.labels().iter().filter(|l| **l >= 0).count();
         assert_eq!(labelled, 1000);
+    }
+
+    #[test]
+    fn a_non_finite_point_is_an_error_naming_it_with_or_without_ground_removal() {
+        for ground_removal in [true, false] {
+            for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+                for coord in 0..3 {
+                    let mut points: Vec<Point> = (0..40)
+                        .map(|i| Point::from_xyz(5.0 + i as f32 * 0.05, 1.0, -1.0, 0.0))
+                        .collect();
+                    let p = &mut points[17];
+                    match coord {
+                        0 => p.x = bad,
+                        1 => p.y = bad,
+                        _ => p.z = bad,
+                    }
+                    let scan = Scan {
+                        points,
+                        ..Scan::default()
+                    };
+                    let cfg = DetectionConfig {
+                        ground_removal,
+                        ..DetectionConfig::default()
+                    };
+                    let mut det = Detector::new(&cfg).unwrap();
+                    let err = det.detect(&scan).unwrap_err().to_string();
+                    assert!(err.contains("point 17"), "{err}");
+                    let err = det.cluster_only(&scan).unwrap_err().to_string();
+                    assert!(err.contains("point 17"), "{err}");
+                }
+            }
+        }
     }
 
     #[test]
