@@ -29,7 +29,7 @@ use crate::types::Point;
 /// Parameters of [`GroundFilter::classify`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GroundParams {
-    /// Azimuth sector width, degrees.
+    /// Azimuth sector width, degrees; below [`MIN_SECTOR_DEG`] it counts as that.
     pub sector_deg: f64,
     /// Steepest ground slope followed between consecutive ground returns, degrees.
     pub max_slope_deg: f64,
@@ -38,6 +38,10 @@ pub struct GroundParams {
     /// Longest horizontal run over which the slope allowance grows, metres.
     pub slope_run_cap_m: f64,
 }
+
+/// Narrowest azimuth sector, degrees: a Velodyne's azimuth step. It bounds the bin table
+/// (36,000 sectors per ring) and lets a sector index fit 16 bits.
+pub const MIN_SECTOR_DEG: f64 = 0.01;
 
 #[derive(Debug, Clone, Copy)]
 struct Entry {
@@ -76,23 +80,30 @@ impl GroundFilter {
         if n == 0 {
             return;
         }
-        let (lowest, highest) = points.iter().fold((u16::MAX, 0u16), |(lo, hi), p| {
-            (lo.min(p.ring), hi.max(p.ring))
-        });
-        let sectors = ((360.0 / params.sector_deg).ceil() as usize).max(1);
+        let sectors = ((360.0 / params.sector_deg.max(MIN_SECTOR_DEG)).ceil() as usize).max(1);
         let per_rad = sectors as f32 / std::f32::consts::TAU;
+        // The ring span and each point's (sector, ring) in one pass over the (large) points;
+        // the bins follow from the compact tags once the span is known.
+        let (mut lowest, mut highest) = (u16::MAX, 0u16);
+        self.sector_of.clear();
+        for p in points {
+            // The point's azimuth is in [0, 2π) (see `Point::azimuth_rad`).
+            // Through i32: the same value as `as usize` then `min` for every input (NaN and
+            // negatives give 0), without the branches of a conversion to unsigned.
+            let s = ((p.azimuth_rad * per_rad) as i32).clamp(0, sectors as i32 - 1) as u32;
+            lowest = lowest.min(p.ring);
+            highest = highest.max(p.ring);
+            self.sector_of.push(s << 16 | p.ring as u32);
+        }
         let rings = highest as usize + 1;
         // One counting sort by (sector, ring); within a bin (a few returns) order by range.
         let bins = sectors * rings;
         self.sector_start.clear();
         self.sector_start.resize(bins + 1, 0);
-        self.sector_of.clear();
-        for p in points {
-            // The point's azimuth is in [0, 2π) (see `Point::azimuth_rad`).
-            let s = ((p.azimuth_rad * per_rad) as usize).min(sectors - 1);
-            let bin = s * rings + p.ring as usize;
+        for t in self.sector_of.iter_mut() {
+            let bin = (*t >> 16) as usize * rings + (*t & 0xffff) as usize;
             self.sector_start[bin + 1] += 1;
-            self.sector_of.push(bin as u32);
+            *t = bin as u32;
         }
         let mut sum = 0;
         for v in self.sector_start.iter_mut() {
@@ -138,7 +149,7 @@ impl GroundFilter {
             match hi - lo {
                 0 | 1 => {}
                 2..=SMALL_BIN => insertion_sort_by_rho(&mut self.sorted[lo..hi]),
-                _ => self.sorted[lo..hi].sort_unstable_by(|p, q| p.rho.total_cmp(&q.rho)),
+                _ => self.sorted[lo..hi].sort_unstable_by_key(|p| p.rho.to_bits()),
             }
         }
         let tan_slope = params.max_slope_deg.to_radians().tan() as f32;
@@ -178,13 +189,16 @@ impl GroundFilter {
 /// Bins up to this size are insertion-sorted.
 const SMALL_BIN: usize = 16;
 
-/// Stable sort by `rho` (`total_cmp` order) for the few returns of one bin; insertion sort
-/// beats a general sort call on these short runs.
+/// Stable sort by `rho` for the few returns of one bin; insertion sort beats a general sort
+/// call on these short runs. Ranges are square roots, never negative, so their bit patterns
+/// order like the numbers (a NaN from a non-finite input goes last; it is never ground and
+/// moves no reference, so where it goes changes nothing).
 fn insertion_sort_by_rho(v: &mut [Entry]) {
     for i in 1..v.len() {
         let e = v[i];
+        let key = e.rho.to_bits();
         let mut j = i;
-        while j > 0 && v[j - 1].rho.total_cmp(&e.rho).is_gt() {
+        while j > 0 && v[j - 1].rho.to_bits() > key {
             v[j] = v[j - 1];
             j -= 1;
         }

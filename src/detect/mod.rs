@@ -43,7 +43,8 @@ pub struct DetectionConfig {
     pub min_range_m: f64,
     /// Remove the ground before clustering.
     pub ground_removal: bool,
-    /// Ground filter azimuth sector width, degrees.
+    /// Ground filter azimuth sector width, degrees, from 0.01 (a Velodyne's azimuth step)
+    /// to 360.
     pub ground_sector_deg: f64,
     /// Steepest ground slope followed, degrees.
     pub ground_max_slope_deg: f64,
@@ -158,10 +159,14 @@ impl DetectionConfig {
         if !(self.radius_m > 0.0 && self.radius_m.is_finite()) {
             return bad("radius_m", format!("{} must be positive", self.radius_m));
         }
-        if !(self.ground_sector_deg > 0.0 && self.ground_sector_deg <= 360.0) {
+        if !(self.ground_sector_deg >= ground::MIN_SECTOR_DEG && self.ground_sector_deg <= 360.0) {
             return bad(
                 "ground_sector_deg",
-                format!("{} must be in (0, 360]", self.ground_sector_deg),
+                format!(
+                    "{} must be in [{}, 360]",
+                    self.ground_sector_deg,
+                    ground::MIN_SECTOR_DEG
+                ),
             );
         }
         if !(0.0..90.0).contains(&self.ground_max_slope_deg) {
@@ -550,5 +555,25 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("radius_m"));
+        // Sectors narrower than the sensor's azimuth step would only make the bin table huge.
+        for (deg, ok) in [
+            (0.0, false),
+            (0.009, false),
+            (0.01, true),
+            (360.0, true),
+            (361.0, false),
+        ] {
+            let cfg = DetectionConfig {
+                ground_sector_deg: deg,
+                ..DetectionConfig::default()
+            };
+            match Detector::new(&cfg) {
+                Ok(_) => assert!(ok, "{deg} accepted"),
+                Err(e) => {
+                    assert!(!ok, "{deg} refused: {e}");
+                    assert!(e.to_string().contains("ground_sector_deg"), "{e}");
+                }
+            }
+        }
     }
 }
