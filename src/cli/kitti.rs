@@ -114,10 +114,30 @@ pub struct Preset {
 /// docs/evaluation.md.
 pub fn preset(class: DetectionClass, online: bool) -> Preset {
     let base = TrackingConfig::default();
-    match (class, online) {
-        // scripts/kitti_sweep.sh Pedestrian with CR=track BF=true IP=…: best MOTA + IDF1 + HOTA.
-        (DetectionClass::Pedestrian, false) => Preset {
-            tracking: TrackingConfig {
+    // The output rules of the two kinds; the per-class values are found by
+    // scripts/kitti_sweep.sh (best MOTA + IDF1 + HOTA; CR=track BF=true IP=… offline, CR=online
+    // online).
+    let offline = |tracking, min_confidence, output_coasting_frames| Preset {
+        tracking,
+        min_score: 0.0,
+        min_confidence,
+        output_coasting_frames,
+        confidence: ConfidenceRule::Track,
+        backfill: true,
+        interpolate_frames: 10,
+    };
+    let streaming = |tracking, min_score, min_confidence, output_coasting_frames| Preset {
+        tracking,
+        min_score,
+        min_confidence,
+        output_coasting_frames,
+        confidence: ConfidenceRule::Online,
+        backfill: false,
+        interpolate_frames: 0,
+    };
+    match class {
+        DetectionClass::Pedestrian => {
+            let tracking = TrackingConfig {
                 process_noise_psd_m2_s3: 0.5,
                 measurement_noise_m2: 0.02,
                 gate_chi2: 9.21,
@@ -127,37 +147,20 @@ pub fn preset(class: DetectionClass, online: bool) -> Preset {
                 occluded_max_coast_s: 4.0,
                 birth_min_score: None,
                 ..base
-            },
-            min_score: 0.0,
-            min_confidence: 3.5,
-            output_coasting_frames: 2,
-            confidence: ConfidenceRule::Track,
-            backfill: true,
-            interpolate_frames: 10,
-        },
-        // The same search with CR=online (of two settings tied within 0.05, the higher MOTA).
-        (DetectionClass::Pedestrian, true) => Preset {
-            tracking: TrackingConfig {
-                process_noise_psd_m2_s3: 0.5,
-                measurement_noise_m2: 0.02,
-                gate_chi2: 9.21,
-                confirm_hits: 3,
-                confirm_window: 3,
-                max_coast_s: 4.0,
-                occluded_max_coast_s: 4.0,
-                birth_min_score: Some(2.5),
-                ..base
-            },
-            min_score: 1.5,
-            min_confidence: 2.5,
-            output_coasting_frames: 2,
-            confidence: ConfidenceRule::Online,
-            backfill: false,
-            interpolate_frames: 0,
-        },
-        // scripts/kitti_sweep.sh Car, the same criteria.
-        (_, false) => Preset {
-            tracking: TrackingConfig {
+            };
+            if online {
+                // of two settings tied within 0.05, the higher MOTA
+                let tracking = TrackingConfig {
+                    birth_min_score: Some(2.5),
+                    ..tracking
+                };
+                streaming(tracking, 1.5, 2.5, 2)
+            } else {
+                offline(tracking, 3.5, 2)
+            }
+        }
+        _ => {
+            let tracking = TrackingConfig {
                 process_noise_psd_m2_s3: 0.5,
                 measurement_noise_m2: 0.1,
                 gate_chi2: 20.0,
@@ -167,33 +170,20 @@ pub fn preset(class: DetectionClass, online: bool) -> Preset {
                 occluded_max_coast_s: 1.0,
                 birth_min_score: Some(3.0),
                 ..base
-            },
-            min_score: 0.0,
-            min_confidence: 5.0,
-            output_coasting_frames: 0,
-            confidence: ConfidenceRule::Track,
-            backfill: true,
-            interpolate_frames: 10,
-        },
-        (_, true) => Preset {
-            tracking: TrackingConfig {
-                process_noise_psd_m2_s3: 0.25,
-                measurement_noise_m2: 0.1,
-                gate_chi2: 40.0,
-                confirm_hits: 1,
-                confirm_window: 3,
-                max_coast_s: 1.0,
-                occluded_max_coast_s: 1.0,
-                birth_min_score: Some(4.0),
-                ..base
-            },
-            min_score: 0.0,
-            min_confidence: 3.0,
-            output_coasting_frames: 0,
-            confidence: ConfidenceRule::Online,
-            backfill: false,
-            interpolate_frames: 0,
-        },
+            };
+            if online {
+                let tracking = TrackingConfig {
+                    process_noise_psd_m2_s3: 0.25,
+                    gate_chi2: 40.0,
+                    confirm_hits: 1,
+                    birth_min_score: Some(4.0),
+                    ..tracking
+                };
+                streaming(tracking, 0.0, 3.0, 0)
+            } else {
+                offline(tracking, 5.0, 0)
+            }
+        }
     }
 }
 
