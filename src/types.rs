@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 /// Stored as `f32` to keep a 70k-point frame small (about 2.2 MB); every stage that accumulates
 /// (features, scatter matrices) works in `f64`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[repr(C)] // fields in this order: the Velodyne decoder writes a point as eight 4-byte words
 pub struct Point {
     /// x in the sensor frame, metres (forward).
     pub x: f32,

@@ -28,6 +28,9 @@
 //!   works on a whole firing sequence at a time (see `Kernel`), bit-identical to the plain
 //!   per-return loop kept for the tests.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 use std::collections::VecDeque;
 use std::sync::OnceLock;
 
@@ -88,6 +91,9 @@ struct Decoder {
     scratch: Scratch,
     /// Dual mode: the two returns of each channel before they are interleaved.
     pair: [[Point; CHANNELS]; 2],
+    /// The CPU has AVX2: decode with the kernel in `avx2` (chosen once, when the decoder is
+    /// made); else with the portable `Kernel`.
+    avx2: bool,
 }
 
 /// Per-channel constants (f32) for the decoding loop.
@@ -155,6 +161,9 @@ struct Lanes {
     horiz_offset_m: [f32; CHANNELS],
     dist_correction_m: [f32; CHANNELS],
     ring: [u16; CHANNELS],
+    /// `ring` as the 4-byte word that holds it in a stored `Point` (high half: padding).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    ring_word: [u32; CHANNELS],
 }
 
 impl Lanes {
@@ -173,6 +182,7 @@ impl Lanes {
             l.horiz_offset_m[j] = c.horiz_offset_m;
             l.dist_correction_m[j] = c.dist_correction_m;
             l.ring[j] = c.ring;
+            l.ring_word[j] = c.ring as u32;
         }
         l
     }
@@ -437,6 +447,9 @@ pub struct ScanAssembler {
     /// Tests only: decode with the straightforward per-point loop the fast path must match.
     #[cfg(test)]
     use_reference: bool,
+    /// Tests only: the portable kernel even where AVX2 is available.
+    #[cfg(test)]
+    portable_only: bool,
 }
 
 /// Buffers kept for reuse; more would only hold memory (a consumer recycles one per scan).
@@ -595,6 +608,8 @@ impl ScanAssembler {
             first_scan: true,
             #[cfg(test)]
             use_reference: false,
+            #[cfg(test)]
+            portable_only: false,
         }
     }
 
@@ -780,6 +795,7 @@ impl ScanAssembler {
             lanes: Lanes::of(&chan),
             scratch: Scratch::default(),
             pair: [[Point::default(); CHANNELS]; 2],
+            avx2: self.avx2_kernel(),
         }));
         let pending = std::mem::take(&mut self.pending);
         for (recv, bytes) in &pending {
@@ -788,6 +804,23 @@ impl ScanAssembler {
             }
         }
         Ok(())
+    }
+
+    /// Whether to decode with the AVX2 kernel: where the CPU has it (and, in tests, unless the
+    /// portable one is asked for).
+    fn avx2_kernel(&self) -> bool {
+        #[cfg(test)]
+        if self.portable_only {
+            return false;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
     }
 
     fn flush(&mut self, ended_at_cut: bool) {
@@ -902,6 +935,28 @@ impl ScanAssembler {
                 let (sc, pair) = (&mut dec.scratch, &mut dec.pair);
                 // room for every return of this sequence past the points written so far
                 let out = self.room(2 * per_seq);
+                #[cfg(target_arch = "x86_64")]
+                if dec.avx2 {
+                    // SAFETY: `dec.avx2` is only set where the CPU has AVX2 (`avx2_kernel`).
+                    let kept = unsafe {
+                        match (dual, per_seq) {
+                            (false, 32) => {
+                                avx2::single::<32>(&k, l, lo, out, first, a, step, base_dt)
+                            }
+                            (false, _) => {
+                                avx2::single::<16>(&k, l, lo, out, first, a, step, base_dt)
+                            }
+                            (true, 32) => {
+                                avx2::dual::<32>(&k, l, lo, out, first, second, a, step, base_dt)
+                            }
+                            (true, _) => {
+                                avx2::dual::<16>(&k, l, lo, out, first, second, a, step, base_dt)
+                            }
+                        }
+                    };
+                    self.current.len += kept;
+                    continue;
+                }
                 let kept = match (dual, per_seq) {
                     (false, 32) => k.single::<32>(l, sc, lo, out, first, a, step, base_dt),
                     (false, _) => k.single::<16>(l, sc, lo, out, first, a, step, base_dt),
@@ -1067,9 +1122,20 @@ mod tests {
     use crate::sensor::pcap::PcapReader;
     use crate::sensor::velodyne::packet::{product_byte_of, DATA_PACKET_LEN};
 
-    fn run(options: &DecodeOptions, reference: bool, packets: &[(f64, Vec<u8>)]) -> Vec<Scan> {
+    /// Which loop decodes.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Loop {
+        Reference,
+        /// The fast loop with the kernel the CPU allows (AVX2 where it has it).
+        Fast,
+        /// The fast loop with the portable kernel.
+        Portable,
+    }
+
+    fn run(options: &DecodeOptions, how: Loop, packets: &[(f64, Vec<u8>)]) -> Vec<Scan> {
         let mut asm = ScanAssembler::new(options.clone());
-        asm.use_reference = reference;
+        asm.use_reference = how == Loop::Reference;
+        asm.portable_only = how == Loop::Portable;
         let mut scans = Vec::new();
         for (t, p) in packets {
             asm.push_packet(*t, p).unwrap();
@@ -1108,10 +1174,16 @@ mod tests {
         ]
     }
 
-    /// Decodes with both loops and asserts identical output; returns the point count.
-    fn assert_same(what: &str, options: &DecodeOptions, packets: &[(f64, Vec<u8>)]) -> usize {
-        let fast = run(options, false, packets);
-        let slow = run(options, true, packets);
+    /// Decodes with the reference loop and `how` and asserts identical output; returns the
+    /// point count.
+    fn assert_same(
+        what: &str,
+        how: Loop,
+        options: &DecodeOptions,
+        packets: &[(f64, Vec<u8>)],
+    ) -> usize {
+        let fast = run(options, how, packets);
+        let slow = run(options, Loop::Reference, packets);
         assert_eq!(fast.len(), slow.len(), "{what}: scan count");
         let mut n = 0;
         for (i, (f, s)) in fast.iter().zip(&slow).enumerate() {
@@ -1178,7 +1250,18 @@ mod tests {
 
     #[test]
     fn fast_loop_matches_reference_on_real_captures() {
-        let test = "fast_loop_matches_reference_on_real_captures";
+        real_captures("fast_loop_matches_reference_on_real_captures", Loop::Fast);
+    }
+
+    #[test]
+    fn portable_kernel_matches_reference_on_real_captures() {
+        real_captures(
+            "portable_kernel_matches_reference_on_real_captures",
+            Loop::Portable,
+        );
+    }
+
+    fn real_captures(test: &str, how: Loop) {
         for (file, model) in [
             ("velodyne/hdl32e_drive.pcap", ModelChoice::Auto),
             ("velodyne/vlp16_indoor.pcap", ModelChoice::Auto),
@@ -1197,7 +1280,7 @@ mod tests {
                     cut_azimuth_deg: cut,
                     ..DecodeOptions::default()
                 };
-                let n = assert_same(file, &options, &packets);
+                let n = assert_same(file, how, &options, &packets);
                 assert!(n > 10_000, "{file}: only {n} points");
             }
         }
@@ -1275,6 +1358,15 @@ mod tests {
 
     #[test]
     fn fast_loop_matches_reference_on_random_packets() {
+        random_packets_match(Loop::Fast);
+    }
+
+    #[test]
+    fn portable_kernel_matches_reference_on_random_packets() {
+        random_packets_match(Loop::Portable);
+    }
+
+    fn random_packets_match(how: Loop) {
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
         for model in [SensorModel::Hdl32e, SensorModel::Vlp16, SensorModel::Vlp32c] {
             for mode in [ReturnMode::Strongest, ReturnMode::Last, ReturnMode::Dual] {
@@ -1294,7 +1386,7 @@ mod tests {
                     };
                     let packets = random_packets(&mut rng, model, mode);
                     let what = format!("{model} {mode:?} calibrated {}", calibration.is_some());
-                    let n = assert_same(&what, &options, &packets);
+                    let n = assert_same(&what, how, &options, &packets);
                     assert!(n > 100_000, "{what}: only {n} points");
                 }
             }
