@@ -32,6 +32,7 @@
 mod avx2;
 
 use std::collections::VecDeque;
+use std::mem::MaybeUninit;
 use std::sync::OnceLock;
 
 use super::calibration::Calibration;
@@ -116,11 +117,10 @@ struct Channel {
 
 #[derive(Default)]
 struct Building {
-    /// The scan's points are `points[..len]`; entries past `len` are slack the decoder writes
-    /// into without a capacity check per point (a recycled buffer keeps its old length, so the
-    /// slack costs nothing to set up). Truncated to `len` when the scan is handed out.
+    /// The scan's points so far. The decoder writes each firing sequence into the spare
+    /// capacity past them (no capacity check per point, and no zeroing of a buffer before it is
+    /// overwritten) and then lengthens the vector over the points it kept.
     points: Vec<Point>,
-    len: usize,
     start_s: Option<f64>,
     started_at_cut: bool,
     last_rel: Option<u32>,
@@ -134,12 +134,7 @@ impl Building {
         if self.points.capacity() == 0 {
             self.points.reserve(1000);
         }
-        if self.len < self.points.len() {
-            self.points[self.len] = p;
-        } else {
-            self.points.push(p);
-        }
-        self.len += 1;
+        self.points.push(p);
     }
 }
 
@@ -196,6 +191,26 @@ fn trunc_small(v: f32) -> i32 {
     const TWO_23: f32 = 8_388_608.0;
     let r = (v + TWO_23).to_bits() as i32 - TWO_23.to_bits() as i32;
     r - (r as f32 > v) as i32
+}
+
+/// Where a kernel stores a point: a `Point` of the dual-mode pair buffers, or an uninitialised
+/// slot of a scan's spare capacity.
+trait Slot {
+    fn put(&mut self, p: Point);
+}
+
+impl Slot for Point {
+    #[inline(always)]
+    fn put(&mut self, p: Point) {
+        *self = p;
+    }
+}
+
+impl Slot for MaybeUninit<Point> {
+    #[inline(always)]
+    fn put(&mut self, p: Point) {
+        self.write(p);
+    }
 }
 
 /// The kernel's working arrays for one firing sequence (the first `N` entries are used).
@@ -300,8 +315,9 @@ impl Kernel {
     }
 
     /// The returns of one block's `N` channels (`data`: N × (distance u16 LE, intensity)) at
-    /// the directions in `sc`, written from `out[0]` on (room for `N`); how many were kept. With `drop_zero`, a
-    /// return of distance 0 is overwritten by the next one; without, every return is kept.
+    /// the directions in `sc`, written from `out[0]` on (room for `N`); how many were kept
+    /// (`out[..kept]` are all written). With `drop_zero`, a return of distance 0 is overwritten
+    /// by the next one; without, every return is kept.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn returns<const N: usize>(
@@ -311,7 +327,7 @@ impl Kernel {
         lo: usize,
         data: &[u8],
         drop_zero: bool,
-        out: &mut [Point],
+        out: &mut [impl Slot],
     ) -> usize {
         const { assert!(N.is_power_of_two()) };
         let data = &data[..3 * N];
@@ -339,7 +355,7 @@ impl Kernel {
         for j in 0..N {
             // n ≤ j < N, a power of two, so the mask changes nothing but lets the compiler
             // drop the bounds check from the store loop.
-            out[n & (N - 1)] = Point {
+            out[n & (N - 1)].put(Point {
                 x: sc.x[j],
                 y: sc.y[j],
                 z: sc.z[j],
@@ -348,7 +364,7 @@ impl Kernel {
                 azimuth_rad: sc.azimuth_rad[j],
                 range_m: sc.range[j],
                 time_offset_s: sc.time_s[j],
-            };
+            });
             n += if drop_zero {
                 (sc.d[j] != 0.0) as usize
             } else {
@@ -359,7 +375,7 @@ impl Kernel {
     }
 
     /// One firing sequence of channels `lo..lo + N`, single return; `out` has room for `N`
-    /// points. Returns the number of points kept.
+    /// points. Returns the number of points kept, `out[..kept]`, which are all written.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn single<const N: usize>(
@@ -367,7 +383,7 @@ impl Kernel {
         l: &Lanes,
         sc: &mut Scratch,
         lo: usize,
-        out: &mut [Point],
+        out: &mut [MaybeUninit<Point>],
         data: &[u8],
         a: f32,
         step: f32,
@@ -389,7 +405,7 @@ impl Kernel {
         sc: &mut Scratch,
         pair: &mut [[Point; CHANNELS]; 2],
         lo: usize,
-        out: &mut [Point],
+        out: &mut [MaybeUninit<Point>],
         last: &[u8],
         strongest: &[u8],
         a: f32,
@@ -414,9 +430,9 @@ impl Kernel {
         let mut n = 0;
         for j in 0..N {
             // n ≤ 2 j + 1 < 2 N, a power of two: the mask only drops the bounds checks
-            out[n & (2 * N - 1)] = p0[j];
+            out[n & (2 * N - 1)].write(p0[j]);
             n += sc.keep[0][j] as usize;
-            out[n & (2 * N - 1)] = p1[j];
+            out[n & (2 * N - 1)].write(p1[j]);
             n += sc.keep[1][j] as usize;
         }
         n
@@ -824,16 +840,15 @@ impl ScanAssembler {
     }
 
     fn flush(&mut self, ended_at_cut: bool) {
-        let mut b = std::mem::take(&mut self.current);
+        let b = std::mem::take(&mut self.current);
         if let Some(start) = b.start_s {
             let partial = !(b.started_at_cut && ended_at_cut) || b.spans_gap;
-            if partial && b.len == 0 {
+            if partial && b.points.is_empty() {
                 // a stub of firings without returns (the tail of the stream): not a scan
                 self.current.points = b.points;
                 return;
             }
-            self.last_capacity = b.len;
-            b.points.truncate(b.len);
+            self.last_capacity = b.points.len();
             self.ready.push_back(Scan {
                 timestamp_s: start,
                 sensor: self.model().or(self.decoding_model).unwrap_or_default(),
@@ -848,22 +863,35 @@ impl ScanAssembler {
         // the next scan's buffer is taken when its first points are written (`room`)
     }
 
-    /// Makes room for `n` more points in the current scan: a buffer from the pool (or a new one
-    /// sized like the last scan) for a scan's first points; growth past the slack otherwise.
+    /// `n` slots for more points in the current scan, past its points: a buffer from the pool
+    /// (or a new one sized like the last scan) for a scan's first points; growth past the
+    /// capacity otherwise. A kernel writes into them and [`Self::commit`] keeps what it wrote.
     #[inline]
-    fn room(&mut self, n: usize) -> &mut [Point] {
-        let need = self.current.len + n;
-        if self.current.points.len() < need {
-            if self.current.points.capacity() == 0 {
-                self.current.points = self.pool.pop().unwrap_or_else(|| {
-                    Vec::with_capacity(self.last_capacity + self.last_capacity / 8)
-                });
-            }
-            if self.current.points.len() < need {
-                self.current.points.resize(need, Point::default());
-            }
+    fn room(&mut self, n: usize) -> &mut [MaybeUninit<Point>] {
+        let points = &mut self.current.points;
+        if points.capacity() == 0 {
+            *points = self
+                .pool
+                .pop()
+                .unwrap_or_else(|| Vec::with_capacity(self.last_capacity + self.last_capacity / 8));
+            points.clear();
         }
-        &mut self.current.points[self.current.len..need]
+        points.reserve(n);
+        &mut points.spare_capacity_mut()[..n]
+    }
+
+    /// Adds the first `kept` slots of the last [`Self::room`] to the scan.
+    ///
+    /// # Safety
+    /// Those slots have been written (every kernel writes the slots below the count it returns)
+    /// and `kept` is at most the room's size.
+    #[inline]
+    unsafe fn commit(&mut self, kept: usize) {
+        let points = &mut self.current.points;
+        debug_assert!(points.len() + kept <= points.capacity());
+        // SAFETY: by the caller's promise, `kept` ≤ the room, which is within the capacity,
+        // and the slots up to the new length are initialised.
+        unsafe { points.set_len(points.len() + kept) };
     }
 
     /// Starts over for a new stream (another capture) as a fresh assembler with the same
@@ -954,7 +982,8 @@ impl ScanAssembler {
                             }
                         }
                     };
-                    self.current.len += kept;
+                    // SAFETY: the AVX2 kernels write `out[..kept]`, kept ≤ out.len().
+                    unsafe { self.commit(kept) };
                     continue;
                 }
                 let kept = match (dual, per_seq) {
@@ -967,7 +996,8 @@ impl ScanAssembler {
                         k.dual::<16>(l, sc, pair, lo, out, first, second, a, step, base_dt)
                     }
                 };
-                self.current.len += kept;
+                // SAFETY: the kernels write `out[..kept]`, kept ≤ out.len().
+                unsafe { self.commit(kept) };
             }
         }
         self.decoder = Some(dec);

@@ -9,7 +9,7 @@
 //! same order as in the reference loop (no fused multiply-add), so the output is identical.
 
 use std::arch::x86_64::*;
-use std::mem::offset_of;
+use std::mem::{offset_of, MaybeUninit};
 
 use super::{Kernel, Lanes, AZIMUTHS, CHANNELS};
 use crate::types::Point;
@@ -169,7 +169,7 @@ fn points(k: &Kernel, l: &Lanes, c: usize, r: &Rays, d: __m256i, i: __m256i) -> 
     let ring: &[u32; 8] = l.ring_word[c..c + 8].try_into().unwrap();
     // SAFETY: 8 readable u32; no alignment requirement.
     let ring = _mm256_castsi256_ps(unsafe { _mm256_loadu_si256(ring.as_ptr().cast()) });
-    transpose([
+    half_transpose([
         x,
         y,
         z,
@@ -181,10 +181,12 @@ fn points(k: &Kernel, l: &Lanes, c: usize, r: &Rays, d: __m256i, i: __m256i) -> 
     ])
 }
 
-/// 8 × 8 transpose: `f[field][point]` → `[point][field]`.
+/// Two 4 × 4 transposes per lane of `f[field][point]`: entry `k` of the result holds the
+/// first four fields of point `k` (low lane) and of point `k + 4` (high lane), entry `k + 4`
+/// the last four fields of the same points.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn transpose(f: [__m256; 8]) -> [__m256; 8] {
+fn half_transpose(f: [__m256; 8]) -> [__m256; 8] {
     let t0 = _mm256_unpacklo_ps(f[0], f[1]);
     let t1 = _mm256_unpackhi_ps(f[0], f[1]);
     let t2 = _mm256_unpacklo_ps(f[2], f[3]);
@@ -201,25 +203,29 @@ fn transpose(f: [__m256; 8]) -> [__m256; 8] {
     let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
     let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
     let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
-    [
-        _mm256_permute2f128_ps::<0x20>(s0, s4),
-        _mm256_permute2f128_ps::<0x20>(s1, s5),
-        _mm256_permute2f128_ps::<0x20>(s2, s6),
-        _mm256_permute2f128_ps::<0x20>(s3, s7),
-        _mm256_permute2f128_ps::<0x31>(s0, s4),
-        _mm256_permute2f128_ps::<0x31>(s1, s5),
-        _mm256_permute2f128_ps::<0x31>(s2, s6),
-        _mm256_permute2f128_ps::<0x31>(s3, s7),
-    ]
+    [s0, s1, s2, s3, s4, s5, s6, s7]
 }
 
-/// Writes point `p` (a register in `Point` layout) over `slot`.
+/// Writes point `j` (0–7) of `h` (from [`half_transpose`]) over `slot`, as two 16-byte
+/// stores (which, unlike one 32-byte store, never straddle a cache line in a buffer that is
+/// 16-byte aligned, and need no shuffle to join the halves).
 #[inline]
 #[target_feature(enable = "avx2")]
-fn store(slot: &mut Point, p: __m256) {
-    // SAFETY: `slot` is 32 writable bytes (size asserted above); every field is plain f32/u16
-    // data, so any bit pattern is a valid point; no alignment requirement.
-    unsafe { _mm256_storeu_ps((slot as *mut Point).cast(), p) }
+fn store(slot: &mut MaybeUninit<Point>, h: &[__m256; 8], j: usize) {
+    let p = slot.as_mut_ptr().cast::<f32>();
+    let (a, b) = (h[j % 4], h[j % 4 + 4]);
+    // SAFETY: `slot` is 32 writable bytes (size asserted above), written at p and p + 4 f32,
+    // which initialises every field of the point (plain f32/u16 data: any bits are valid); the
+    // stores have no alignment requirement.
+    unsafe {
+        if j < 4 {
+            _mm_storeu_ps(p, _mm256_castps256_ps128(a));
+            _mm_storeu_ps(p.add(4), _mm256_castps256_ps128(b));
+        } else {
+            _mm_storeu_ps(p, _mm256_extractf128_ps::<1>(a));
+            _mm_storeu_ps(p.add(4), _mm256_extractf128_ps::<1>(b));
+        }
+    }
 }
 
 /// Bit `j` set where lane `j` of `v` is not zero.
@@ -231,13 +237,15 @@ fn nonzero(v: __m256i) -> u32 {
 }
 
 /// [`Kernel::single`] in AVX2: one firing sequence of channels `lo..lo + N`, single return.
+/// Returns the number of points kept, `out[..kept]`, which are all written (a slot is written
+/// before the count can pass it).
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn single<const N: usize>(
     k: &Kernel,
     l: &Lanes,
     lo: usize,
-    out: &mut [Point],
+    out: &mut [MaybeUninit<Point>],
     data: &[u8],
     a: f32,
     step: f32,
@@ -260,9 +268,10 @@ pub(super) fn single<const N: usize>(
         let r = rays(k, l, c, a, step, base_dt);
         let (d, i) = read(&data[24 * g..]);
         let keep = nonzero(d);
-        for (j, p) in points(k, l, c, &r, d, i).into_iter().enumerate() {
+        let h = points(k, l, c, &r, d, i);
+        for j in 0..8 {
             // n ≤ 8 g + j < N, a power of two: the mask only drops the bounds check
-            store(&mut out[n & (N - 1)], p);
+            store(&mut out[n & (N - 1)], &h, j);
             n += (keep >> j) as usize & 1;
         }
     }
@@ -271,13 +280,14 @@ pub(super) fn single<const N: usize>(
 
 /// [`Kernel::dual`] in AVX2: `last` and `strongest` are the two blocks' channel data; `out`
 /// has room for `2 N` points, written per channel, last then strongest (when it differs).
+/// Returns the number kept, `out[..kept]`, all written.
 #[target_feature(enable = "avx2")]
 #[allow(clippy::too_many_arguments)]
 pub(super) fn dual<const N: usize>(
     k: &Kernel,
     l: &Lanes,
     lo: usize,
-    out: &mut [Point],
+    out: &mut [MaybeUninit<Point>],
     last: &[u8],
     strongest: &[u8],
     a: f32,
@@ -310,9 +320,9 @@ pub(super) fn dual<const N: usize>(
         let p1 = points(k, l, c, &r, d1, i1);
         for j in 0..8 {
             // n ≤ 2 (8 g + j) + 1 < 2 N, a power of two: the mask only drops the bounds checks
-            store(&mut out[n & (2 * N - 1)], p0[j]);
+            store(&mut out[n & (2 * N - 1)], &p0, j);
             n += (keep0 >> j) as usize & 1;
-            store(&mut out[n & (2 * N - 1)], p1[j]);
+            store(&mut out[n & (2 * N - 1)], &p1, j);
             n += (keep1 >> j) as usize & 1;
         }
     }
