@@ -78,19 +78,7 @@ fn rays(k: &Kernel, l: &Lanes, c: usize, a: __m256, step: __m256, base_dt: __m25
         _mm256_max_epi32(r, _mm256_setzero_si256()),
         _mm256_set1_epi32(AZIMUTHS as i32 - 1),
     );
-    let base = k.table.as_ptr().cast::<i64>();
-    // SAFETY: every index is in 0..AZIMUTHS (clamped above), and entry i is the 8 bytes at
-    // base + 8 i of the table (size and field offsets asserted at the top).
-    let (g0, g1) = unsafe {
-        (
-            _mm256_i32gather_epi64::<8>(base, _mm256_castsi256_si128(idx)),
-            _mm256_i32gather_epi64::<8>(base, _mm256_extracti128_si256::<1>(idx)),
-        )
-    };
-    // [c0 s0 c1 s1 | c2 s2 c3 s3], [c4 s4 c5 s5 | c6 s6 c7 s7] → cos, sin in channel order
-    let (g0, g1) = (_mm256_castsi256_ps(g0), _mm256_castsi256_ps(g1));
-    let cos = order(_mm256_shuffle_ps::<0b10_00_10_00>(g0, g1));
-    let sin = order(_mm256_shuffle_ps::<0b11_01_11_01>(g0, g1));
+    let (cos, sin) = trig(k.table, idx);
     let (cos_rot, sin_rot) = (ld(&l.cos_rot, c), ld(&l.sin_rot, c));
     let cw = _mm256_add_ps(_mm256_mul_ps(cos, cos_rot), _mm256_mul_ps(sin, sin_rot));
     let sw = _mm256_sub_ps(_mm256_mul_ps(sin, cos_rot), _mm256_mul_ps(cos, sin_rot));
@@ -116,6 +104,59 @@ fn rays(k: &Kernel, l: &Lanes, c: usize, a: __m256, step: __m256, base_dt: __m25
         azimuth: az,
         time: _mm256_add_ps(base_dt, ld(&l.offset_s, c)),
     }
+}
+
+/// The table's (cos, sin) at the eight indices `idx` (all in 0..AZIMUTHS), as two vectors.
+///
+/// The eight channels fire within a fraction of a block, so their indices usually lie within
+/// 8 entries after the first one: those 8 entries (two registers) are loaded and each lane
+/// picks its entry with a permute, which is cheaper than a gather. Otherwise (a fast rotation,
+/// a jump, the wrap at 360°, the table's end) the entries are gathered.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn trig(table: &[(f32, f32); AZIMUTHS], idx: __m256i) -> (__m256, __m256) {
+    let first = _mm256_cvtsi256_si32(idx) as usize;
+    // offsets from the first index; as u32, a negative one is ≥ 8 too
+    let d = _mm256_sub_epi32(idx, _mm256_broadcastd_epi32(_mm256_castsi256_si128(idx)));
+    let near = _mm256_cmpeq_epi32(_mm256_min_epu32(d, _mm256_set1_epi32(7)), d);
+    if let (Some(w), true) = (
+        table.get(first..first + 8),
+        _mm256_movemask_ps(_mm256_castsi256_ps(near)) == 0xFF,
+    ) {
+        let w = w.as_ptr().cast::<f32>();
+        // SAFETY: `w` points to 8 table entries, 16 f32 (entry layout asserted at the top);
+        // the loads have no alignment requirement.
+        let (lo, hi) = unsafe { (_mm256_loadu_ps(w), _mm256_loadu_ps(w.add(8))) };
+        // entry d is word 2 d (cos) and 2 d + 1 (sin) of lo (d < 4) or of hi (d ≥ 4); the
+        // permute uses the low 3 bits of the word index, and bit 2 of d (moved to the sign
+        // bit) chooses the register
+        let ic = _mm256_add_epi32(d, d);
+        let is = _mm256_add_epi32(ic, _mm256_set1_epi32(1));
+        let hi_half = _mm256_castsi256_ps(_mm256_slli_epi32::<29>(d));
+        let pick = |i: __m256i| {
+            _mm256_blendv_ps(
+                _mm256_permutevar8x32_ps(lo, i),
+                _mm256_permutevar8x32_ps(hi, i),
+                hi_half,
+            )
+        };
+        return (pick(ic), pick(is));
+    }
+    let base = table.as_ptr().cast::<i64>();
+    // SAFETY: every index is in 0..AZIMUTHS (the caller's promise, clamped there), and entry
+    // i is the 8 bytes at base + 8 i of the table (size and field offsets asserted at the top).
+    let (g0, g1) = unsafe {
+        (
+            _mm256_i32gather_epi64::<8>(base, _mm256_castsi256_si128(idx)),
+            _mm256_i32gather_epi64::<8>(base, _mm256_extracti128_si256::<1>(idx)),
+        )
+    };
+    // [c0 s0 c1 s1 | c2 s2 c3 s3], [c4 s4 c5 s5 | c6 s6 c7 s7] → cos, sin in channel order
+    let (g0, g1) = (_mm256_castsi256_ps(g0), _mm256_castsi256_ps(g1));
+    (
+        order(_mm256_shuffle_ps::<0b10_00_10_00>(g0, g1)),
+        order(_mm256_shuffle_ps::<0b11_01_11_01>(g0, g1)),
+    )
 }
 
 /// `[v0 v1 v4 v5 | v2 v3 v6 v7]` → `[v0 … v7]`.
@@ -327,4 +368,57 @@ pub(super) fn dual<const N: usize>(
         }
     }
     n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `trig` against the table itself, on indices near each other (the permute path) and far
+    /// apart, decreasing, or at the table's end (the gather path).
+    #[test]
+    fn trig_reads_the_table_entries() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let table = super::super::trig_table();
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = |n: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % n) as i32
+        };
+        for case in 0..20_000 {
+            let first = match case % 4 {
+                0 => AZIMUTHS as i32 - 1 - next(12),
+                _ => next(AZIMUTHS as i32 as u64),
+            };
+            let mut idx = [0i32; 8];
+            for (j, v) in idx.iter_mut().enumerate() {
+                let off = match case % 3 {
+                    0 => next(8),
+                    1 => j as i32 * next(3),
+                    _ => next(40) - 20,
+                };
+                *v = (first + off).clamp(0, AZIMUTHS as i32 - 1);
+            }
+            // SAFETY: AVX2 is available (checked above); the loads/stores are of local arrays.
+            let (c, s) = unsafe {
+                let (c, s) = trig(table, _mm256_loadu_si256(idx.as_ptr().cast()));
+                let (mut cv, mut sv) = ([0f32; 8], [0f32; 8]);
+                _mm256_storeu_ps(cv.as_mut_ptr(), c);
+                _mm256_storeu_ps(sv.as_mut_ptr(), s);
+                (cv, sv)
+            };
+            for j in 0..8 {
+                let (tc, ts) = table[idx[j] as usize];
+                assert_eq!(
+                    (c[j].to_bits(), s[j].to_bits()),
+                    (tc.to_bits(), ts.to_bits()),
+                    "{idx:?} lane {j}"
+                );
+            }
+        }
+    }
 }
