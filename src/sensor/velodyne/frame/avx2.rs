@@ -53,21 +53,13 @@ fn ld(v: &[f32; CHANNELS], c: usize) -> __m256 {
 #[inline]
 #[target_feature(enable = "avx2")]
 fn rays(k: &Kernel, l: &Lanes, c: usize, a: __m256, step: __m256, base_dt: __m256) -> Rays {
-    // trunc_small(a + step × frac + 0.5)
+    // trunc_small(a + step × frac + 0.5), which is `as i32` for 0 ≤ v < 2²³ (a < 2¹⁶ from a
+    // u16, 0 ≤ step ≤ 500, 0 ≤ frac < 1): the truncating conversion
     let v = _mm256_add_ps(
         _mm256_add_ps(a, _mm256_mul_ps(step, ld(&l.frac, c))),
         _mm256_set1_ps(0.5),
     );
-    const TWO_23: f32 = 8_388_608.0;
-    let r = _mm256_sub_epi32(
-        _mm256_castps_si256(_mm256_add_ps(v, _mm256_set1_ps(TWO_23))),
-        _mm256_set1_epi32(TWO_23.to_bits() as i32),
-    );
-    // r − (r as f32 > v): the comparison is all ones (−1) where true
-    let r = _mm256_add_epi32(
-        r,
-        _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(_mm256_cvtepi32_ps(r), v)),
-    );
+    let r = _mm256_cvttps_epi32(v);
     // az − 36000 × (az ≥ 36000), clamped to the table
     let wrap = _mm256_cmpgt_epi32(r, _mm256_set1_epi32(AZIMUTHS as i32 - 1));
     let r = _mm256_sub_epi32(
@@ -247,17 +239,26 @@ fn half_transpose(f: [__m256; 8]) -> [__m256; 8] {
     [s0, s1, s2, s3, s4, s5, s6, s7]
 }
 
-/// Writes point `j` (0–7) of `h` (from [`half_transpose`]) over `slot`, as two 16-byte
-/// stores (which, unlike one 32-byte store, never straddle a cache line in a buffer that is
-/// 16-byte aligned, and need no shuffle to join the halves).
+/// Writes point `j` (0–7) of `h` (from [`half_transpose`]) over `slot`.
 #[inline]
 #[target_feature(enable = "avx2")]
 fn store(slot: &mut MaybeUninit<Point>, h: &[__m256; 8], j: usize) {
-    let p = slot.as_mut_ptr().cast::<f32>();
+    // SAFETY: `slot` is one point's 32 writable bytes.
+    unsafe { put(slot.as_mut_ptr(), h, j) }
+}
+
+/// Writes point `j` (0–7) of `h` (from [`half_transpose`]) at `p`, as two 16-byte halves
+/// (the compiler may join them), which initialises every field of the point there (plain
+/// f32/u16 data: any bits are valid).
+///
+/// # Safety
+/// `p` is valid for writing 32 bytes (one `Point`, size asserted above); no alignment needed.
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn put(p: *mut Point, h: &[__m256; 8], j: usize) {
+    let p = p.cast::<f32>();
     let (a, b) = (h[j % 4], h[j % 4 + 4]);
-    // SAFETY: `slot` is 32 writable bytes (size asserted above), written at p and p + 4 f32,
-    // which initialises every field of the point (plain f32/u16 data: any bits are valid); the
-    // stores have no alignment requirement.
+    // SAFETY: p..p + 8 f32 are writable (the caller's promise).
     unsafe {
         if j < 4 {
             _mm_storeu_ps(p, _mm256_castps256_ps128(a));
@@ -268,6 +269,27 @@ fn store(slot: &mut MaybeUninit<Point>, h: &[__m256; 8], j: usize) {
         }
     }
 }
+
+/// Where the points of a group of eight go, by the mask of the kept ones (bit j: point j):
+/// byte `j` < 8 is the byte offset of point `j`'s slot past the group's first free one (32 ×
+/// the number of kept points before it, at most 7 × 32), byte 8 the number kept. A point
+/// after a dropped one goes into its slot, as in the portable kernel.
+static PLACES: [[u8; 16]; 256] = {
+    let mut t = [[0u8; 16]; 256];
+    let mut m = 0;
+    while m < 256 {
+        let mut kept = 0u8;
+        let mut j = 0;
+        while j < 8 {
+            t[m][j] = 32 * kept;
+            kept += ((m >> j) & 1) as u8;
+            j += 1;
+        }
+        t[m][8] = kept;
+        m += 1;
+    }
+    t
+};
 
 /// Bit `j` set where lane `j` of `v` is not zero.
 #[inline]
@@ -310,11 +332,16 @@ pub(super) fn single<const N: usize>(
         let (d, i) = read(&data[24 * g..]);
         let keep = nonzero(d);
         let h = points(k, l, c, &r, d, i);
-        for j in 0..8 {
-            // n ≤ 8 g + j < N, a power of two: the mask only drops the bounds check
-            store(&mut out[n & (N - 1)], &h, j);
-            n += (keep >> j) as usize & 1;
+        // n ≤ 8 g (a group keeps at most 8), so this is within `out` (checked anyway)
+        let group = &mut out[n..n + 8];
+        let place = &PLACES[keep as usize & 0xFF];
+        let base = group.as_mut_ptr().cast::<u8>();
+        for (j, &at) in place[..8].iter().enumerate() {
+            // SAFETY: at ≤ 7 × 32, so the 32 bytes at base + at are one slot of `group`
+            // (8 slots of 32 bytes).
+            unsafe { put(base.add(at as usize).cast(), &h, j) };
         }
+        n += place[8] as usize;
     }
     n
 }
