@@ -24,11 +24,16 @@
 //! - **Loss.** A timestamp gap of more than 1.5 packet periods counts the missing packets under
 //!   `"lost packet (timestamp gap)"`; loss is never fatal.
 //! - **Buffers.** Scan point buffers handed back with [`ScanAssembler::recycle`] are reused for
-//!   later scans, so a consumer that recycles decodes without allocating. The decoding loop
-//!   works on a whole firing sequence at a time (see `Kernel`), bit-identical to the plain
-//!   per-return loop kept for the tests.
+//!   later scans, so a consumer that recycles decodes without allocating (and without zeroing:
+//!   the kernels write into a buffer's spare capacity). The decoding loop works on a whole
+//!   firing sequence at a time (see `Kernel`, and its AVX2 version in `avx2`, chosen at run time
+//!   where the CPU has AVX2), bit-identical to the plain per-return loop kept for the tests.
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 
 use std::collections::VecDeque;
+use std::mem::MaybeUninit;
 use std::sync::OnceLock;
 
 use super::calibration::Calibration;
@@ -88,6 +93,9 @@ struct Decoder {
     scratch: Scratch,
     /// Dual mode: the two returns of each channel before they are interleaved.
     pair: [[Point; CHANNELS]; 2],
+    /// The CPU has AVX2: decode with the kernel in `avx2` (chosen once, when the decoder is
+    /// made); else with the portable `Kernel`.
+    avx2: bool,
 }
 
 /// Per-channel constants (f32) for the decoding loop.
@@ -110,11 +118,10 @@ struct Channel {
 
 #[derive(Default)]
 struct Building {
-    /// The scan's points are `points[..len]`; entries past `len` are slack the decoder writes
-    /// into without a capacity check per point (a recycled buffer keeps its old length, so the
-    /// slack costs nothing to set up). Truncated to `len` when the scan is handed out.
+    /// The scan's points so far. The decoder writes each firing sequence into the spare
+    /// capacity past them (no capacity check per point, and no zeroing of a buffer before it is
+    /// overwritten) and then lengthens the vector over the points it kept.
     points: Vec<Point>,
-    len: usize,
     start_s: Option<f64>,
     started_at_cut: bool,
     last_rel: Option<u32>,
@@ -128,12 +135,7 @@ impl Building {
         if self.points.capacity() == 0 {
             self.points.reserve(1000);
         }
-        if self.len < self.points.len() {
-            self.points[self.len] = p;
-        } else {
-            self.points.push(p);
-        }
-        self.len += 1;
+        self.points.push(p);
     }
 }
 
@@ -155,6 +157,9 @@ struct Lanes {
     horiz_offset_m: [f32; CHANNELS],
     dist_correction_m: [f32; CHANNELS],
     ring: [u16; CHANNELS],
+    /// `ring` as the 4-byte word that holds it in a stored `Point` (high half: padding).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    ring_word: [u32; CHANNELS],
 }
 
 impl Lanes {
@@ -173,6 +178,7 @@ impl Lanes {
             l.horiz_offset_m[j] = c.horiz_offset_m;
             l.dist_correction_m[j] = c.dist_correction_m;
             l.ring[j] = c.ring;
+            l.ring_word[j] = c.ring as u32;
         }
         l
     }
@@ -186,6 +192,26 @@ fn trunc_small(v: f32) -> i32 {
     const TWO_23: f32 = 8_388_608.0;
     let r = (v + TWO_23).to_bits() as i32 - TWO_23.to_bits() as i32;
     r - (r as f32 > v) as i32
+}
+
+/// Where a kernel stores a point: a `Point` of the dual-mode pair buffers, or an uninitialised
+/// slot of a scan's spare capacity.
+trait Slot {
+    fn put(&mut self, p: Point);
+}
+
+impl Slot for Point {
+    #[inline(always)]
+    fn put(&mut self, p: Point) {
+        *self = p;
+    }
+}
+
+impl Slot for MaybeUninit<Point> {
+    #[inline(always)]
+    fn put(&mut self, p: Point) {
+        self.write(p);
+    }
 }
 
 /// The kernel's working arrays for one firing sequence (the first `N` entries are used).
@@ -290,8 +316,9 @@ impl Kernel {
     }
 
     /// The returns of one block's `N` channels (`data`: N × (distance u16 LE, intensity)) at
-    /// the directions in `sc`, written from `out[0]` on (room for `N`); how many were kept. With `drop_zero`, a
-    /// return of distance 0 is overwritten by the next one; without, every return is kept.
+    /// the directions in `sc`, written from `out[0]` on (room for `N`); how many were kept
+    /// (`out[..kept]` are all written). With `drop_zero`, a return of distance 0 is overwritten
+    /// by the next one; without, every return is kept.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn returns<const N: usize>(
@@ -301,7 +328,7 @@ impl Kernel {
         lo: usize,
         data: &[u8],
         drop_zero: bool,
-        out: &mut [Point],
+        out: &mut [impl Slot],
     ) -> usize {
         const { assert!(N.is_power_of_two()) };
         let data = &data[..3 * N];
@@ -329,7 +356,7 @@ impl Kernel {
         for j in 0..N {
             // n ≤ j < N, a power of two, so the mask changes nothing but lets the compiler
             // drop the bounds check from the store loop.
-            out[n & (N - 1)] = Point {
+            out[n & (N - 1)].put(Point {
                 x: sc.x[j],
                 y: sc.y[j],
                 z: sc.z[j],
@@ -338,7 +365,7 @@ impl Kernel {
                 azimuth_rad: sc.azimuth_rad[j],
                 range_m: sc.range[j],
                 time_offset_s: sc.time_s[j],
-            };
+            });
             n += if drop_zero {
                 (sc.d[j] != 0.0) as usize
             } else {
@@ -349,7 +376,7 @@ impl Kernel {
     }
 
     /// One firing sequence of channels `lo..lo + N`, single return; `out` has room for `N`
-    /// points. Returns the number of points kept.
+    /// points. Returns the number of points kept, `out[..kept]`, which are all written.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn single<const N: usize>(
@@ -357,7 +384,7 @@ impl Kernel {
         l: &Lanes,
         sc: &mut Scratch,
         lo: usize,
-        out: &mut [Point],
+        out: &mut [MaybeUninit<Point>],
         data: &[u8],
         a: f32,
         step: f32,
@@ -379,7 +406,7 @@ impl Kernel {
         sc: &mut Scratch,
         pair: &mut [[Point; CHANNELS]; 2],
         lo: usize,
-        out: &mut [Point],
+        out: &mut [MaybeUninit<Point>],
         last: &[u8],
         strongest: &[u8],
         a: f32,
@@ -404,9 +431,9 @@ impl Kernel {
         let mut n = 0;
         for j in 0..N {
             // n ≤ 2 j + 1 < 2 N, a power of two: the mask only drops the bounds checks
-            out[n & (2 * N - 1)] = p0[j];
+            out[n & (2 * N - 1)].write(p0[j]);
             n += sc.keep[0][j] as usize;
-            out[n & (2 * N - 1)] = p1[j];
+            out[n & (2 * N - 1)].write(p1[j]);
             n += sc.keep[1][j] as usize;
         }
         n
@@ -437,6 +464,9 @@ pub struct ScanAssembler {
     /// Tests only: decode with the straightforward per-point loop the fast path must match.
     #[cfg(test)]
     use_reference: bool,
+    /// Tests only: the portable kernel even where AVX2 is available.
+    #[cfg(test)]
+    portable_only: bool,
 }
 
 /// Buffers kept for reuse; more would only hold memory (a consumer recycles one per scan).
@@ -595,6 +625,8 @@ impl ScanAssembler {
             first_scan: true,
             #[cfg(test)]
             use_reference: false,
+            #[cfg(test)]
+            portable_only: false,
         }
     }
 
@@ -780,6 +812,7 @@ impl ScanAssembler {
             lanes: Lanes::of(&chan),
             scratch: Scratch::default(),
             pair: [[Point::default(); CHANNELS]; 2],
+            avx2: self.avx2_kernel(),
         }));
         let pending = std::mem::take(&mut self.pending);
         for (recv, bytes) in &pending {
@@ -790,17 +823,33 @@ impl ScanAssembler {
         Ok(())
     }
 
+    /// Whether to decode with the AVX2 kernel: where the CPU has it (and, in tests, unless the
+    /// portable one is asked for).
+    fn avx2_kernel(&self) -> bool {
+        #[cfg(test)]
+        if self.portable_only {
+            return false;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
     fn flush(&mut self, ended_at_cut: bool) {
-        let mut b = std::mem::take(&mut self.current);
+        let b = std::mem::take(&mut self.current);
         if let Some(start) = b.start_s {
             let partial = !(b.started_at_cut && ended_at_cut) || b.spans_gap;
-            if partial && b.len == 0 {
+            if partial && b.points.is_empty() {
                 // a stub of firings without returns (the tail of the stream): not a scan
                 self.current.points = b.points;
                 return;
             }
-            self.last_capacity = b.len;
-            b.points.truncate(b.len);
+            self.last_capacity = b.points.len();
             self.ready.push_back(Scan {
                 timestamp_s: start,
                 sensor: self.model().or(self.decoding_model).unwrap_or_default(),
@@ -815,22 +864,35 @@ impl ScanAssembler {
         // the next scan's buffer is taken when its first points are written (`room`)
     }
 
-    /// Makes room for `n` more points in the current scan: a buffer from the pool (or a new one
-    /// sized like the last scan) for a scan's first points; growth past the slack otherwise.
+    /// `n` slots for more points in the current scan, past its points: a buffer from the pool
+    /// (or a new one sized like the last scan) for a scan's first points; growth past the
+    /// capacity otherwise. A kernel writes into them and [`Self::commit`] keeps what it wrote.
     #[inline]
-    fn room(&mut self, n: usize) -> &mut [Point] {
-        let need = self.current.len + n;
-        if self.current.points.len() < need {
-            if self.current.points.capacity() == 0 {
-                self.current.points = self.pool.pop().unwrap_or_else(|| {
-                    Vec::with_capacity(self.last_capacity + self.last_capacity / 8)
-                });
-            }
-            if self.current.points.len() < need {
-                self.current.points.resize(need, Point::default());
-            }
+    fn room(&mut self, n: usize) -> &mut [MaybeUninit<Point>] {
+        let points = &mut self.current.points;
+        if points.capacity() == 0 {
+            *points = self
+                .pool
+                .pop()
+                .unwrap_or_else(|| Vec::with_capacity(self.last_capacity + self.last_capacity / 8));
+            points.clear();
         }
-        &mut self.current.points[self.current.len..need]
+        points.reserve(n);
+        &mut points.spare_capacity_mut()[..n]
+    }
+
+    /// Adds the first `kept` slots of the last [`Self::room`] to the scan.
+    ///
+    /// # Safety
+    /// Those slots have been written (every kernel writes the slots below the count it returns)
+    /// and `kept` is at most the room's size.
+    #[inline]
+    unsafe fn commit(&mut self, kept: usize) {
+        let points = &mut self.current.points;
+        debug_assert!(points.len() + kept <= points.capacity());
+        // SAFETY: by the caller's promise, `kept` ≤ the room, which is within the capacity,
+        // and the slots up to the new length are initialised.
+        unsafe { points.set_len(points.len() + kept) };
     }
 
     /// Starts over for a new stream (another capture) as a fresh assembler with the same
@@ -902,6 +964,29 @@ impl ScanAssembler {
                 let (sc, pair) = (&mut dec.scratch, &mut dec.pair);
                 // room for every return of this sequence past the points written so far
                 let out = self.room(2 * per_seq);
+                #[cfg(target_arch = "x86_64")]
+                if dec.avx2 {
+                    // SAFETY: `dec.avx2` is only set where the CPU has AVX2 (`avx2_kernel`).
+                    let kept = unsafe {
+                        match (dual, per_seq) {
+                            (false, 32) => {
+                                avx2::single::<32>(&k, l, lo, out, first, a, step, base_dt)
+                            }
+                            (false, _) => {
+                                avx2::single::<16>(&k, l, lo, out, first, a, step, base_dt)
+                            }
+                            (true, 32) => {
+                                avx2::dual::<32>(&k, l, lo, out, first, second, a, step, base_dt)
+                            }
+                            (true, _) => {
+                                avx2::dual::<16>(&k, l, lo, out, first, second, a, step, base_dt)
+                            }
+                        }
+                    };
+                    // SAFETY: the AVX2 kernels write `out[..kept]`, kept ≤ out.len().
+                    unsafe { self.commit(kept) };
+                    continue;
+                }
                 let kept = match (dual, per_seq) {
                     (false, 32) => k.single::<32>(l, sc, lo, out, first, a, step, base_dt),
                     (false, _) => k.single::<16>(l, sc, lo, out, first, a, step, base_dt),
@@ -912,7 +997,8 @@ impl ScanAssembler {
                         k.dual::<16>(l, sc, pair, lo, out, first, second, a, step, base_dt)
                     }
                 };
-                self.current.len += kept;
+                // SAFETY: the kernels write `out[..kept]`, kept ≤ out.len().
+                unsafe { self.commit(kept) };
             }
         }
         self.decoder = Some(dec);
@@ -1067,9 +1153,20 @@ mod tests {
     use crate::sensor::pcap::PcapReader;
     use crate::sensor::velodyne::packet::{product_byte_of, DATA_PACKET_LEN};
 
-    fn run(options: &DecodeOptions, reference: bool, packets: &[(f64, Vec<u8>)]) -> Vec<Scan> {
+    /// Which loop decodes.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Loop {
+        Reference,
+        /// The fast loop with the kernel the CPU allows (AVX2 where it has it).
+        Fast,
+        /// The fast loop with the portable kernel.
+        Portable,
+    }
+
+    fn run(options: &DecodeOptions, how: Loop, packets: &[(f64, Vec<u8>)]) -> Vec<Scan> {
         let mut asm = ScanAssembler::new(options.clone());
-        asm.use_reference = reference;
+        asm.use_reference = how == Loop::Reference;
+        asm.portable_only = how == Loop::Portable;
         let mut scans = Vec::new();
         for (t, p) in packets {
             asm.push_packet(*t, p).unwrap();
@@ -1108,10 +1205,16 @@ mod tests {
         ]
     }
 
-    /// Decodes with both loops and asserts identical output; returns the point count.
-    fn assert_same(what: &str, options: &DecodeOptions, packets: &[(f64, Vec<u8>)]) -> usize {
-        let fast = run(options, false, packets);
-        let slow = run(options, true, packets);
+    /// Decodes with the reference loop and `how` and asserts identical output; returns the
+    /// point count.
+    fn assert_same(
+        what: &str,
+        how: Loop,
+        options: &DecodeOptions,
+        packets: &[(f64, Vec<u8>)],
+    ) -> usize {
+        let fast = run(options, how, packets);
+        let slow = run(options, Loop::Reference, packets);
         assert_eq!(fast.len(), slow.len(), "{what}: scan count");
         let mut n = 0;
         for (i, (f, s)) in fast.iter().zip(&slow).enumerate() {
@@ -1178,7 +1281,18 @@ mod tests {
 
     #[test]
     fn fast_loop_matches_reference_on_real_captures() {
-        let test = "fast_loop_matches_reference_on_real_captures";
+        real_captures("fast_loop_matches_reference_on_real_captures", Loop::Fast);
+    }
+
+    #[test]
+    fn portable_kernel_matches_reference_on_real_captures() {
+        real_captures(
+            "portable_kernel_matches_reference_on_real_captures",
+            Loop::Portable,
+        );
+    }
+
+    fn real_captures(test: &str, how: Loop) {
         for (file, model) in [
             ("velodyne/hdl32e_drive.pcap", ModelChoice::Auto),
             ("velodyne/vlp16_indoor.pcap", ModelChoice::Auto),
@@ -1197,7 +1311,7 @@ mod tests {
                     cut_azimuth_deg: cut,
                     ..DecodeOptions::default()
                 };
-                let n = assert_same(file, &options, &packets);
+                let n = assert_same(file, how, &options, &packets);
                 assert!(n > 10_000, "{file}: only {n} points");
             }
         }
@@ -1275,6 +1389,15 @@ mod tests {
 
     #[test]
     fn fast_loop_matches_reference_on_random_packets() {
+        random_packets_match(Loop::Fast);
+    }
+
+    #[test]
+    fn portable_kernel_matches_reference_on_random_packets() {
+        random_packets_match(Loop::Portable);
+    }
+
+    fn random_packets_match(how: Loop) {
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
         for model in [SensorModel::Hdl32e, SensorModel::Vlp16, SensorModel::Vlp32c] {
             for mode in [ReturnMode::Strongest, ReturnMode::Last, ReturnMode::Dual] {
@@ -1294,7 +1417,7 @@ mod tests {
                     };
                     let packets = random_packets(&mut rng, model, mode);
                     let what = format!("{model} {mode:?} calibrated {}", calibration.is_some());
-                    let n = assert_same(&what, &options, &packets);
+                    let n = assert_same(&what, how, &options, &packets);
                     assert!(n > 100_000, "{what}: only {n} points");
                 }
             }
