@@ -151,7 +151,15 @@ pub fn parse_gprmc(sentence: &str) -> Result<Gprmc> {
             ));
         }
     }
-    let f: Vec<&str> = body.split(',').collect();
+    // The fields read are 0..=9; a fixed array instead of a Vec keeps the per-packet parse
+    // free of allocation (a position packet arrives with every few data packets).
+    let mut parts = [""; 10];
+    let mut nf = 0;
+    for (slot, part) in parts.iter_mut().zip(body.split(',')) {
+        *slot = part;
+        nf += 1;
+    }
+    let f = &parts[..nf];
     let t = field(&f, 1, "time")?;
     if t.len() < 6 || !t.is_char_boundary(2) || !t.is_char_boundary(4) {
         return Err(Error::format("GPRMC", format!("time '{t}' is not hhmmss")));
