@@ -160,7 +160,7 @@ pub fn parse_gprmc(sentence: &str) -> Result<Gprmc> {
         nf += 1;
     }
     let f = &parts[..nf];
-    let t = field(&f, 1, "time")?;
+    let t = field(f, 1, "time")?;
     if t.len() < 6 || !t.is_char_boundary(2) || !t.is_char_boundary(4) {
         return Err(Error::format("GPRMC", format!("time '{t}' is not hhmmss")));
     }
@@ -172,28 +172,28 @@ pub fn parse_gprmc(sentence: &str) -> Result<Gprmc> {
     if h >= 24.0 || m >= 60.0 || sec >= 61.0 {
         return Err(Error::format("GPRMC", format!("time '{t}' out of range")));
     }
-    let valid = field(&f, 2, "status")? == "A";
+    let valid = field(f, 2, "status")? == "A";
     let lat = degrees_minutes(
-        field(&f, 3, "latitude")?,
+        field(f, 3, "latitude")?,
         2,
-        field(&f, 4, "N/S")?,
+        field(f, 4, "N/S")?,
         "N",
         "S",
         "latitude",
     )?;
     let lon = degrees_minutes(
-        field(&f, 5, "longitude")?,
+        field(f, 5, "longitude")?,
         3,
-        field(&f, 6, "E/W")?,
+        field(f, 6, "E/W")?,
         "E",
         "W",
         "longitude",
     )?;
-    let speed = match field(&f, 7, "speed")? {
+    let speed = match field(f, 7, "speed")? {
         "" => 0.0,
         v => num(v, "speed")?,
     };
-    let course = match field(&f, 8, "course")? {
+    let course = match field(f, 8, "course")? {
         "" => 0.0,
         v => num(v, "course")?,
     };
