@@ -427,19 +427,31 @@ impl Detector {
             self.is_ground.resize(pts.len(), false);
         }
         let min_r2 = (self.cfg.min_range_m * self.cfg.min_range_m) as f32;
-        self.selected.clear();
-        self.selected_xyz.clear();
-        self.selected_ring.clear();
-        for (i, p) in pts.iter().enumerate() {
+        // Every point is written to the next free slot, which only a selected point takes: no
+        // branch on ground or range, which split the points unpredictably.
+        let n = pts.len();
+        self.selected.resize(n, 0);
+        self.selected_xyz.resize(n, [0.0; 3]);
+        self.selected_ring.resize(n, 0);
+        let (sel, xyz, ring) = (
+            &mut self.selected[..n],
+            &mut self.selected_xyz[..n],
+            &mut self.selected_ring[..n],
+        );
+        let mut k = 0;
+        for (i, (p, &g)) in pts.iter().zip(&self.is_ground[..n]).enumerate() {
             if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
                 return Err(non_finite(i));
             }
-            if !self.is_ground[i] && p.x * p.x + p.y * p.y >= min_r2 {
-                self.selected.push(i as u32);
-                self.selected_xyz.push([p.x, p.y, p.z]);
-                self.selected_ring.push(p.ring);
-            }
+            // k ≤ i < n
+            sel[k] = i as u32;
+            xyz[k] = [p.x, p.y, p.z];
+            ring[k] = p.ring;
+            k += (!g & (p.x * p.x + p.y * p.y >= min_r2)) as usize;
         }
+        self.selected.truncate(k);
+        self.selected_xyz.truncate(k);
+        self.selected_ring.truncate(k);
         Ok(())
     }
 }
