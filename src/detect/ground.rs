@@ -146,10 +146,12 @@ impl GroundFilter {
                 self.sector_start[b] as usize,
                 self.sector_start[b + 1] as usize,
             );
-            match hi - lo {
-                0 | 1 => {}
-                2..=SMALL_BIN => insertion_sort_by_rho(&mut self.sorted[lo..hi]),
-                _ => self.sorted[lo..hi].sort_unstable_by_key(|p| p.rho.to_bits()),
+            // (one rare branch: empty and single-entry bins go through the insertion sort's
+            // empty loop rather than a three-way dispatch on the bin size)
+            if hi - lo > SMALL_BIN {
+                self.sorted[lo..hi].sort_unstable_by_key(|p| p.rho.to_bits());
+            } else {
+                insertion_sort_by_rho(&mut self.sorted[lo..hi]);
             }
         }
         let tan_slope = params.max_slope_deg.to_radians().tan() as f32;
