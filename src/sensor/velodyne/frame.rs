@@ -31,6 +31,8 @@
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 
 use std::collections::VecDeque;
 use std::mem::MaybeUninit;
@@ -93,9 +95,19 @@ struct Decoder {
     scratch: Scratch,
     /// Dual mode: the two returns of each channel before they are interleaved.
     pair: [[Point; CHANNELS]; 2],
-    /// The CPU has AVX2: decode with the kernel in `avx2` (chosen once, when the decoder is
-    /// made); else with the portable `Kernel`.
-    avx2: bool,
+    /// The kernel to decode with, chosen once when the decoder is made: `avx512` where the
+    /// CPU has AVX-512 (F, BW, VBMI), else `avx2` where it has AVX2, else the portable `Kernel`.
+    simd: Simd,
+}
+
+/// Which decoding kernel runs (the best one the CPU has, see `ScanAssembler::simd_kernel`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Simd {
+    Portable,
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx2,
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Avx512,
 }
 
 /// Per-channel constants (f32) for the decoding loop.
@@ -464,9 +476,9 @@ pub struct ScanAssembler {
     /// Tests only: decode with the straightforward per-point loop the fast path must match.
     #[cfg(test)]
     use_reference: bool,
-    /// Tests only: the portable kernel even where AVX2 is available.
+    /// Tests only: no kernel better than this one, even where the CPU has it.
     #[cfg(test)]
-    portable_only: bool,
+    kernel_cap: Option<Simd>,
 }
 
 /// Buffers kept for reuse; more would only hold memory (a consumer recycles one per scan).
@@ -626,7 +638,7 @@ impl ScanAssembler {
             #[cfg(test)]
             use_reference: false,
             #[cfg(test)]
-            portable_only: false,
+            kernel_cap: None,
         }
     }
 
@@ -812,7 +824,7 @@ impl ScanAssembler {
             lanes: Lanes::of(&chan),
             scratch: Scratch::default(),
             pair: [[Point::default(); CHANNELS]; 2],
-            avx2: self.avx2_kernel(),
+            simd: self.simd_kernel(),
         }));
         let pending = std::mem::take(&mut self.pending);
         for (recv, bytes) in &pending {
@@ -823,21 +835,24 @@ impl ScanAssembler {
         Ok(())
     }
 
-    /// Whether to decode with the AVX2 kernel: where the CPU has it (and, in tests, unless the
-    /// portable one is asked for).
-    fn avx2_kernel(&self) -> bool {
-        #[cfg(test)]
-        if self.portable_only {
-            return false;
-        }
+    /// The kernel to decode with: the best the CPU has (and, in tests, at most the one asked
+    /// for).
+    fn simd_kernel(&self) -> Simd {
         #[cfg(target_arch = "x86_64")]
-        {
-            std::arch::is_x86_feature_detected!("avx2")
-        }
+        let best = if avx512::available() {
+            Simd::Avx512
+        } else if std::arch::is_x86_feature_detected!("avx2") {
+            Simd::Avx2
+        } else {
+            Simd::Portable
+        };
         #[cfg(not(target_arch = "x86_64"))]
-        {
-            false
+        let best = Simd::Portable;
+        #[cfg(test)]
+        if let Some(cap) = self.kernel_cap {
+            return best.min(cap);
         }
+        best
     }
 
     fn flush(&mut self, ended_at_cut: bool) {
@@ -965,8 +980,32 @@ impl ScanAssembler {
                 // room for every return of this sequence past the points written so far
                 let out = self.room(2 * per_seq);
                 #[cfg(target_arch = "x86_64")]
-                if dec.avx2 {
-                    // SAFETY: `dec.avx2` is only set where the CPU has AVX2 (`avx2_kernel`).
+                if dec.simd == Simd::Avx512 {
+                    // SAFETY: `dec.simd` is only Avx512 where the CPU has AVX-512 F, BW and
+                    // VBMI (`simd_kernel`, `avx512::available`).
+                    let kept = unsafe {
+                        match (dual, per_seq) {
+                            (false, 32) => {
+                                avx512::single::<32>(&k, l, lo, out, first, a, step, base_dt)
+                            }
+                            (false, _) => {
+                                avx512::single::<16>(&k, l, lo, out, first, a, step, base_dt)
+                            }
+                            (true, 32) => {
+                                avx512::dual::<32>(&k, l, lo, out, first, second, a, step, base_dt)
+                            }
+                            (true, _) => {
+                                avx512::dual::<16>(&k, l, lo, out, first, second, a, step, base_dt)
+                            }
+                        }
+                    };
+                    // SAFETY: the AVX-512 kernels write `out[..kept]`, kept ≤ out.len().
+                    unsafe { self.commit(kept) };
+                    continue;
+                }
+                #[cfg(target_arch = "x86_64")]
+                if dec.simd == Simd::Avx2 {
+                    // SAFETY: `dec.simd` is only Avx2 where the CPU has AVX2 (`simd_kernel`).
                     let kept = unsafe {
                         match (dual, per_seq) {
                             (false, 32) => {
@@ -1157,8 +1196,10 @@ mod tests {
     #[derive(Clone, Copy, PartialEq)]
     enum Loop {
         Reference,
-        /// The fast loop with the kernel the CPU allows (AVX2 where it has it).
+        /// The fast loop with the kernel the CPU allows (AVX-512 or AVX2 where it has it).
         Fast,
+        /// The fast loop with at most the AVX2 kernel (the fallback where AVX-512 is missing).
+        Avx2,
         /// The fast loop with the portable kernel.
         Portable,
     }
@@ -1166,7 +1207,11 @@ mod tests {
     fn run(options: &DecodeOptions, how: Loop, packets: &[(f64, Vec<u8>)]) -> Vec<Scan> {
         let mut asm = ScanAssembler::new(options.clone());
         asm.use_reference = how == Loop::Reference;
-        asm.portable_only = how == Loop::Portable;
+        asm.kernel_cap = match how {
+            Loop::Avx2 => Some(Simd::Avx2),
+            Loop::Portable => Some(Simd::Portable),
+            _ => None,
+        };
         let mut scans = Vec::new();
         for (t, p) in packets {
             asm.push_packet(*t, p).unwrap();
@@ -1285,6 +1330,32 @@ mod tests {
     }
 
     #[test]
+    fn avx2_kernel_matches_reference_on_real_captures() {
+        real_captures("avx2_kernel_matches_reference_on_real_captures", Loop::Avx2);
+    }
+
+    /// The kernel `Loop::Fast` runs here is the AVX-512 one where the CPU has it: say so, so a
+    /// test run on such a machine is known to have checked it.
+    #[test]
+    fn fast_loop_picks_the_best_kernel() {
+        let asm = ScanAssembler::new(DecodeOptions::default());
+        let k = asm.simd_kernel();
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert_eq!(k == Simd::Avx512, avx512::available());
+            if !avx512::available() {
+                eprintln!("no AVX-512 here: the AVX-512 kernel is not tested");
+            }
+        }
+        let mut asm = asm;
+        asm.kernel_cap = Some(Simd::Avx2);
+        assert!(asm.simd_kernel() <= Simd::Avx2);
+        asm.kernel_cap = Some(Simd::Portable);
+        assert_eq!(asm.simd_kernel(), Simd::Portable);
+        let _ = k;
+    }
+
+    #[test]
     fn portable_kernel_matches_reference_on_real_captures() {
         real_captures(
             "portable_kernel_matches_reference_on_real_captures",
@@ -1390,6 +1461,11 @@ mod tests {
     #[test]
     fn fast_loop_matches_reference_on_random_packets() {
         random_packets_match(Loop::Fast);
+    }
+
+    #[test]
+    fn avx2_kernel_matches_reference_on_random_packets() {
+        random_packets_match(Loop::Avx2);
     }
 
     #[test]
