@@ -26,8 +26,9 @@
 //! - **Buffers.** Scan point buffers handed back with [`ScanAssembler::recycle`] are reused for
 //!   later scans, so a consumer that recycles decodes without allocating (and without zeroing:
 //!   the kernels write into a buffer's spare capacity). The decoding loop works on a whole
-//!   firing sequence at a time (see `Kernel`, and its AVX2 version in `avx2`, chosen at run time
-//!   where the CPU has AVX2), bit-identical to the plain per-return loop kept for the tests.
+//!   firing sequence at a time (see `Kernel`, and its AVX-512 and AVX2 versions in `avx512` and
+//!   `avx2`, chosen at run time by what the CPU has), bit-identical to the plain per-return loop
+//!   kept for the tests.
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
