@@ -980,26 +980,29 @@ impl ScanAssembler {
                 let (sc, pair) = (&mut dec.scratch, &mut dec.pair);
                 // room for every return of this sequence past the points written so far
                 let out = self.room(2 * per_seq);
+                // The four instances (return mode × sequence width) of one SIMD kernel module.
+                #[cfg(target_arch = "x86_64")]
+                macro_rules! run_simd {
+                    ($m:ident) => {
+                        match (dual, per_seq) {
+                            (false, 32) => {
+                                $m::single::<32>(&k, l, lo, out, first, a, step, base_dt)
+                            }
+                            (false, _) => $m::single::<16>(&k, l, lo, out, first, a, step, base_dt),
+                            (true, 32) => {
+                                $m::dual::<32>(&k, l, lo, out, first, second, a, step, base_dt)
+                            }
+                            (true, _) => {
+                                $m::dual::<16>(&k, l, lo, out, first, second, a, step, base_dt)
+                            }
+                        }
+                    };
+                }
                 #[cfg(target_arch = "x86_64")]
                 if dec.simd == Simd::Avx512 {
                     // SAFETY: `dec.simd` is only Avx512 where the CPU has AVX-512 F, BW and
                     // VBMI (`simd_kernel`, `avx512::available`).
-                    let kept = unsafe {
-                        match (dual, per_seq) {
-                            (false, 32) => {
-                                avx512::single::<32>(&k, l, lo, out, first, a, step, base_dt)
-                            }
-                            (false, _) => {
-                                avx512::single::<16>(&k, l, lo, out, first, a, step, base_dt)
-                            }
-                            (true, 32) => {
-                                avx512::dual::<32>(&k, l, lo, out, first, second, a, step, base_dt)
-                            }
-                            (true, _) => {
-                                avx512::dual::<16>(&k, l, lo, out, first, second, a, step, base_dt)
-                            }
-                        }
-                    };
+                    let kept = unsafe { run_simd!(avx512) };
                     // SAFETY: the AVX-512 kernels write `out[..kept]`, kept ≤ out.len().
                     unsafe { self.commit(kept) };
                     continue;
@@ -1007,22 +1010,7 @@ impl ScanAssembler {
                 #[cfg(target_arch = "x86_64")]
                 if dec.simd == Simd::Avx2 {
                     // SAFETY: `dec.simd` is only Avx2 where the CPU has AVX2 (`simd_kernel`).
-                    let kept = unsafe {
-                        match (dual, per_seq) {
-                            (false, 32) => {
-                                avx2::single::<32>(&k, l, lo, out, first, a, step, base_dt)
-                            }
-                            (false, _) => {
-                                avx2::single::<16>(&k, l, lo, out, first, a, step, base_dt)
-                            }
-                            (true, 32) => {
-                                avx2::dual::<32>(&k, l, lo, out, first, second, a, step, base_dt)
-                            }
-                            (true, _) => {
-                                avx2::dual::<16>(&k, l, lo, out, first, second, a, step, base_dt)
-                            }
-                        }
-                    };
+                    let kept = unsafe { run_simd!(avx2) };
                     // SAFETY: the AVX2 kernels write `out[..kept]`, kept ≤ out.len().
                     unsafe { self.commit(kept) };
                     continue;
