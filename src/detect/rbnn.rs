@@ -126,25 +126,25 @@ impl Rbnn {
         let inv_side = 3f64.sqrt() / (radius_m * (1.0 - 1e-6));
         let limit = (AXIS_OFFSET - 3) as f64;
 
-        // Cell indices, and the box they span (padded by 2 so a column never wraps).
+        // Cell indices, and the box they span (padded by 2 so a column never wraps). No branch
+        // per point: invalid points get a select, not a jump, so the loop vectorises.
         self.cell_idx.clear();
+        self.cell_idx.reserve(n);
         let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
         for p in points {
-            let c = [
-                cell_index(p[0] as f64 * inv_side, limit),
-                cell_index(p[1] as f64 * inv_side, limit),
-                cell_index(p[2] as f64 * inv_side, limit),
+            let v = [
+                p[0] as f64 * inv_side,
+                p[1] as f64 * inv_side,
+                p[2] as f64 * inv_side,
             ];
-            let c = if c[0] != INVALID_CELL && c[1] != INVALID_CELL && c[2] != INVALID_CELL {
-                for k in 0..3 {
-                    lo[k] = lo[k].min(c[k]);
-                    hi[k] = hi[k].max(c[k]);
-                }
-                c
-            } else {
-                [INVALID_CELL; 3] // non-finite or beyond ±10⁵ m: never a neighbour
-            };
-            self.cell_idx.push(c);
+            let ok = cell_ok(v[0], limit) & cell_ok(v[1], limit) & cell_ok(v[2], limit);
+            let c = v.map(floor_in_range);
+            for k in 0..3 {
+                lo[k] = lo[k].min(if ok { c[k] } else { i32::MAX });
+                hi[k] = hi[k].max(if ok { c[k] } else { i32::MIN });
+            }
+            // non-finite or beyond ±10⁵ m: never a neighbour
+            self.cell_idx.push(if ok { c } else { [INVALID_CELL; 3] });
         }
         let space = if lo[0] == i32::MAX {
             KeySpace::wide()
@@ -664,21 +664,19 @@ fn radix_sort_packed(v: &mut Vec<u64>, tmp: &mut Vec<u64>, hist: &mut Vec<u32>, 
     }
 }
 
-/// `floor(v)` as a cell index, or [`INVALID_CELL`] when `v` is not finite or the cell is
-/// beyond `±limit` (an integer). Same value as `v.floor()`, without the libm call.
+/// Whether `floor(v)` is a valid cell index, `|floor(v)| < limit` (`limit` an integer), i.e.
+/// `1 − limit ≤ v < limit`; false for NaN and ±∞.
 #[inline(always)]
-fn cell_index(v: f64, limit: f64) -> i32 {
-    // NaN fails this test too.
-    if v.abs() >= limit || v.is_nan() {
-        return INVALID_CELL;
-    }
-    let t = v as i64; // rounds toward zero
-    let f = t - ((t as f64) > v) as i64;
-    if (f.unsigned_abs() as f64) < limit {
-        f as i32
-    } else {
-        INVALID_CELL
-    }
+fn cell_ok(v: f64, limit: f64) -> bool {
+    (v >= 1.0 - limit) & (v < limit)
+}
+
+/// `floor(v)` for `v` within the `i32` range, without a branch or a libm call (the value where
+/// [`cell_ok`] fails is discarded).
+#[inline(always)]
+fn floor_in_range(v: f64) -> i32 {
+    let t = v as i32; // rounds toward zero; saturates (NaN: 0) outside the range
+    t - ((t as f64) > v) as i32
 }
 
 /// A point widened to `f64`, exactly (the arithmetic of [`dist2`] and the box tests).
@@ -771,6 +769,15 @@ fn link(parent: &mut [u32], ra: u32, rb: u32) -> u32 {
 mod tests {
     use super::*;
 
+    /// The per-axis rule of the cell pass.
+    fn cell_index(v: f64, limit: f64) -> i32 {
+        if cell_ok(v, limit) {
+            floor_in_range(v)
+        } else {
+            INVALID_CELL
+        }
+    }
+
     #[test]
     fn cell_index_is_floor() {
         let limit = (AXIS_OFFSET - 3) as f64;
@@ -791,6 +798,10 @@ mod tests {
             -123_456.7,
             limit - 0.5,
             -limit + 0.5,
+            limit - 1e-9,
+            1.0 - limit,
+            1.0 - limit - 1e-9,
+            2.0 - limit - 1e-9,
         ]);
         for k in -2000..2000 {
             vals.push(k as f64 * 0.173_205_08);
