@@ -439,24 +439,37 @@ impl Rbnn {
                 }
             }
         }
-        // Labels in order of each cluster's smallest input index: the smallest input index of
-        // each root, then roots ranked by it.
+        // Labels in order of each cluster's smallest input index. One pass over the cells gives
+        // each root the smallest input index of its kept points and labels every kept point with
+        // its root; a pass in input order then turns roots into ranks and counts the members.
+        // A cell's points keep their input order (the sort is stable on the key, and the wide
+        // path sorts by key then index), so its first kept point has its smallest index.
         self.root_min.clear();
         self.root_min.resize(cells, u32::MAX);
+        let out = &mut self.out;
+        out.labels.clear();
+        out.labels.resize(n, -1);
         for c in 0..cells {
-            if self.cell_core[c] == 0 {
+            let core = self.cell_core[c] as usize;
+            if core == 0 {
                 continue;
             }
             let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-            let mut lowest = u32::MAX;
-            for i in s..e {
-                if self.kept[i] {
-                    lowest = lowest.min(self.orig[i]);
+            let root = find(&mut self.parent, c as u32);
+            self.parent[c] = root; // flatten: the border rule's lookups are one step
+            let kept = &self.kept[s..e];
+            let first = if core == e - s {
+                0
+            } else {
+                kept.iter().position(|&k| k).unwrap_or(0)
+            };
+            let lowest = &mut self.root_min[root as usize];
+            *lowest = (*lowest).min(self.orig[s + first]);
+            for (&k, &o) in kept.iter().zip(&self.orig[s..e]) {
+                if k {
+                    out.labels[o as usize] = root as i32;
                 }
             }
-            let root = find(&mut self.parent, c as u32) as usize;
-            self.parent[c] = root as u32; // flatten: later lookups are one step
-            self.root_min[root] = self.root_min[root].min(lowest);
         }
         self.roots.clear();
         for (c, &mn) in self.root_min.iter().enumerate() {
@@ -471,19 +484,14 @@ impl Rbnn {
             self.root_label[root as usize] = label as i32;
         }
         let num_clusters = self.roots.len() as i32;
-        let out = &mut self.out;
-        out.labels.clear();
-        out.labels.resize(n, -1);
-        for c in 0..cells {
-            if self.cell_core[c] == 0 {
-                continue;
-            }
-            let label = self.root_label[self.parent[c] as usize];
-            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-            for i in s..e {
-                if self.kept[i] {
-                    out.labels[self.orig[i] as usize] = label;
-                }
+        let k = num_clusters as usize;
+        out.num_clusters = k;
+        out.offsets.clear();
+        out.offsets.resize(k + 1, 0);
+        for l in out.labels.iter_mut() {
+            if *l >= 0 {
+                *l = self.root_label[*l as usize];
+                out.offsets[*l as usize + 1] += 1;
             }
         }
         if border == BorderRule::Dbscan {
@@ -527,21 +535,14 @@ impl Rbnn {
                         }
                     }
                     if let Some((_, j)) = best {
-                        out.labels[self.orig[i] as usize] = out.labels[j as usize];
+                        let label = out.labels[j as usize];
+                        out.labels[self.orig[i] as usize] = label;
+                        out.offsets[label as usize + 1] += 1;
                     }
                 }
             }
         }
-        // CSR members by counting sort on the label.
-        let k = num_clusters as usize;
-        out.num_clusters = k;
-        out.offsets.clear();
-        out.offsets.resize(k + 1, 0);
-        for &l in &out.labels {
-            if l >= 0 {
-                out.offsets[l as usize + 1] += 1;
-            }
-        }
+        // CSR members by counting sort on the label (the counts are in place).
         for c in 0..k {
             out.offsets[c + 1] += out.offsets[c];
         }
