@@ -72,11 +72,8 @@ pub struct Rbnn {
     pts: Vec<[f32; 3]>,
     orig: Vec<u32>,
     cell_key: Vec<u64>,
-    cell_start: Vec<u32>,
-    cell_core: Vec<u32>,
-    /// Tight boxes of the cells' points, widened to `f64` once (the box tests' arithmetic).
-    cell_lo: Vec<[f64; 3]>,
-    cell_hi: Vec<[f64; 3]>,
+    /// The cells in key order, then five sentinels (see [`Cell`]).
+    cells: Vec<Cell>,
     kept: Vec<bool>,
     parent: Vec<u32>,
     root_label: Vec<i32>,
@@ -195,9 +192,7 @@ impl Rbnn {
         self.pts.clear();
         self.orig.clear();
         self.cell_key.clear();
-        self.cell_start.clear();
-        self.cell_lo.clear();
-        self.cell_hi.clear();
+        self.cells.clear();
         for (k, &e) in self.packed.iter().enumerate() {
             let (key, i) = if compact {
                 (e >> 32, e as u32)
@@ -208,14 +203,21 @@ impl Rbnn {
             let pw = wide(&p);
             if self.cell_key.last() != Some(&key) {
                 self.cell_key.push(key);
-                self.cell_start.push(k as u32);
-                self.cell_lo.push(pw);
-                self.cell_hi.push(pw);
-            } else if let (Some(lo), Some(hi)) = (self.cell_lo.last_mut(), self.cell_hi.last_mut())
-            {
-                for k in 0..3 {
-                    lo[k] = lo[k].min(pw[k]);
-                    hi[k] = hi[k].max(pw[k]);
+                if let Some(prev) = self.cells.last_mut() {
+                    prev.end = k as u32;
+                }
+                self.cells.push(Cell {
+                    lo: pw,
+                    hi: pw,
+                    start: k as u32,
+                    end: 0,
+                    core: 0,
+                    pad: 0,
+                });
+            } else if let Some(cell) = self.cells.last_mut() {
+                for (k, &v) in pw.iter().enumerate() {
+                    cell.lo[k] = cell.lo[k].min(v);
+                    cell.hi[k] = cell.hi[k].max(v);
                 }
             }
             self.pts.push(p);
@@ -223,14 +225,14 @@ impl Rbnn {
         }
         let m = self.pts.len(); // valid points, sorted by cell
         let cells = self.cell_key.len();
-        self.cell_start.push(m as u32);
+        if let Some(last) = self.cells.last_mut() {
+            last.end = m as u32;
+        }
         // One sweep over the cells. For cell c: its neighbour cells (boxes within r) from the 25
         // columns, once; the kept flags of its points; then its kept pairs with earlier cells,
         // whose flags are final, join the union-find (each unordered pair of cells once).
         self.kept.clear();
         self.kept.resize(m, false);
-        self.cell_core.clear();
-        self.cell_core.resize(cells, 0);
         self.parent.clear();
         self.parent.extend(0..cells as u32);
         // Columns (runs of cells with equal (ix, iy)); the columns around a column come from
@@ -242,7 +244,7 @@ impl Rbnn {
         self.col_hi.clear();
         for (c, &key) in self.cell_key.iter().enumerate() {
             let ck = key / nz as u64;
-            let (lo, hi) = (self.cell_lo[c], self.cell_hi[c]);
+            let (lo, hi) = (self.cells[c].lo, self.cells[c].hi);
             if self.col_key.last() != Some(&ck) {
                 self.col_key.push(ck);
                 self.col_first.push(c as u32);
@@ -261,10 +263,16 @@ impl Rbnn {
         // window of five cells never needs a bounds test.
         for _ in 0..5 {
             self.cell_key.push(u64::MAX);
-            self.cell_lo.push([f64::INFINITY; 3]);
-            self.cell_hi.push([f64::NEG_INFINITY; 3]);
+            self.cells.push(Cell {
+                lo: [f64::INFINITY; 3],
+                hi: [f64::NEG_INFINITY; 3],
+                start: m as u32,
+                end: m as u32,
+                core: 0,
+                pad: 0,
+            });
         }
-        let (keys, cell_lo, cell_hi) = (&self.cell_key[..], &self.cell_lo[..], &self.cell_hi[..]);
+        let keys = &self.cell_key[..];
         let mut nb_lo = [0u32; 128];
         let mut nb_hi = [0u32; 128];
         let mut cursor = [0u32; 5];
@@ -321,10 +329,10 @@ impl Rbnn {
                 ne += !e.2 as usize;
             }
             for c in self.col_first[k] as usize..self.col_first[k + 1] as usize {
-                let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+                let (s, e) = (self.cells[c].start as usize, self.cells[c].end as usize);
                 let full = e - s > min_neighbours;
                 let key = self.cell_key[c] as i64;
-                let (clo, chi) = (self.cell_lo[c], self.cell_hi[c]);
+                let (clo, chi) = (self.cells[c].lo, self.cells[c].hi);
                 // Candidate cells: earlier ones (q < c) into `nb_lo`, later ones into `nb_hi`,
                 // each in rank order. The window of a neighbour column is the first five cells
                 // from the first key ≥ iz − 2; all five are tested with one flag each (no
@@ -349,7 +357,8 @@ impl Rbnn {
                         let (lo, hi) = ((mid - 2) as u64, (mid + 2) as u64);
                         let mut q = skip_below(keys, &mut ptr[i], lo);
                         while keys[q] <= hi {
-                            let ok = box_dist2(&clo, &chi, &cell_lo[q], &cell_hi[q]) <= r2;
+                            let ok =
+                                box_dist2(&clo, &chi, &self.cells[q].lo, &self.cells[q].hi) <= r2;
                             nb_lo[nl & 127] = q as u32;
                             nl += (ok & (q < c)) as usize;
                             nb_hi[nh & 127] = q as u32;
@@ -371,12 +380,12 @@ impl Rbnn {
                         if count < min_neighbours {
                             'cells: for &q in nb_lo[..nl].iter().chain(&nb_hi[..nh]) {
                                 let q = q as usize;
-                                let (qlo, qhi) = (&cell_lo[q], &cell_hi[q]);
+                                let cq = &self.cells[q];
+                                let (qlo, qhi) = (&cq.lo, &cq.hi);
                                 if box_dist2(&pw, &pw, qlo, qhi) > r2 {
                                     continue;
                                 }
-                                let (qs, qe) =
-                                    (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
+                                let (qs, qe) = (cq.start as usize, cq.end as usize);
                                 if box_far2(&pw, qlo, qhi) <= r2 {
                                     // The whole box is within r of p.
                                     count += qe - qs;
@@ -401,7 +410,7 @@ impl Rbnn {
                         }
                     }
                 }
-                self.cell_core[c] = core;
+                self.cells[c].core = core;
                 if core == 0 {
                     continue;
                 }
@@ -410,16 +419,17 @@ impl Rbnn {
                 let mut rc = find(&mut self.parent, c as u32);
                 for &q in &nb_lo[..nl] {
                     let q = q as usize;
-                    if self.cell_core[q] == 0 {
+                    let cq = &self.cells[q];
+                    if cq.core == 0 {
                         continue;
                     }
                     let rq = find(&mut self.parent, q as u32);
-                    if rq == rc || box_dist2(&clo, &chi, &cell_lo[q], &cell_hi[q]) > r2 {
+                    if rq == rc || box_dist2(&clo, &chi, &cq.lo, &cq.hi) > r2 {
                         continue;
                     }
-                    let (qs, qe) = (self.cell_start[q] as usize, self.cell_start[q + 1] as usize);
-                    let all = core as usize == e - s && self.cell_core[q] as usize == qe - qs;
-                    if all && box_far_boxes2(&clo, &chi, &cell_lo[q], &cell_hi[q]) <= r2 {
+                    let (qs, qe) = (cq.start as usize, cq.end as usize);
+                    let all = core as usize == e - s && cq.core as usize == qe - qs;
+                    if all && box_far_boxes2(&clo, &chi, &cq.lo, &cq.hi) <= r2 {
                         // Every point of both cells is kept and every cross pair is within r.
                         rc = link(&mut self.parent, rc, rq);
                         continue;
@@ -450,11 +460,11 @@ impl Rbnn {
         out.labels.clear();
         out.labels.resize(n, -1);
         for c in 0..cells {
-            let core = self.cell_core[c] as usize;
+            let core = self.cells[c].core as usize;
             if core == 0 {
                 continue;
             }
-            let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            let (s, e) = (self.cells[c].start as usize, self.cells[c].end as usize);
             let root = find(&mut self.parent, c as u32);
             self.parent[c] = root; // flatten: the border rule's lookups are one step
             let kept = &self.kept[s..e];
@@ -498,8 +508,8 @@ impl Rbnn {
             self.cursor.clear();
             self.cursor.resize(25, 0);
             for c in 0..cells {
-                let (s, e) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
-                if self.cell_core[c] as usize == e - s {
+                let (s, e) = (self.cells[c].start as usize, self.cells[c].end as usize);
+                if self.cells[c].core as usize == e - s {
                     continue; // no noise point here
                 }
                 let key = self.cell_key[c];
@@ -520,7 +530,9 @@ impl Rbnn {
                     let p = self.pts[i];
                     let mut best: Option<(f64, u32)> = None;
                     for &(q0, q1) in &ranges {
-                        let (js, je) = (self.cell_start[q0] as usize, self.cell_start[q1] as usize);
+                        // (the first sentinel starts at the end of the points)
+                        let (js, je) =
+                            (self.cells[q0].start as usize, self.cells[q1].start as usize);
                         for j in js..je {
                             if !self.kept[j] {
                                 continue;
@@ -560,6 +572,19 @@ impl Rbnn {
         }
         &self.out
     }
+}
+
+/// One grid cell, in one cache line: the tight box of its points (widened to `f64` once, the
+/// box tests' arithmetic), its points `start..end` in cell order, and how many of them are kept.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Cell {
+    lo: [f64; 3],
+    hi: [f64; 3],
+    start: u32,
+    end: u32,
+    core: u32,
+    pad: u32,
 }
 
 /// How cell indices become sortable keys: `((ix − bx)·ny + (iy − by))·nz + (iz − bz)`. The
