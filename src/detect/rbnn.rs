@@ -319,14 +319,17 @@ impl Rbnn {
             }
             let around = &around[..na];
             // Per neighbour column, the first cell not yet below the current cell's z window;
-            // and the positions in `around` of the columns a full cell looks at (earlier ones
-            // and its own).
+            // and the positions in `around` of the columns that come before this one or are
+            // this one (`early`: all a full cell looks at), and of those after it (`late`).
             let mut early = [0u8; 25];
-            let mut ne = 0;
+            let mut late = [0u8; 25];
+            let (mut ne, mut nla) = (0, 0);
             for (i, (pt, e)) in ptr.iter_mut().zip(around.iter()).enumerate() {
                 *pt = self.col_first[e.0 as usize];
                 early[ne] = i as u8;
                 ne += !e.2 as usize;
+                late[nla] = i as u8;
+                nla += e.2 as usize;
             }
             for c in self.col_first[k] as usize..self.col_first[k + 1] as usize {
                 let (s, e) = (self.cells[c].start as usize, self.cells[c].end as usize);
@@ -335,12 +338,14 @@ impl Rbnn {
                 let (clo, chi) = (self.cells[c].lo, self.cells[c].hi);
                 // Candidate cells: earlier ones (q < c) into `nb_lo`, later ones into `nb_hi`,
                 // each in rank order. The window of a neighbour column is the first five cells
-                // from the first key ≥ iz − 2; all five are tested with one flag each (no
-                // branch on the outcome), which the sentinel keys past the last cell allow.
+                // from the first key ≥ iz − 2; a full cell tests all five with one flag each
+                // (no branch on the outcome), which the sentinel keys past the last cell allow.
                 let (mut nl, mut nh) = (0usize, 0usize);
+                let mut core = 0u32;
                 if full {
                     // A full cell only needs earlier cells (for the joins), and tests boxes
-                    // later, only against cells not yet joined to it.
+                    // later, only against cells not yet joined to it. Every point of it has the
+                    // other e − s − 1 ≥ N_r as neighbours.
                     for &i in &early[..ne] {
                         let i = i as usize;
                         let mid = key + around[i].1;
@@ -351,58 +356,69 @@ impl Rbnn {
                             nl += ((kq <= hi) & (q + t < c)) as usize;
                         }
                     }
-                } else {
-                    for (i, &(_, off, _)) in around.iter().enumerate() {
-                        let mid = key + off;
-                        let (lo, hi) = ((mid - 2) as u64, (mid + 2) as u64);
-                        let mut q = skip_below(keys, &mut ptr[i], lo);
-                        while keys[q] <= hi {
-                            let ok =
-                                box_dist2(&clo, &chi, &self.cells[q].lo, &self.cells[q].hi) <= r2;
-                            nb_lo[nl & 127] = q as u32;
-                            nl += (ok & (q < c)) as usize;
-                            nb_hi[nh & 127] = q as u32;
-                            nh += (ok & (q > c)) as usize;
-                            q += 1;
-                        }
-                    }
-                }
-                let mut core = 0u32;
-                if full {
-                    // Every point of the cell has the other e − s − 1 ≥ N_r as neighbours.
                     self.kept[s..e].fill(true);
                     core = (e - s) as u32;
                 } else {
-                    for i in s..e {
-                        let mut count = e - s - 1;
-                        let p = self.pts[i];
-                        let pw = wide(&p);
-                        if count < min_neighbours {
-                            'cells: for &q in nb_lo[..nl].iter().chain(&nb_hi[..nh]) {
-                                let q = q as usize;
-                                let cq = &self.cells[q];
-                                let (qlo, qhi) = (&cq.lo, &cq.hi);
-                                if box_dist2(&pw, &pw, qlo, qhi) > r2 {
-                                    continue;
-                                }
-                                let (qs, qe) = (cq.start as usize, cq.end as usize);
-                                if box_far2(&pw, qlo, qhi) <= r2 {
-                                    // The whole box is within r of p.
-                                    count += qe - qs;
-                                    if count >= min_neighbours {
-                                        break 'cells;
-                                    }
-                                    continue;
-                                }
-                                for j in qs..qe {
-                                    if dist2(&p, &self.pts[j]) <= r2 {
-                                        count += 1;
-                                        if count >= min_neighbours {
-                                            break 'cells;
-                                        }
-                                    }
-                                }
+                    // A sparse cell lists the earlier columns and its own (which the joins need)
+                    // first, and the later columns only when a point's count needs them: most
+                    // points reach N_r among the first.
+                    let cells = &self.cells[..];
+                    let mut list = |cols: &[u8],
+                                    nb_lo: &mut [u32; 128],
+                                    nl: &mut usize,
+                                    nb_hi: &mut [u32; 128],
+                                    nh: &mut usize| {
+                        for &i in cols {
+                            let i = i as usize;
+                            let mid = key + around[i].1;
+                            let (lo, hi) = ((mid - 2) as u64, (mid + 2) as u64);
+                            let mut q = skip_below(keys, &mut ptr[i], lo);
+                            while keys[q] <= hi {
+                                let ok = box_dist2(&clo, &chi, &cells[q].lo, &cells[q].hi) <= r2;
+                                nb_lo[*nl & 127] = q as u32;
+                                *nl += (ok & (q < c)) as usize;
+                                nb_hi[*nh & 127] = q as u32;
+                                *nh += (ok & (q > c)) as usize;
+                                q += 1;
                             }
+                        }
+                    };
+                    list(&early[..ne], &mut nb_lo, &mut nl, &mut nb_hi, &mut nh);
+                    let mut all_listed = nla == 0;
+                    for i in s..e {
+                        let p = self.pts[i];
+                        let mut count = e - s - 1;
+                        count = count_near(
+                            &p,
+                            &nb_lo[..nl],
+                            cells,
+                            &self.pts,
+                            r2,
+                            count,
+                            min_neighbours,
+                        );
+                        count = count_near(
+                            &p,
+                            &nb_hi[..nh],
+                            cells,
+                            &self.pts,
+                            r2,
+                            count,
+                            min_neighbours,
+                        );
+                        if count < min_neighbours && !all_listed {
+                            let from = nh;
+                            list(&late[..nla], &mut nb_lo, &mut nl, &mut nb_hi, &mut nh);
+                            all_listed = true;
+                            count = count_near(
+                                &p,
+                                &nb_hi[from..nh],
+                                cells,
+                                &self.pts,
+                                r2,
+                                count,
+                                min_neighbours,
+                            );
                         }
                         if count >= min_neighbours {
                             self.kept[i] = true;
@@ -703,6 +719,43 @@ fn cell_ok(v: f64, limit: f64) -> bool {
 fn floor_in_range(v: f64) -> i32 {
     let t = v as i32; // rounds toward zero; saturates (NaN: 0) outside the range
     t - ((t as f64) > v) as i32
+}
+
+/// `count` plus the neighbours of `p` in the candidate cells `cand`, stopping as soon as the
+/// sum reaches `need`. Whole cells within `r` of `p` count at once; cells whose box is farther
+/// are skipped.
+#[inline(always)]
+fn count_near(
+    p: &[f32; 3],
+    cand: &[u32],
+    cells: &[Cell],
+    pts: &[[f32; 3]],
+    r2: f64,
+    mut count: usize,
+    need: usize,
+) -> usize {
+    if count >= need {
+        return count;
+    }
+    let pw = wide(p);
+    for &q in cand {
+        let cq = &cells[q as usize];
+        if box_dist2(&pw, &pw, &cq.lo, &cq.hi) > r2 {
+            continue;
+        }
+        let (qs, qe) = (cq.start as usize, cq.end as usize);
+        if box_far2(&pw, &cq.lo, &cq.hi) <= r2 {
+            count += qe - qs;
+        } else {
+            for j in &pts[qs..qe] {
+                count += (dist2(p, j) <= r2) as usize;
+            }
+        }
+        if count >= need {
+            return count;
+        }
+    }
+    count
 }
 
 /// A point widened to `f64`, exactly (the arithmetic of [`dist2`] and the box tests).
