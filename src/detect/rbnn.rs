@@ -440,7 +440,8 @@ impl Rbnn {
                         continue;
                     }
                     let rq = find(&mut self.parent, q as u32);
-                    if rq == rc || box_dist2(&clo, &chi, &cq.lo, &cq.hi) > r2 {
+                    // (a sparse cell's candidates passed this box test when they were listed)
+                    if rq == rc || (full && box_dist2(&clo, &chi, &cq.lo, &cq.hi) > r2) {
                         continue;
                     }
                     let (qs, qe) = (cq.start as usize, cq.end as usize);
