@@ -109,7 +109,8 @@ impl Rbnn {
     /// box is farther than `r`; within each, the cells `iz−2 … iz+2` of each cell of the column
     /// follow a forward-only pointer. A cell's neighbour cells (tight boxes within `r`) are
     /// listed once and serve both its points' neighbour counts and its joins with earlier
-    /// cells, in one sweep. Kept points of one cell form one union-find node. Box tests are
+    /// cells, in one sweep; a sparse cell lists the columns after its own only if a point's
+    /// count still needs them. Kept points of one cell form one union-find node. Box tests are
     /// conservative in the arithmetic of [`dist2`], so no pair is decided differently from it.
     pub fn cluster(
         &mut self,
