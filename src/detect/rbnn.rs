@@ -124,8 +124,10 @@ impl Rbnn {
         let inv_side = 3f64.sqrt() / (radius_m * (1.0 - 1e-6));
         let limit = (AXIS_OFFSET - 3) as f64;
 
-        // Cell indices, and the box they span (padded by 2 so a column never wraps). No branch
-        // per point: invalid points get a select, not a jump, so the loop vectorises.
+        // Cell indices, and the box they span (padded by 2 so a column never wraps). Validity is
+        // one range test per axis and the floor a truncation corrected by one comparison, with
+        // no second bounds test on the result (the compiler keeps the predictable validity
+        // branch; the loop does not vectorise).
         self.cell_idx.clear();
         self.cell_idx.reserve(n);
         let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
