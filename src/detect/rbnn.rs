@@ -388,40 +388,18 @@ impl Rbnn {
                     };
                     list(&early[..ne], &mut nb_lo, &mut nl, &mut nb_hi, &mut nh);
                     let mut all_listed = nla == 0;
-                    for i in s..e {
-                        let p = self.pts[i];
-                        let mut count = e - s - 1;
-                        count = count_near(
-                            &p,
-                            &nb_lo[..nl],
-                            cells,
-                            &self.pts,
-                            r2,
-                            count,
-                            min_neighbours,
-                        );
-                        count = count_near(
-                            &p,
-                            &nb_hi[..nh],
-                            cells,
-                            &self.pts,
-                            r2,
-                            count,
-                            min_neighbours,
-                        );
+                    let pts = &self.pts[..];
+                    let near = |p: &[f32; 3], cand: &[u32], count| {
+                        count_near(p, cand, cells, pts, r2, count, min_neighbours)
+                    };
+                    for (i, p) in (s..e).zip(&pts[s..e]) {
+                        let mut count = near(p, &nb_lo[..nl], e - s - 1);
+                        count = near(p, &nb_hi[..nh], count);
                         if count < min_neighbours && !all_listed {
                             let from = nh;
                             list(&late[..nla], &mut nb_lo, &mut nl, &mut nb_hi, &mut nh);
                             all_listed = true;
-                            count = count_near(
-                                &p,
-                                &nb_hi[from..nh],
-                                cells,
-                                &self.pts,
-                                r2,
-                                count,
-                                min_neighbours,
-                            );
+                            count = near(p, &nb_hi[from..nh], count);
                         }
                         if count >= min_neighbours {
                             self.kept[i] = true;
@@ -486,7 +464,6 @@ impl Rbnn {
             }
             let (s, e) = (self.cells[c].start as usize, self.cells[c].end as usize);
             let root = find(&mut self.parent, c as u32);
-            self.parent[c] = root; // flatten: the border rule's lookups are one step
             let kept = &self.kept[s..e];
             let first = if core == e - s {
                 0
