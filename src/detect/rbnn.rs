@@ -215,7 +215,6 @@ impl Rbnn {
                     start: k as u32,
                     end: 0,
                     core: 0,
-                    pad: 0,
                 });
             } else if let Some(cell) = self.cells.last_mut() {
                 for (k, &v) in pw.iter().enumerate() {
@@ -272,7 +271,6 @@ impl Rbnn {
                 start: m as u32,
                 end: m as u32,
                 core: 0,
-                pad: 0,
             });
         }
         let keys = &self.cell_key[..];
@@ -581,8 +579,9 @@ struct Cell {
     start: u32,
     end: u32,
     core: u32,
-    pad: u32,
 }
+
+const _: () = assert!(std::mem::size_of::<Cell>() == 64);
 
 /// How cell indices become sortable keys: `((ix − bx)·ny + (iy − by))·nz + (iz − bz)`. The
 /// box is padded by two cells on every side, so the column `(ix+a, iy+b)`, cells `iz−2 … iz+2`,
