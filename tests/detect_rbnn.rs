@@ -260,3 +260,29 @@ fn clouds_spanning_a_huge_box_use_wide_keys() {
         check("wide keys", &pts, r, nr);
     }
 }
+
+#[test]
+fn clouds_a_kilometre_wide_find_columns_by_cursor() {
+    // Blobs a kilometre apart in x and y: more column keys than the occupancy bitmap takes,
+    // but compact cell keys, so the columns around a column come from the sorted-key cursors
+    // (src/detect/rbnn.rs checks which path runs).
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let mut pts = vec![];
+    for centre in [
+        [0.0f32, 0.0],
+        [1000.0, 1000.0],
+        [1000.0, 0.0],
+        [-3.0, 999.0],
+    ] {
+        for _ in 0..150 {
+            pts.push([
+                centre[0] + rng.gen_range(-1.0f32..1.0),
+                centre[1] + rng.gen_range(-1.0f32..1.0),
+                rng.gen_range(-0.5f32..0.5),
+            ]);
+        }
+    }
+    for (r, nr) in [(0.3, 2), (0.3, 4), (0.5, 8)] {
+        check("cursor columns", &pts, r, nr);
+    }
+}

@@ -67,7 +67,6 @@ pub struct Rbnn {
     keyed: Vec<(u64, u32)>,
     packed: Vec<u64>,
     packed_tmp: Vec<u64>,
-    cell_idx: Vec<[i32; 3]>,
     hist: Vec<u32>,
     pts: Vec<[f32; 3]>,
     orig: Vec<u32>,
@@ -79,10 +78,7 @@ pub struct Rbnn {
     root_label: Vec<i32>,
     root_min: Vec<u32>,
     roots: Vec<(u32, u32)>,
-    col_key: Vec<u64>,
-    col_first: Vec<u32>,
-    col_lo: Vec<[f64; 2]>,
-    col_hi: Vec<[f64; 2]>,
+    cols: Columns,
     cursor: Vec<u32>,
     out: Clustering,
 }
@@ -90,7 +86,8 @@ pub struct Rbnn {
 /// Bits per axis in a cell key; cell indices are offset by `2^20` so they stay positive.
 const AXIS_BITS: u32 = 21;
 const AXIS_OFFSET: i64 = 1 << 20;
-const INVALID_CELL: i32 = i32::MIN;
+/// Largest column key span searched through the occupancy bitmap (2²⁴ bits, 2 MiB).
+const MAX_COLUMN_BITS: u64 = 1 << 24;
 
 impl Rbnn {
     /// An empty clusterer.
@@ -105,8 +102,9 @@ impl Rbnn {
     /// neighbours and a neighbour is at most two cells away on each axis. Points are sorted by
     /// cell key `(ix, iy, iz)` (counting sort); cells with equal `(ix, iy)` form a column. The
     /// occupied columns among the 25 `(ix+a, iy+b)` around a column are found once per column
-    /// by five cursors (one per `a`) that only move forward, and dropped when their tight x/y
-    /// box is farther than `r`; within each, the cells `iz−2 … iz+2` of each cell of the column
+    /// from an occupancy bitmap of the columns with popcounts (five forward-only cursors for
+    /// clouds wider than the bitmap takes), and dropped when their tight x/y box is farther
+    /// than `r`; within each, the cells `iz−2 … iz+2` of each cell of the column
     /// follow a forward-only pointer. A cell's neighbour cells (tight boxes within `r`) are
     /// listed once and serve both its points' neighbour counts and its joins with earlier
     /// cells, in one sweep; a sparse cell lists the columns after its own only if a point's
@@ -124,29 +122,19 @@ impl Rbnn {
         let inv_side = 3f64.sqrt() / (radius_m * (1.0 - 1e-6));
         let limit = (AXIS_OFFSET - 3) as f64;
 
-        // Cell indices, and the box they span (padded by 2 so a column never wraps). Validity is
-        // one range test per axis and the floor a truncation corrected by one comparison, with
-        // no second bounds test on the result (the compiler keeps the predictable validity
-        // branch; the loop does not vectorise).
-        self.cell_idx.clear();
-        self.cell_idx.reserve(n);
-        let (mut lo, mut hi) = ([i32::MAX; 3], [i32::MIN; 3]);
+        // The box of the valid points' cells (padded by 2 so a column never wraps), from the
+        // bounds of their scaled coordinates: the floor is monotone, so the floor of the least
+        // value is the least cell index. A pass without stores, which vectorises.
+        let (mut vlo, mut vhi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for p in points {
-            let v = [
-                p[0] as f64 * inv_side,
-                p[1] as f64 * inv_side,
-                p[2] as f64 * inv_side,
-            ];
-            let ok = cell_ok(v[0], limit) & cell_ok(v[1], limit) & cell_ok(v[2], limit);
-            let c = v.map(floor_in_range);
+            let (v, ok) = scaled(p, inv_side, limit);
             for k in 0..3 {
-                lo[k] = lo[k].min(if ok { c[k] } else { i32::MAX });
-                hi[k] = hi[k].max(if ok { c[k] } else { i32::MIN });
+                vlo[k] = min_nn(vlo[k], if ok { v[k] } else { f64::INFINITY });
+                vhi[k] = max_nn(vhi[k], if ok { v[k] } else { f64::NEG_INFINITY });
             }
-            // non-finite or beyond ±10⁵ m: never a neighbour
-            self.cell_idx.push(if ok { c } else { [INVALID_CELL; 3] });
         }
-        let space = if lo[0] == i32::MAX {
+        let (lo, hi) = (vlo.map(floor_in_range), vhi.map(floor_in_range));
+        let space = if vlo[0] == f64::INFINITY {
             KeySpace::wide()
         } else {
             let dims = [0, 1, 2].map(|k| (hi[k] as i64 - lo[k] as i64 + 5) as u128);
@@ -160,21 +148,35 @@ impl Rbnn {
                 KeySpace::wide()
             }
         };
-        // Sort the valid points by cell key. Invalid points take no part. Compact keys (below
-        // 2³²) go with their index into one u64 for a two-pass counting sort.
+        // Sort the valid points by cell key; invalid points (non-finite or beyond ±10⁵ m) take
+        // no part. Compact keys (below 2³²) go with their index into one u64 for a two-pass
+        // counting sort, whose two digit histograms are counted here.
         let compact = space.ny < (1 << AXIS_BITS);
         self.keyed.clear();
         self.packed.clear();
-        let mut max_key = 0u64;
-        for (i, c) in self.cell_idx.iter().enumerate() {
-            if c[0] != INVALID_CELL {
-                let key = space.key([c[0] as i64, c[1] as i64, c[2] as i64]);
-                if compact {
-                    max_key = max_key.max(key);
-                    self.packed.push(key << 32 | i as u64);
-                } else {
-                    self.keyed.push((key, i as u32));
-                }
+        let digit = if compact {
+            let max_key = space.key([hi[0] as i64, hi[1] as i64, hi[2] as i64]);
+            (64 - max_key.leading_zeros()).div_ceil(2).max(1)
+        } else {
+            1
+        };
+        let mask = (1u64 << digit) - 1;
+        self.hist.clear();
+        self.hist.resize(2 << digit, 0);
+        let (h0, h1) = self.hist.split_at_mut(1 << digit);
+        for (i, p) in points.iter().enumerate() {
+            let (v, ok) = scaled(p, inv_side, limit);
+            if !ok {
+                continue;
+            }
+            let c = v.map(|x| floor_in_range(x) as i64);
+            let key = space.key(c);
+            if compact {
+                h0[(key & mask) as usize] += 1;
+                h1[(key >> digit & mask) as usize] += 1;
+                self.packed.push(key << 32 | i as u64);
+            } else {
+                self.keyed.push((key, i as u32));
             }
         }
         if compact {
@@ -182,7 +184,7 @@ impl Rbnn {
                 &mut self.packed,
                 &mut self.packed_tmp,
                 &mut self.hist,
-                max_key,
+                digit,
             );
         } else {
             self.keyed.sort_unstable();
@@ -218,8 +220,8 @@ impl Rbnn {
                 });
             } else if let Some(cell) = self.cells.last_mut() {
                 for (k, &v) in pw.iter().enumerate() {
-                    cell.lo[k] = cell.lo[k].min(v);
-                    cell.hi[k] = cell.hi[k].max(v);
+                    cell.lo[k] = min_nn(cell.lo[k], v);
+                    cell.hi[k] = max_nn(cell.hi[k], v);
                 }
             }
             self.pts.push(p);
@@ -237,30 +239,8 @@ impl Rbnn {
         self.kept.resize(m, false);
         self.parent.clear();
         self.parent.extend(0..cells as u32);
-        // Columns (runs of cells with equal (ix, iy)); the columns around a column come from
-        // five cursors, one per x offset, that only move forward.
-        let (ny, nz) = (space.ny, space.nz);
-        self.col_key.clear();
-        self.col_first.clear();
-        self.col_lo.clear();
-        self.col_hi.clear();
-        for (c, &key) in self.cell_key.iter().enumerate() {
-            let ck = key / nz as u64;
-            let (lo, hi) = (self.cells[c].lo, self.cells[c].hi);
-            if self.col_key.last() != Some(&ck) {
-                self.col_key.push(ck);
-                self.col_first.push(c as u32);
-                self.col_lo.push([lo[0], lo[1]]);
-                self.col_hi.push([hi[0], hi[1]]);
-            } else if let (Some(l), Some(h)) = (self.col_lo.last_mut(), self.col_hi.last_mut()) {
-                for k in 0..2 {
-                    l[k] = l[k].min(lo[k]);
-                    h[k] = h[k].max(hi[k]);
-                }
-            }
-        }
-        let ncols = self.col_key.len();
-        self.col_first.push(cells as u32);
+        self.cols.build(&self.cell_key, &self.cells, space, compact);
+        let ncols = self.cols.key.len();
         // Sentinel cells past the last one: a key above every window and an empty box, so a
         // window of five cells never needs a bounds test.
         for _ in 0..5 {
@@ -285,33 +265,7 @@ impl Rbnn {
         let mut around = [(0u32, 0i64, false); 25];
         let mut ptr = [0u32; 25];
         for k in 0..ncols {
-            let ck = self.col_key[k] as i64;
-            let mut mask = 0u32;
-            for (ai, cur) in cursor.iter_mut().enumerate() {
-                let a = ai as i64 - 2;
-                let lo = (ck + a * ny - 2) as u64;
-                let mut p = advance(&self.col_key, cur, lo);
-                while p < ncols && self.col_key[p] <= lo + 4 {
-                    let b = self.col_key[p] as i64 - (ck + a * ny);
-                    let (l, h) = (self.col_lo[p], self.col_hi[p]);
-                    let (kl, kh) = (self.col_lo[k], self.col_hi[k]);
-                    let mut gap2 = 0.0;
-                    for d in 0..2 {
-                        let gap = (l[d] - kh[d]).max(kl[d] - h[d]).max(0.0);
-                        gap2 += gap * gap;
-                    }
-                    if gap2 > r2 {
-                        p += 1;
-                        continue;
-                    }
-                    let rank = COL_RANK[ai][(b + 2) as usize];
-                    // Column keys are ix·ny + iy with |b| ≤ 2 < ny: a later column has a > 0,
-                    // or a = 0 and b > 0.
-                    slot[rank as usize] = (p as u32, (a * ny + b) * nz, a > 0 || (a == 0 && b > 0));
-                    mask |= 1 << rank;
-                    p += 1;
-                }
-            }
+            let mut mask = self.cols.around(k, &mut cursor, r2, &mut slot);
             let mut na = 0;
             while mask != 0 {
                 around[na] = slot[mask.trailing_zeros() as usize];
@@ -326,13 +280,13 @@ impl Rbnn {
             let mut late = [0u8; 25];
             let (mut ne, mut nla) = (0, 0);
             for (i, (pt, e)) in ptr.iter_mut().zip(around.iter()).enumerate() {
-                *pt = self.col_first[e.0 as usize];
+                *pt = self.cols.first[e.0 as usize];
                 early[ne] = i as u8;
                 ne += !e.2 as usize;
                 late[nla] = i as u8;
                 nla += e.2 as usize;
             }
-            for c in self.col_first[k] as usize..self.col_first[k + 1] as usize {
+            for c in self.cols.first[k] as usize..self.cols.first[k + 1] as usize {
                 let (s, e) = (self.cells[c].start as usize, self.cells[c].end as usize);
                 let full = e - s > min_neighbours;
                 let key = self.cell_key[c] as i64;
@@ -583,6 +537,138 @@ struct Cell {
 
 const _: () = assert!(std::mem::size_of::<Cell>() == 64);
 
+/// The columns of the grid (runs of cells with equal `(ix, iy)`) and how to find the ones
+/// around a column.
+#[derive(Debug, Default)]
+struct Columns {
+    /// Column key `(ix − bx)·ny + (iy − by)`, ascending.
+    key: Vec<u64>,
+    /// First cell of each column, then the number of cells.
+    first: Vec<u32>,
+    /// Tight x/y box of each column's points.
+    lo: Vec<[f64; 2]>,
+    hi: Vec<[f64; 2]>,
+    /// Occupancy bitmap, bit = column key, and per word the number of columns in the words
+    /// before it; empty when the cursors are used instead (see [`Columns::around`]).
+    bits: Vec<u64>,
+    rank: Vec<u32>,
+    ny: i64,
+    nz: i64,
+}
+
+impl Columns {
+    /// The columns of `cells` (in key order, `cell_key` their keys).
+    fn build(&mut self, cell_key: &[u64], cells: &[Cell], space: KeySpace, compact: bool) {
+        (self.ny, self.nz) = (space.ny, space.nz);
+        self.key.clear();
+        self.first.clear();
+        self.lo.clear();
+        self.hi.clear();
+        for (c, (&key, cell)) in cell_key.iter().zip(cells).enumerate() {
+            let ck = key / space.nz as u64;
+            let (lo, hi) = (cell.lo, cell.hi);
+            if self.key.last() != Some(&ck) {
+                self.key.push(ck);
+                self.first.push(c as u32);
+                self.lo.push([lo[0], lo[1]]);
+                self.hi.push([hi[0], hi[1]]);
+            } else if let (Some(l), Some(h)) = (self.lo.last_mut(), self.hi.last_mut()) {
+                for k in 0..2 {
+                    l[k] = min_nn(l[k], lo[k]);
+                    h[k] = max_nn(h[k], hi[k]);
+                }
+            }
+        }
+        self.first.push(cell_key.len() as u32);
+        // The bitmap only for a compact key space of at most `MAX_COLUMN_BITS` column keys
+        // (±350 m square at r = 0.3 m); larger clouds use the cursors.
+        self.bits.clear();
+        self.rank.clear();
+        let span = self.key.last().map_or(0, |&c| c + 2 * space.ny as u64 + 3);
+        if compact && span <= MAX_COLUMN_BITS {
+            self.bits.resize((span / 64) as usize + 2, 0);
+            for &c in &self.key {
+                self.bits[(c / 64) as usize] |= 1 << (c % 64);
+            }
+            let mut sum = 0u32;
+            for &w in &self.bits {
+                self.rank.push(sum);
+                sum += w.count_ones();
+            }
+        }
+    }
+
+    /// The columns among the 25 `(ix + a, iy + b)` around column `k` whose x/y box is within
+    /// `r` (`r2` = r²) of column `k`'s: each goes into `slot` at its rank in [`COLS`] (nearest
+    /// first) as (column, key offset of the column, whether it comes after column `k`), and
+    /// the returned mask has a bit per rank filled. With the bitmap, the five 5-bit windows of
+    /// the rows `ix − 2 … ix + 2` and popcounts give the columns, with no data-dependent loop.
+    /// Without it, five `cursors` (one per row, only moving forward over calls with increasing
+    /// `k`) search the sorted keys.
+    fn around(
+        &self,
+        k: usize,
+        cursors: &mut [u32; 5],
+        r2: f64,
+        slot: &mut [(u32, i64, bool); 25],
+    ) -> u32 {
+        let (ny, nz, last) = (self.ny, self.nz, self.key.len() - 1);
+        let ck = self.key[k] as i64;
+        let (kl, kh) = (self.lo[k], self.hi[k]);
+        let gap2 = |p: usize| {
+            let (l, h) = (self.lo[p], self.hi[p]);
+            let mut gap2 = 0.0;
+            for d in 0..2 {
+                let gap = max_nn(max_nn(l[d] - kh[d], kl[d] - h[d]), 0.0);
+                gap2 += gap * gap;
+            }
+            gap2
+        };
+        // Column keys are ix·ny + iy with |b| ≤ 2 < ny: a later column has a > 0, or a = 0
+        // and b > 0.
+        let entry =
+            |p: usize, a: i64, b: i64| (p as u32, (a * ny + b) * nz, a > 0 || (a == 0 && b > 0));
+        let mut mask = 0u32;
+        if !self.bits.is_empty() {
+            for (ai, ranks) in COL_RANK.iter().enumerate() {
+                let a = ai as i64 - 2;
+                // Columns (ix + a, iy − 2 … iy + 2) are bits pos … pos + 4 (the key space's
+                // padding keeps them inside the bitmap); `first` is the index of the first
+                // column at or after pos.
+                let pos = (ck + a * ny - 2) as u64;
+                let (w, sh) = ((pos / 64) as usize, (pos % 64) as u32);
+                let pair = self.bits[w] as u128 | (self.bits[w + 1] as u128) << 64;
+                let win = (pair >> sh) as u32 & 31;
+                let first = self.rank[w] + (self.bits[w] & ((1u64 << sh) - 1)).count_ones();
+                for (bi, &rank) in ranks.iter().enumerate() {
+                    // (an empty position reads some existing column and is masked out)
+                    let p = (first + (win & ((1 << bi) - 1)).count_ones()) as usize;
+                    let rank = rank as usize;
+                    slot[rank] = entry(p, a, bi as i64 - 2);
+                    let ok = ((win >> bi) & 1 != 0) & (gap2(p.min(last)) <= r2);
+                    mask |= (ok as u32) << rank;
+                }
+            }
+            return mask;
+        }
+        for (ai, cur) in cursors.iter_mut().enumerate() {
+            let a = ai as i64 - 2;
+            let lo = (ck + a * ny - 2) as u64;
+            let mut p = advance(&self.key, cur, lo);
+            while p <= last && self.key[p] <= lo + 4 {
+                if gap2(p) <= r2 {
+                    let b = self.key[p] as i64 - (ck + a * ny);
+                    let rank = COL_RANK[ai][(b + 2) as usize] as usize;
+                    slot[rank] = entry(p, a, b);
+                    mask |= 1 << rank;
+                }
+                p += 1;
+            }
+        }
+        mask
+    }
+}
+
 /// How cell indices become sortable keys: `((ix − bx)·ny + (iy − by))·nz + (iz − bz)`. The
 /// box is padded by two cells on every side, so the column `(ix+a, iy+b)`, cells `iz−2 … iz+2`,
 /// is the contiguous key range `key + (a·ny + b)·nz ± 2` and never wraps into another column.
@@ -657,33 +743,41 @@ const COLS: [(i64, i64); 25] = [
     (2, 2),
 ];
 
-/// Sorts `key << 32 | index` words with keys `≤ max_key < 2³²` by two counting-sort passes
-/// (stable) of just enough bits each: small digit tables stay in the L1 cache.
-fn radix_sort_packed(v: &mut Vec<u64>, tmp: &mut Vec<u64>, hist: &mut Vec<u32>, max_key: u64) {
-    let bits = 64 - max_key.leading_zeros();
-    let digit = bits.div_ceil(2).max(1);
+/// Sorts `key << 32 | index` words by two stable counting-sort passes over the key's digits of
+/// `digit` bits (small tables stay in the L1 cache). `hist` holds the counts of the low digit,
+/// then of the high digit (`2 · 2^digit` entries); the keys must fit in `2 · digit` bits.
+fn radix_sort_packed(v: &mut Vec<u64>, tmp: &mut Vec<u64>, hist: &mut [u32], digit: u32) {
     let mask = (1u64 << digit) - 1;
     tmp.clear();
     tmp.resize(v.len(), 0);
-    for shift in [32, 32 + digit] {
-        hist.clear();
-        hist.resize(1 << digit, 0);
-        for &e in v.iter() {
-            hist[((e >> shift) & mask) as usize] += 1;
-        }
+    for (pass, h) in hist.chunks_exact_mut(1 << digit).enumerate() {
+        let shift = 32 + digit * pass as u32;
         let mut sum = 0u32;
-        for h in hist.iter_mut() {
-            let c = *h;
-            *h = sum;
-            sum += c;
+        for c in h.iter_mut() {
+            let count = *c;
+            *c = sum;
+            sum += count;
         }
         for &e in v.iter() {
             let d = ((e >> shift) & mask) as usize;
-            tmp[hist[d] as usize] = e;
-            hist[d] += 1;
+            tmp[h[d] as usize] = e;
+            h[d] += 1;
         }
         std::mem::swap(v, tmp);
     }
+}
+
+/// A point's coordinates divided by the cell side (`inv_side` its inverse), in `f64`, and
+/// whether they give a valid cell index on every axis (see [`cell_ok`]).
+#[inline(always)]
+fn scaled(p: &[f32; 3], inv_side: f64, limit: f64) -> ([f64; 3], bool) {
+    let v = [
+        p[0] as f64 * inv_side,
+        p[1] as f64 * inv_side,
+        p[2] as f64 * inv_side,
+    ];
+    let ok = cell_ok(v[0], limit) & cell_ok(v[1], limit) & cell_ok(v[2], limit);
+    (v, ok)
 }
 
 /// Whether `floor(v)` is a valid cell index, `|floor(v)| < limit` (`limit` an integer), i.e.
@@ -738,6 +832,30 @@ fn count_near(
     count
 }
 
+/// `a.max(b)` for values that are never NaN (coordinates of valid points, their boxes, the
+/// sentinels' infinities, and differences of these), as one `maxsd`: `f64::max` spends three
+/// more instructions per call on NaN, and the box tests make millions of calls per scan. Which
+/// zero it returns for `±0` may differ from `f64::max`, which changes no sum of squares and no
+/// comparison.
+#[inline(always)]
+fn max_nn(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `a.min(b)` for values that are never NaN (see [`max_nn`]).
+#[inline(always)]
+fn min_nn(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 /// A point widened to `f64`, exactly (the arithmetic of [`dist2`] and the box tests).
 #[inline(always)]
 fn wide(p: &[f32; 3]) -> [f64; 3] {
@@ -750,7 +868,7 @@ fn wide(p: &[f32; 3]) -> [f64; 3] {
 fn box_far2(p: &[f64; 3], lo: &[f64; 3], hi: &[f64; 3]) -> f64 {
     let mut d2 = 0.0;
     for k in 0..3 {
-        let far = (p[k] - lo[k]).max(hi[k] - p[k]);
+        let far = max_nn(p[k] - lo[k], hi[k] - p[k]);
         d2 += far * far;
     }
     d2
@@ -762,7 +880,7 @@ fn box_far2(p: &[f64; 3], lo: &[f64; 3], hi: &[f64; 3]) -> f64 {
 fn box_far_boxes2(alo: &[f64; 3], ahi: &[f64; 3], blo: &[f64; 3], bhi: &[f64; 3]) -> f64 {
     let mut d2 = 0.0;
     for k in 0..3 {
-        let far = (bhi[k] - alo[k]).max(ahi[k] - blo[k]);
+        let far = max_nn(bhi[k] - alo[k], ahi[k] - blo[k]);
         d2 += far * far;
     }
     d2
@@ -775,7 +893,7 @@ fn box_far_boxes2(alo: &[f64; 3], ahi: &[f64; 3], blo: &[f64; 3], bhi: &[f64; 3]
 fn box_dist2(alo: &[f64; 3], ahi: &[f64; 3], blo: &[f64; 3], bhi: &[f64; 3]) -> f64 {
     let mut d2 = 0.0;
     for k in 0..3 {
-        let gap = (blo[k] - ahi[k]).max(alo[k] - bhi[k]).max(0.0);
+        let gap = max_nn(max_nn(blo[k] - ahi[k], alo[k] - bhi[k]), 0.0);
         d2 += gap * gap;
     }
     d2
@@ -827,6 +945,8 @@ fn link(parent: &mut [u32], ra: u32, rb: u32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const INVALID_CELL: i32 = i32::MIN;
 
     /// The per-axis rule of the cell pass.
     fn cell_index(v: f64, limit: f64) -> i32 {
@@ -921,17 +1041,54 @@ mod tests {
 
     #[test]
     fn radix_sort_orders_packed_keys() {
-        let mut v: Vec<u64> = (0..500u64)
+        let v: Vec<u64> = (0..500u64)
             .map(|i| ((i * 7919 % 1000) << 32) | (499 - i))
             .collect();
         let mut want = v.clone();
         want.sort_by_key(|e| e >> 32); // stable: equal keys keep their order
-        let (mut tmp, mut hist) = (vec![], vec![]);
-        radix_sort_packed(&mut v, &mut tmp, &mut hist, 999);
-        assert_eq!(v, want);
+        let mut tmp = vec![];
+        // Keys below 1000 need 10 bits: two 5-bit digits, or wider ones.
+        for digit in [5, 6, 11] {
+            let mut v = v.clone();
+            let mut hist = digit_counts(&v, digit);
+            radix_sort_packed(&mut v, &mut tmp, &mut hist, digit);
+            assert_eq!(v, want, "{digit}-bit digits");
+        }
         let mut one = vec![5u64 << 32, 3];
-        radix_sort_packed(&mut one, &mut tmp, &mut hist, 5);
+        let mut hist = digit_counts(&one, 2);
+        radix_sort_packed(&mut one, &mut tmp, &mut hist, 2);
         assert_eq!(one, vec![3, 5u64 << 32]);
+    }
+
+    /// The two digit histograms `radix_sort_packed` expects, counted plainly.
+    fn digit_counts(v: &[u64], digit: u32) -> Vec<u32> {
+        let mut hist = vec![0u32; 2 << digit];
+        for &e in v {
+            let key = e >> 32;
+            hist[(key % (1 << digit)) as usize] += 1;
+            hist[(1 << digit) + (key >> digit) as usize] += 1;
+        }
+        hist
+    }
+
+    #[test]
+    fn columns_come_from_the_bitmap_unless_the_cloud_is_too_wide() {
+        // A scan-sized cloud uses the bitmap; blobs a kilometre apart in x and y (more than
+        // 2²⁴ column keys, still compact keys) use the cursors. tests/detect_rbnn.rs checks
+        // both against brute force.
+        let mut rb = Rbnn::new();
+        let near: Vec<[f32; 3]> = (0..200).map(|i| [i as f32 * 0.1, 40.0, -1.0]).collect();
+        rb.cluster(&near, 0.3, 4, BorderRule::None);
+        assert!(!rb.cols.bits.is_empty());
+        let wide: Vec<[f32; 3]> = (0..200)
+            .map(|i| {
+                let off = (i % 2) as f32 * 1000.0;
+                [off + (i / 2) as f32 * 0.1, off, 0.0]
+            })
+            .collect();
+        rb.cluster(&wide, 0.3, 4, BorderRule::None);
+        assert!(rb.cols.bits.is_empty());
+        assert!(rb.cols.ny < 1 << AXIS_BITS, "compact keys");
     }
 
     #[test]
