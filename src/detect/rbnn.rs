@@ -79,6 +79,7 @@ pub struct Rbnn {
     root_min: Vec<u32>,
     roots: Vec<(u32, u32)>,
     cols: Columns,
+    /// Forward positions: per neighbour column in the border pass, per cluster in the CSR pass.
     cursor: Vec<u32>,
     out: Clustering,
 }
@@ -510,11 +511,11 @@ impl Rbnn {
         let total = out.offsets[k] as usize;
         out.members.clear();
         out.members.resize(total, 0);
-        self.parent.clear();
-        self.parent.extend_from_slice(&out.offsets[..k]);
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&out.offsets[..k]);
         for (orig, &l) in out.labels.iter().enumerate() {
             if l >= 0 {
-                let slot = &mut self.parent[l as usize];
+                let slot = &mut self.cursor[l as usize];
                 out.members[*slot as usize] = orig as u32;
                 *slot += 1;
             }
