@@ -125,7 +125,7 @@ impl Rbnn {
 
         // The box of the valid points' cells (padded by 2 so a column never wraps), from the
         // bounds of their scaled coordinates: the floor is monotone, so the floor of the least
-        // value is the least cell index. A pass without stores, which vectorises.
+        // value is the least cell index. (A pass without stores; the keys follow in a second.)
         let (mut vlo, mut vhi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for p in points {
             let (v, ok) = scaled(p, inv_side, limit);
