@@ -1,5 +1,5 @@
 //! The fast ground filter (counting sort into bins, one scatter pass that also gathers the
-//! heights for the ground under the sensor, insertion sorts) against a plain restatement of the
+//! heights for the ground under the sensor, small sorts per bin) against a plain restatement of the
 //! method in its module docs (a comparison sort of each sector's returns by ring and range, a
 //! separate median), on the real HDL-32E and KITTI scans: the masks must be identical.
 
@@ -13,12 +13,33 @@ fn reference(points: &[Point], p: &GroundParams) -> Vec<bool> {
     let lowest = points.iter().map(|q| q.ring).min().unwrap_or(0);
     let highest = points.iter().map(|q| q.ring).max().unwrap_or(0);
     let has_rings = lowest != highest;
+    let in_window = |q: &&Point| {
+        let rho2 = q.x * q.x + q.y * q.y;
+        rho2 < 900.0 && rho2 > 1.0
+    };
+    // The ring under the sensor: of the four lowest, the lowest with 64 returns, else the one
+    // with the most (the smallest of equals).
+    let ring_count = |r: u16| points.iter().filter(|q| q.ring == r).count();
+    let candidates: Vec<u16> = (0..4)
+        .map(|k| lowest.saturating_add(k))
+        .filter(|&r| r <= highest)
+        .collect();
+    let ground_ring = candidates
+        .iter()
+        .copied()
+        .find(|&r| ring_count(r) >= 64)
+        .unwrap_or_else(|| {
+            let most = candidates.iter().map(|&r| ring_count(r)).max().unwrap_or(0);
+            candidates
+                .iter()
+                .copied()
+                .find(|&r| ring_count(r) == most)
+                .unwrap_or(lowest)
+        });
     let mut near: Vec<f32> = points
         .iter()
-        .filter(|q| {
-            let rho2 = q.x * q.x + q.y * q.y;
-            rho2 < 900.0 && rho2 > 1.0 && (!has_rings || q.ring == lowest)
-        })
+        .filter(in_window)
+        .filter(|q| !has_rings || q.ring == ground_ring)
         .map(|q| q.z)
         .collect();
     near.sort_by(f32::total_cmp);
@@ -79,6 +100,10 @@ fn ground_mask_equals_the_plain_method_on_real_scans() {
         ("pcd/hdl32e/251371071.pcd", SensorModel::Hdl32e),
         ("pcd/kitti-drive/0000000000.pcd", SensorModel::Hdl64e),
         ("pcd/kitti-drive/0000000001.pcd", SensorModel::Hdl64e),
+        // Five returns 1.1 m below the road fall below the lowest beam's nominal elevation and
+        // make a ring of their own: they must not set the ground under the sensor (they once
+        // left 72 of 114,969 points as ground).
+        ("pcd/kitti-drive/0000000005.pcd", SensorModel::Hdl64e),
     ] {
         let Some(path) = testing::data_file("ground_reference", rel) else {
             return;

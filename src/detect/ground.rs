@@ -9,9 +9,13 @@
 //!    ground, beam order is range order; for an object, it is the order in which the beams climb
 //!    up its face.
 //! 2. A reference ground point `g = (ρ_g, z_g)` starts under the sensor at `(0, z₀)`, `z₀` the
-//!    median height of the lowest ring's returns within 30 m (the ground under the sensor,
+//!    median height of the lowest ring's returns at 1–30 m (the ground under the sensor,
 //!    estimated per scan so the mounting height need not be known; a tilted or sloped vehicle
-//!    shifts all sectors alike).
+//!    shifts all sectors alike). A ring counts as the lowest only with at least
+//!    [`Z0_MIN_RETURNS`] returns: a few strays below the lowest beam that sees the ground (a
+//!    ditch, a kerb drop, a stray reflection), to which a nominal beam table gives a ring of
+//!    their own, would otherwise set the ground a metre too low and leave nearly every point
+//!    standing.
 //! 3. A point is ground when it rises above `g` by at most
 //!    `height_tolerance_m + tan(max_slope_deg) · clamp(ρ − ρ_g, 0, slope_run_cap_m)`;
 //!    points below `g` are ground too (dips, kerb drops, lower terrain). A ground point becomes
@@ -106,6 +110,20 @@ impl GroundFilter {
             self.sector_start[bin + 1] += 1;
             *t = bin as u32;
         }
+        // The ring under the sensor, from the bins' counts: of the `Z0_RINGS` lowest rings, the
+        // lowest with `Z0_MIN_RETURNS` returns, else the one with the most.
+        let population = |r: usize| -> u32 {
+            (0..sectors)
+                .map(|s| self.sector_start[s * rings + r + 1])
+                .sum()
+        };
+        let low = lowest as usize;
+        let candidates = low..(low + Z0_RINGS).min(rings);
+        let ground_ring = candidates
+            .clone()
+            .find(|&r| population(r) as usize >= Z0_MIN_RETURNS)
+            .or_else(|| candidates.rev().max_by_key(|&r| population(r)))
+            .unwrap_or(low) as u16;
         let mut sum = 0;
         for v in self.sector_start.iter_mut() {
             sum += *v;
@@ -136,7 +154,7 @@ impl GroundFilter {
                 idx: i as u32,
             };
             *slot += 1;
-            if rho2 < 900.0 && rho2 > 1.0 && (!has_rings || p.ring == lowest) {
+            if rho2 < 900.0 && rho2 > 1.0 && (!has_rings || p.ring == ground_ring) {
                 self.zbuf.push(p.z);
             }
             min_z = min_z.min(p.z);
@@ -179,8 +197,8 @@ impl GroundFilter {
         }
     }
 
-    /// The ground under the sensor from the heights in `zbuf`: the median of the lowest ring's
-    /// returns at 1–30 m horizontal range; without rings, a low quantile of all returns there
+    /// The ground under the sensor from the heights in `zbuf`: the median of the returns of the
+    /// ring under the sensor (see the module docs) at 1–30 m horizontal range; without rings, a low quantile of all returns there
     /// stands in for the ground; with none there, the lowest height `min_z`.
     fn z0(&mut self, has_rings: bool, min_z: f32) -> f32 {
         if self.zbuf.is_empty() {
@@ -192,6 +210,12 @@ impl GroundFilter {
         *m
     }
 }
+
+/// How many of the lowest rings may give the ground under the sensor.
+const Z0_RINGS: usize = 4;
+/// Fewest returns for a ring to give the ground under the sensor: far below what a beam that
+/// sees the ground returns in one revolution (hundreds at least), far above a few strays.
+pub const Z0_MIN_RETURNS: usize = 64;
 
 /// Bins up to this size are insertion-sorted.
 const SMALL_BIN: usize = 16;
@@ -334,6 +358,36 @@ mod tests {
                 pts.len()
             );
         }
+    }
+
+    #[test]
+    fn a_few_returns_below_the_lowest_beam_do_not_set_the_ground() {
+        // The scene's beams move up one ring; ring 0 then holds only five returns 1.1 m below
+        // the road at 6.5 m, as a nominal beam table makes of strays from a ditch. The ground
+        // under the sensor must still come from the beam that sees the road.
+        let (mut pts, _) = scene(|_| 0.0);
+        for p in &mut pts {
+            p.ring += 1;
+        }
+        let road = pts.len();
+        let stray = |k: usize| {
+            let az = (40.0f32 + k as f32 * 0.2).to_radians();
+            let mut p = Point::from_xyz(6.5 * az.cos(), 6.5 * az.sin(), -2.9, 0.0);
+            p.ring = 0;
+            p
+        };
+        pts.extend((0..5).map(stray));
+        let mut g = GroundFilter::new();
+        let mut flag = vec![];
+        g.classify(&pts, &params(), &mut flag);
+        assert!((g.ground_z0_m() + 1.8).abs() < 1e-3, "{}", g.ground_z0_m());
+        let ground = flag[..road].iter().filter(|f| **f).count();
+        assert!(ground as f64 > 0.99 * road as f64, "{ground} of {road}");
+        // With `Z0_MIN_RETURNS` such returns, ring 0 counts as a beam (the rule's bound): the
+        // ground then starts in the ditch.
+        pts.extend((5..Z0_MIN_RETURNS).map(stray));
+        g.classify(&pts, &params(), &mut flag);
+        assert!((g.ground_z0_m() + 2.9).abs() < 1e-3, "{}", g.ground_z0_m());
     }
 
     #[test]
