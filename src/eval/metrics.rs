@@ -508,7 +508,9 @@ fn hota(frames: &BTreeMap<i64, Frame>, zero_dist_m: f64, num_gt: usize, num_hyp:
     let mut fn_ = [0.0f64; NA];
     let mut fp = [0.0f64; NA];
     let mut loc = [0.0f64; NA];
-    let mut match_counts: HashMap<(i64, i64), [f64; NA]> = HashMap::new();
+    // Ordered, so the sum over pairs below runs in the same order every run (a HashMap's order
+    // varies between processes, and so did the last bits of AssA and HOTA).
+    let mut match_counts: BTreeMap<(i64, i64), [f64; NA]> = BTreeMap::new();
     let mut score = Vec::new();
     for f in frames.values() {
         let (ng, nh) = (f.gt.len(), f.hyp.len());
@@ -589,6 +591,35 @@ mod tests {
         MetricsOptions {
             max_dist_m,
             hota_similarity: s,
+        }
+    }
+
+    /// The same input gives the same figures to the last bit, in every run: HOTA's sum over id
+    /// pairs must not follow a hash map's order, which differs between maps and processes.
+    #[test]
+    fn figures_do_not_depend_on_hash_order() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (mut gt, mut hyp) = (Vec::new(), Vec::new());
+        for t in 0..60i64 {
+            for id in 0..40i64 {
+                let (x, y) = (id as f64 * 3.0 + t as f64 * 0.05, (id % 7) as f64);
+                gt.push(r(t, id, x, y));
+                if rng.gen_bool(0.9) {
+                    // ids change hands now and then, so many pairs share matches
+                    let hid = if rng.gen_bool(0.2) { id + 100 } else { id };
+                    let (dx, dy) = (rng.gen_range(-0.4..0.4), rng.gen_range(-0.4..0.4));
+                    hyp.push(r(t, hid, x + dx, y + dy));
+                }
+            }
+        }
+        let first = format!(
+            "{:?}",
+            evaluate(&gt, &hyp, &opts(1.0, HotaSimilarity::Full)).unwrap()
+        );
+        for _ in 0..20 {
+            let again = evaluate(&gt, &hyp, &opts(1.0, HotaSimilarity::Full)).unwrap();
+            assert_eq!(format!("{again:?}"), first);
         }
     }
 
