@@ -84,15 +84,20 @@ fn reference(points: &[Point], p: &GroundParams) -> Vec<bool> {
     ground
 }
 
-#[test]
-fn ground_mask_equals_the_plain_method_on_real_scans() {
+/// The ground parameters of the default detection configuration.
+fn default_params() -> GroundParams {
     let cfg = DetectionConfig::default();
-    let params = GroundParams {
+    GroundParams {
         sector_deg: cfg.ground_sector_deg,
         max_slope_deg: cfg.ground_max_slope_deg,
         height_tolerance_m: cfg.ground_height_tolerance_m,
         slope_run_cap_m: cfg.ground_slope_run_cap_m,
-    };
+    }
+}
+
+#[test]
+fn ground_mask_equals_the_plain_method_on_real_scans() {
+    let params = default_params();
     let mut filter = GroundFilter::new();
     let mut mask = vec![];
     for (rel, sensor) in [
@@ -123,6 +128,36 @@ fn ground_mask_equals_the_plain_method_on_real_scans() {
             0,
             "{rel}: {differ} of {} points differ",
             points.len()
+        );
+    }
+}
+
+#[test]
+fn every_scan_of_the_kitti_drive_finds_the_road_under_the_sensor() {
+    // KITTI's Velodyne sits 1.73 m above the road (the dataset's sensor setup), and on this
+    // urban street the road and pavement are a large share of every scan. A wrong ground under
+    // the sensor shows as a height far from −1.73 m and a ground share near 0 or 1.
+    let mut filter = GroundFilter::new();
+    let mut mask = vec![];
+    for k in 0..22 {
+        let rel = format!("pcd/kitti-drive/{k:010}.pcd");
+        let Some(path) = testing::data_file("kitti_drive_ground", &rel) else {
+            return;
+        };
+        let points = read_scan_file(&path, SensorModel::Hdl64e)
+            .unwrap()
+            .scan
+            .points;
+        filter.classify(&points, &default_params(), &mut mask);
+        let z0 = filter.ground_z0_m();
+        let share = mask.iter().filter(|g| **g).count() as f64 / points.len() as f64;
+        assert!(
+            (-2.2..=-1.5).contains(&z0),
+            "{rel}: ground under the sensor at {z0} m"
+        );
+        assert!(
+            (0.25..=0.65).contains(&share),
+            "{rel}: ground share {share}"
         );
     }
 }
