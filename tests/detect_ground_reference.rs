@@ -3,6 +3,7 @@
 //! method in its module docs (a comparison sort of each sector's returns by ring and range, a
 //! separate median), on the real HDL-32E and KITTI scans: the masks must be identical.
 
+use lidartrack::detect::ground::{Z0_MIN_RETURNS, Z0_RINGS};
 use lidartrack::detect::input::read_scan_file;
 use lidartrack::detect::{DetectionConfig, GroundFilter, GroundParams};
 use lidartrack::testing;
@@ -17,17 +18,17 @@ fn reference(points: &[Point], p: &GroundParams) -> Vec<bool> {
         let rho2 = q.x * q.x + q.y * q.y;
         rho2 < 900.0 && rho2 > 1.0
     };
-    // The ring under the sensor: of the four lowest, the lowest with 64 returns, else the one
-    // with the most (the smallest of equals).
+    // The ring under the sensor: of the `Z0_RINGS` lowest, the lowest with `Z0_MIN_RETURNS`
+    // returns, else the one with the most (the smallest of equals).
     let ring_count = |r: u16| points.iter().filter(|q| q.ring == r).count();
-    let candidates: Vec<u16> = (0..4)
+    let candidates: Vec<u16> = (0..Z0_RINGS as u16)
         .map(|k| lowest.saturating_add(k))
         .filter(|&r| r <= highest)
         .collect();
     let ground_ring = candidates
         .iter()
         .copied()
-        .find(|&r| ring_count(r) >= 64)
+        .find(|&r| ring_count(r) >= Z0_MIN_RETURNS)
         .unwrap_or_else(|| {
             let most = candidates.iter().map(|&r| ring_count(r)).max().unwrap_or(0);
             candidates
@@ -84,20 +85,9 @@ fn reference(points: &[Point], p: &GroundParams) -> Vec<bool> {
     ground
 }
 
-/// The ground parameters of the default detection configuration.
-fn default_params() -> GroundParams {
-    let cfg = DetectionConfig::default();
-    GroundParams {
-        sector_deg: cfg.ground_sector_deg,
-        max_slope_deg: cfg.ground_max_slope_deg,
-        height_tolerance_m: cfg.ground_height_tolerance_m,
-        slope_run_cap_m: cfg.ground_slope_run_cap_m,
-    }
-}
-
 #[test]
 fn ground_mask_equals_the_plain_method_on_real_scans() {
-    let params = default_params();
+    let params = DetectionConfig::default().ground_params();
     let mut filter = GroundFilter::new();
     let mut mask = vec![];
     for (rel, sensor) in [
@@ -148,7 +138,11 @@ fn every_scan_of_the_kitti_drive_finds_the_road_under_the_sensor() {
             .unwrap()
             .scan
             .points;
-        filter.classify(&points, &default_params(), &mut mask);
+        filter.classify(
+            &points,
+            &DetectionConfig::default().ground_params(),
+            &mut mask,
+        );
         let z0 = filter.ground_z0_m();
         let share = mask.iter().filter(|g| **g).count() as f64 / points.len() as f64;
         assert!(

@@ -236,26 +236,36 @@ fn whole_cells_just_beyond_or_at_r() {
     assert_eq!(rb.cluster(&pts, 0.25, 1, BorderRule::None).num_clusters, 2);
 }
 
+/// `per_blob` random points in a 2 × 2 × 1 m box around each centre (seeded).
+fn blobs(seed: u64, centres: &[[f32; 3]], per_blob: usize) -> Vec<[f32; 3]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut pts = vec![];
+    for c in centres {
+        for _ in 0..per_blob {
+            pts.push([
+                c[0] + rng.gen_range(-1.0f32..1.0),
+                c[1] + rng.gen_range(-1.0f32..1.0),
+                c[2] + rng.gen_range(-0.5f32..0.5),
+            ]);
+        }
+    }
+    pts
+}
+
 #[test]
 fn clouds_spanning_a_huge_box_use_wide_keys() {
     // Blobs tens of kilometres apart on every axis: the box holds more than 2³² grid cells, so
     // the clusterer falls back to 21-bit keys per axis and a comparison sort.
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let mut pts = vec![];
-    for centre in [
-        [-60_000.0f32, -40_000.0, -30_000.0],
-        [60_000.0, 40_000.0, 30_000.0],
-        [0.0, 0.0, 0.0],
-        [60_000.0, -40_000.0, 0.0],
-    ] {
-        for _ in 0..120 {
-            pts.push([
-                centre[0] + rng.gen_range(-1.0f32..1.0),
-                centre[1] + rng.gen_range(-1.0f32..1.0),
-                centre[2] + rng.gen_range(-0.5f32..0.5),
-            ]);
-        }
-    }
+    let pts = blobs(
+        5,
+        &[
+            [-60_000.0, -40_000.0, -30_000.0],
+            [60_000.0, 40_000.0, 30_000.0],
+            [0.0, 0.0, 0.0],
+            [60_000.0, -40_000.0, 0.0],
+        ],
+        120,
+    );
     for (r, nr) in [(0.3, 2), (0.3, 4), (0.5, 8)] {
         check("wide keys", &pts, r, nr);
     }
@@ -266,22 +276,16 @@ fn clouds_a_kilometre_wide_find_columns_by_cursor() {
     // Blobs a kilometre apart in x and y: more column keys than the occupancy bitmap takes,
     // but compact cell keys, so the columns around a column come from the sorted-key cursors
     // (src/detect/rbnn.rs checks which path runs).
-    let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let mut pts = vec![];
-    for centre in [
-        [0.0f32, 0.0],
-        [1000.0, 1000.0],
-        [1000.0, 0.0],
-        [-3.0, 999.0],
-    ] {
-        for _ in 0..150 {
-            pts.push([
-                centre[0] + rng.gen_range(-1.0f32..1.0),
-                centre[1] + rng.gen_range(-1.0f32..1.0),
-                rng.gen_range(-0.5f32..0.5),
-            ]);
-        }
-    }
+    let pts = blobs(
+        11,
+        &[
+            [0.0, 0.0, 0.0],
+            [1000.0, 1000.0, 0.0],
+            [1000.0, 0.0, 0.0],
+            [-3.0, 999.0, 0.0],
+        ],
+        150,
+    );
     for (r, nr) in [(0.3, 2), (0.3, 4), (0.5, 8)] {
         check("cursor columns", &pts, r, nr);
     }

@@ -111,19 +111,23 @@ impl GroundFilter {
             *t = bin as u32;
         }
         // The ring under the sensor, from the bins' counts: of the `Z0_RINGS` lowest rings, the
-        // lowest with `Z0_MIN_RETURNS` returns, else the one with the most.
-        let population = |r: usize| -> u32 {
-            (0..sectors)
-                .map(|s| self.sector_start[s * rings + r + 1])
-                .sum()
-        };
+        // lowest with `Z0_MIN_RETURNS` returns, else the one with the most (the lowest of
+        // equals).
         let low = lowest as usize;
-        let candidates = low..(low + Z0_RINGS).min(rings);
-        let ground_ring = candidates
-            .clone()
-            .find(|&r| population(r) as usize >= Z0_MIN_RETURNS)
-            .or_else(|| candidates.rev().max_by_key(|&r| population(r)))
-            .unwrap_or(low) as u16;
+        let mut population = [0usize; Z0_RINGS];
+        for (r, pop) in (low..rings).zip(population.iter_mut()) {
+            *pop = (0..sectors)
+                .map(|s| self.sector_start[s * rings + r + 1] as usize)
+                .sum();
+        }
+        let most = (0..Z0_RINGS)
+            .rev()
+            .max_by_key(|&k| population[k])
+            .unwrap_or(0);
+        let above = (0..Z0_RINGS)
+            .find(|&k| population[k] >= Z0_MIN_RETURNS)
+            .unwrap_or(most);
+        let ground_ring = (low + above) as u16;
         let mut sum = 0;
         for v in self.sector_start.iter_mut() {
             sum += *v;
@@ -198,8 +202,9 @@ impl GroundFilter {
     }
 
     /// The ground under the sensor from the heights in `zbuf`: the median of the returns of the
-    /// ring under the sensor (see the module docs) at 1–30 m horizontal range; without rings, a low quantile of all returns there
-    /// stands in for the ground; with none there, the lowest height `min_z`.
+    /// ring under the sensor (see the module docs) at 1–30 m horizontal range; without rings, a
+    /// low quantile of all returns there stands in for the ground; with none there, the lowest
+    /// height `min_z`.
     fn z0(&mut self, has_rings: bool, min_z: f32) -> f32 {
         if self.zbuf.is_empty() {
             return min_z;
@@ -212,18 +217,19 @@ impl GroundFilter {
 }
 
 /// How many of the lowest rings may give the ground under the sensor.
-const Z0_RINGS: usize = 4;
+pub const Z0_RINGS: usize = 4;
 /// Fewest returns for a ring to give the ground under the sensor: far below what a beam that
 /// sees the ground returns in one revolution (hundreds at least), far above a few strays.
 pub const Z0_MIN_RETURNS: usize = 64;
 
-/// Bins up to this size are insertion-sorted.
+/// Bins of five returns up to this size are insertion-sorted (fewer: [`sort_four_by_rho`];
+/// more: the standard library's sort).
 const SMALL_BIN: usize = 16;
 
 /// Stable sort by `rho` of the first `n ≤ 4` entries of `v` (four long; the entries from `n` on
-/// are left as they are), with no branch on the data: each entry's rank is the number of
-/// entries before it in the order (range bits, position), which is the stable order, and the
-/// entries after `n` rank after all of the first `n`, in place.
+/// are left as they are), with no branch on the data: a five-comparator network sorts the keys
+/// `range bits << 2 | position`, which are distinct, so their order is the stable one; the
+/// entries from `n` on get keys above all others in position order, so they stay in place.
 #[inline(always)]
 fn sort_four_by_rho(v: &mut [Entry], n: usize) {
     let e = [v[0], v[1], v[2], v[3]];
@@ -306,8 +312,8 @@ mod tests {
 
     #[test]
     fn four_entry_sort_is_the_stable_sort_and_leaves_the_rest() {
-        // Every assignment of ranges from {1, 2, 2, 3} (ties included) to 0–4 leading
-        // entries, against the standard library's stable sort; the entries after n belong to
+        // Every assignment of ranges from {0.5, 1, 2, 3} (2 twice as likely, for ties) to the
+        // four entries, sorting the first 0–4, against the standard library's stable sort; the entries after n belong to
         // the next bin and must come back unchanged.
         let vals = [1.0f32, 2.0, 2.0, 3.0, 0.5];
         for n in 0..=4 {

@@ -190,7 +190,8 @@ impl DetectionConfig {
         self.normaliser().validate()
     }
 
-    fn ground_params(&self) -> GroundParams {
+    /// The ground filter's parameters from this configuration.
+    pub fn ground_params(&self) -> GroundParams {
         GroundParams {
             sector_deg: self.ground_sector_deg,
             max_slope_deg: self.ground_max_slope_deg,

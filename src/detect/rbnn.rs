@@ -125,7 +125,8 @@ impl Rbnn {
 
         // The box of the valid points' cells (padded by 2 so a column never wraps), from the
         // bounds of their scaled coordinates: the floor is monotone, so the floor of the least
-        // value is the least cell index. (A pass without stores; the keys follow in a second.)
+        // value is the least cell index. The key pass below scales each point again: cheaper
+        // than storing the cell indices for it (one-off timing, docs/detection.md, fifth round).
         let (mut vlo, mut vhi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for p in points {
             let (v, ok) = scaled(p, inv_side, limit);
