@@ -8,7 +8,7 @@
 //! scans allocates nothing after the first few.
 
 mod config;
-pub mod features;
+pub(crate) mod features;
 pub mod ground;
 pub mod normaliser;
 pub mod rbnn;

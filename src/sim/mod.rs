@@ -32,7 +32,7 @@
 
 pub mod folder;
 mod frame;
-pub mod geometry;
+pub(crate) mod geometry;
 mod gps;
 pub mod hdl32e;
 mod occlusion;

@@ -40,16 +40,6 @@ impl Grid {
         self.entries.sort_unstable();
     }
 
-    /// Number of points in the grid.
-    pub fn len(&self) -> usize {
-        self.entries.len()
-    }
-
-    /// True when the grid holds no points.
-    pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
-    }
-
     /// Calls `f` with the index of every point whose cell overlaps the box `[min, max]`
     /// (a superset of the points inside the box).
     pub fn for_each_in_box(&self, min: [f64; 2], max: [f64; 2], mut f: impl FnMut(usize)) {

@@ -16,12 +16,12 @@
 //! [`Tracker`] puts them together; it owns no I/O. The method and every default are argued in
 //! `docs/tracking.md`.
 
-pub mod assignment;
+pub(crate) mod assignment;
 mod config;
-pub mod gating;
+pub(crate) mod gating;
 pub mod geometric;
 pub mod kalman;
-pub mod lifecycle;
+pub(crate) mod lifecycle;
 mod tracker;
 
 pub use config::{AssociationMode, TrackingConfig};

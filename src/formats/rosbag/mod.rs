@@ -17,7 +17,7 @@
 pub mod cdr;
 pub mod pointcloud;
 mod pose;
-pub mod storage;
+pub(crate) mod storage;
 mod velodyne_source;
 pub mod writer;
 

@@ -15,11 +15,11 @@
 //!
 //! See `docs/velodyne.md` for the sensor facts and the choices made.
 
-pub mod assembler;
+pub(crate) mod assembler;
 pub mod calibration;
 pub mod encode;
 mod kernel;
-pub mod model_check;
+pub(crate) mod model_check;
 pub mod packet;
 pub mod position;
 pub mod reference;
