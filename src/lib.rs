@@ -34,8 +34,9 @@
 //!
 //! ## Modules, by layer
 //!
-//! Each module uses only modules of the rows above its own (`tests/layering.rs` checks this
-//! table against the code), so data flows one way and nothing imports what imports it back:
+//! Each module uses only modules of the rows above its own (`tests/integration/layering.rs`
+//! checks this table against the code), so data flows one way and nothing imports what imports
+//! it back:
 //!
 //! | layer | modules | in → out |
 //! |---|---|---|
