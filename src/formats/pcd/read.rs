@@ -173,11 +173,38 @@ pub fn parse_pcd(bytes: &[u8], name: &str) -> Result<PcdCloud> {
             ),
         ));
     }
-    let num = match (points, width) {
+    // WIDTH × HEIGHT must not wrap and must agree with POINTS: a header that contradicts itself
+    // is more likely corrupt than organised in some way we could guess.
+    let organised = match width {
+        Some(w) => Some(w.checked_mul(height).ok_or_else(|| {
+            fmt_err(
+                0,
+                format!("WIDTH {w} × HEIGHT {height} overflows a record count"),
+            )
+        })?),
+        None => None,
+    };
+    let num = match (points, organised) {
+        (Some(p), Some(wh)) if p != wh => {
+            return Err(fmt_err(
+                0,
+                format!(
+                    "POINTS {p} differs from WIDTH {} × HEIGHT {height} = {wh}",
+                    width.unwrap_or(0)
+                ),
+            ))
+        }
         (Some(p), _) => p,
-        (None, Some(w)) => w * height,
+        (None, Some(wh)) => wh,
         (None, None) => return Err(fmt_err(0, "header has neither POINTS nor WIDTH".into())),
     };
+    // Record indices are stored as u32.
+    if num > u32::MAX as usize {
+        return Err(fmt_err(
+            0,
+            format!("POINTS {num} exceeds the {} records supported", u32::MAX),
+        ));
+    }
     let mut fields = Vec::with_capacity(names.len());
     let (mut offset, mut column) = (0usize, 0usize);
     for i in 0..names.len() {
@@ -194,15 +221,30 @@ pub fn parse_pcd(bytes: &[u8], name: &str) -> Result<PcdCloud> {
                 ),
             ));
         }
+        if counts[i] == 0 {
+            return Err(fmt_err(
+                0,
+                format!("field '{}' has COUNT 0 (must be at least 1)", names[i]),
+            ));
+        }
         fields.push(Field {
             offset,
             column,
             size: sizes[i],
             kind: types[i],
-            count: counts[i].max(1),
+            count: counts[i],
         });
-        offset += sizes[i] * counts[i].max(1);
-        column += counts[i].max(1);
+        let too_big = || {
+            fmt_err(
+                0,
+                format!("COUNT {} of field '{}' is too large", counts[i], names[i]),
+            )
+        };
+        offset = sizes[i]
+            .checked_mul(counts[i])
+            .and_then(|b| offset.checked_add(b))
+            .ok_or_else(too_big)?;
+        column = column.checked_add(counts[i]).ok_or_else(too_big)?;
     }
     let record_bytes = offset;
     let find = |n: &str| names.iter().position(|f| f == n).map(|i| fields[i]);
@@ -219,6 +261,16 @@ pub fn parse_pcd(bytes: &[u8], name: &str) -> Result<PcdCloud> {
     let fr = find("ring");
     let ft = find("time").or_else(|| find("t"));
 
+    check_data_size(
+        bytes,
+        data_start,
+        data_kind,
+        num,
+        record_bytes,
+        column,
+        &fmt_err,
+    )?;
+    // Only now that the bytes present are known to hold `num` records is anything allocated.
     let mut cloud = PcdCloud {
         points: Vec::with_capacity(num),
         record_index: Vec::with_capacity(num),
@@ -360,7 +412,7 @@ pub fn parse_pcd(bytes: &[u8], name: &str) -> Result<PcdCloud> {
                     })?;
                     vals.push(v);
                 }
-                if vals.len() < column {
+                if vals.len() != column {
                     return Err(fmt_err(
                         line_off,
                         format!(
@@ -384,6 +436,79 @@ pub fn parse_pcd(bytes: &[u8], name: &str) -> Result<PcdCloud> {
         }
     }
     Ok(cloud)
+}
+
+/// Most bytes one byte of LZF data expands to: a 3-byte back reference copies up to 264 bytes.
+const LZF_MAX_EXPANSION: usize = 88;
+
+/// Checks the header's record count against the bytes after the header, before anything is
+/// allocated for the records, so a lying count is an error instead of an allocation failure.
+fn check_data_size(
+    bytes: &[u8],
+    data_start: usize,
+    kind: DataKind,
+    num: usize,
+    record_bytes: usize,
+    columns: usize,
+    fmt_err: &dyn Fn(usize, String) -> Error,
+) -> Result<()> {
+    let available = bytes.len() - data_start;
+    let need = num.checked_mul(record_bytes).ok_or_else(|| {
+        fmt_err(
+            0,
+            format!("POINTS {num} × {record_bytes}-byte records overflows a byte count"),
+        )
+    })?;
+    match kind {
+        DataKind::Binary if available < need => Err(fmt_err(
+            bytes.len(),
+            format!(
+                "binary data holds {available} bytes but POINTS {num} × {record_bytes}-byte \
+                 records need {need} (truncated file?)"
+            ),
+        )),
+        DataKind::Ascii => {
+            // Every value takes at least one character and one separator (the last line may
+            // lack its newline).
+            let min = num
+                .saturating_mul(columns)
+                .saturating_mul(2)
+                .saturating_sub(1);
+            if available < min {
+                return Err(fmt_err(
+                    bytes.len(),
+                    format!(
+                        "ascii data holds {available} bytes, too few for POINTS {num} records of \
+                         {columns} values (at least {min} bytes; truncated file or wrong POINTS?)"
+                    ),
+                ));
+            }
+            Ok(())
+        }
+        DataKind::Compressed => {
+            if available >= 8 {
+                let csize = u32::from_le_bytes([
+                    bytes[data_start],
+                    bytes[data_start + 1],
+                    bytes[data_start + 2],
+                    bytes[data_start + 3],
+                ]) as usize;
+                let max = csize.min(available - 8).saturating_mul(LZF_MAX_EXPANSION);
+                if need > max {
+                    return Err(fmt_err(
+                        data_start,
+                        format!(
+                            "POINTS {num} × {record_bytes}-byte records need {need} bytes, more \
+                             than {} compressed bytes can hold",
+                            csize.min(available - 8)
+                        ),
+                    ));
+                }
+            }
+            Ok(())
+        }
+        DataKind::Binary => Ok(()),
+    }
 }
 
 fn read_value(b: &[u8], f: Field) -> f64 {
@@ -572,5 +697,90 @@ mod tests {
         c[n - 20] ^= 0xFF;
         // Corruption is an error or a differing cloud, never a panic.
         let _ = parse_pcd(&c, "z.pcd");
+    }
+
+    fn header(fields: &str, extra: &str, data: &str) -> String {
+        let n = fields.split_whitespace().count();
+        format!(
+            "FIELDS {fields}\nSIZE {}\nTYPE {}\nCOUNT {}\n{extra}DATA {data}\n",
+            vec!["4"; n].join(" "),
+            vec!["F"; n].join(" "),
+            vec!["1"; n].join(" ")
+        )
+    }
+
+    fn err_of(bytes: &[u8]) -> String {
+        parse_pcd(bytes, "bad.pcd").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn lying_counts_are_errors_before_any_allocation() {
+        // 1 MB of data that claims 10⁹ records: an error, not a 12 GB allocation.
+        let mut b = header(
+            "x y z",
+            "WIDTH 1000000000\nHEIGHT 1\nPOINTS 1000000000\n",
+            "binary",
+        )
+        .into_bytes();
+        b.extend(vec![0u8; 1 << 20]);
+        let e = err_of(&b);
+        assert!(
+            e.contains("bad.pcd: byte") && e.contains("POINTS 1000000000"),
+            "{e}"
+        );
+        // u64::MAX records: overflow of the byte count, not a capacity-overflow panic.
+        let max = u64::MAX;
+        for data in ["binary", "ascii", "binary_compressed"] {
+            let e = err_of(header("x y z", &format!("POINTS {max}\n"), data).as_bytes());
+            assert!(
+                e.contains("bad.pcd") && e.contains(&max.to_string()),
+                "{data}: {e}"
+            );
+        }
+        // HEIGHT 4·10⁹ without POINTS.
+        let e = err_of(header("x y z", "WIDTH 1\nHEIGHT 4000000000\n", "binary").as_bytes());
+        assert!(e.contains("4000000000"), "{e}");
+        // An ascii file with a huge count and three short lines.
+        let mut a = header("x y z", "POINTS 4000000000\n", "ascii");
+        a.push_str("1 2 3\n4 5 6\n7 8 9\n");
+        let e = err_of(a.as_bytes());
+        assert!(e.contains("ascii data holds 18 bytes"), "{e}");
+        // A compressed header whose uncompressed size matches the lie but not the data.
+        let mut c = header("x y z", "POINTS 100000000\n", "binary_compressed").into_bytes();
+        c.extend_from_slice(&10u32.to_le_bytes());
+        c.extend_from_slice(&1_200_000_000u32.to_le_bytes());
+        c.extend(vec![0u8; 10]);
+        let e = err_of(&c);
+        assert!(e.contains("more than 10 compressed bytes"), "{e}");
+    }
+
+    #[test]
+    fn inconsistent_headers_are_errors() {
+        let e = err_of(header("x y z", "WIDTH 3\nHEIGHT 2\nPOINTS 5\n", "ascii").as_bytes());
+        assert!(
+            e.contains("POINTS 5 differs from WIDTH 3 × HEIGHT 2 = 6"),
+            "{e}"
+        );
+        // WIDTH × HEIGHT wraps to exactly POINTS in 64 bits: still refused.
+        let e = err_of(
+            header(
+                "x y z",
+                "WIDTH 4294967296\nHEIGHT 4294967297\nPOINTS 4294967296\n",
+                "ascii",
+            )
+            .as_bytes(),
+        );
+        assert!(e.contains("overflows"), "{e}");
+        let e = err_of(
+            b"FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 0 1\nPOINTS 1\nDATA ascii\n1 2 3\n",
+        );
+        assert!(e.contains("field 'y' has COUNT 0"), "{e}");
+        let mut a = header("x y z", "WIDTH 2\nPOINTS 2\n", "ascii");
+        a.push_str("1 2 3\n4 5 6 7\n");
+        let e = err_of(a.as_bytes());
+        assert!(
+            e.contains("data line 2 has 4 values, the fields need 3"),
+            "{e}"
+        );
     }
 }
