@@ -37,7 +37,7 @@ pub struct Config {
 impl Config {
     /// Reads a TOML configuration file; missing fields take their defaults.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::error::read_regular_text(path)?;
         Self::from_toml_str(&text).map_err(|e| match e {
             Error::Format { message, .. } => Error::format(path.display().to_string(), message),
             other => other,

@@ -78,5 +78,58 @@ impl Error {
     }
 }
 
+/// Opens `path` for reading when it is a regular file (or a link to one). Devices such as
+/// `/dev/zero` never end and a FIFO blocks until someone writes to it, so every reader of
+/// external files opens them through here and refuses those up front, naming the path.
+pub fn open_regular_file(path: &Path) -> Result<std::fs::File> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if meta.is_dir() {
+        return Err(Error::invalid(
+            path.display().to_string(),
+            "is a folder, expected a file",
+        ));
+    }
+    if !meta.is_file() {
+        return Err(Error::invalid(
+            path.display().to_string(),
+            "is not a regular file (a device, FIFO or socket); give a file",
+        ));
+    }
+    std::fs::File::open(path).map_err(|e| Error::io(path, e))
+}
+
+/// The bytes of the regular file `path` (see [`open_regular_file`]).
+pub fn read_regular_file(path: &Path) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut open_regular_file(path)?, &mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    Ok(bytes)
+}
+
+/// The text of the regular file `path` (see [`open_regular_file`]).
+pub fn read_regular_text(path: &Path) -> Result<String> {
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut open_regular_file(path)?, &mut text)
+        .map_err(|e| Error::io(path, e))?;
+    Ok(text)
+}
+
 /// Result with the library's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn devices_and_folders_are_refused_by_name() {
+        let e = read_regular_file(Path::new("/dev/zero")).unwrap_err().to_string();
+        assert!(e.contains("/dev/zero") && e.contains("not a regular file"), "{e}");
+        let dir = tempfile::tempdir().unwrap();
+        let e = read_regular_text(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("is a folder"), "{e}");
+        let f = dir.path().join("a.txt");
+        std::fs::write(&f, "abc").unwrap();
+        assert_eq!(read_regular_text(&f).unwrap(), "abc");
+    }
+}

@@ -39,12 +39,27 @@ struct BenchDetectArgs {
     /// Configuration file ([detection] section); defaults otherwise.
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
-    /// Timed runs per measurement (after 3 warm-up runs).
-    #[arg(long, default_value_t = 50)]
-    repeat: usize,
-    /// Point-count factors to measure, comma separated.
-    #[arg(long, value_delimiter = ',', default_value = "1")]
+    /// Timed runs per measurement (after 3 warm-up runs), at least 1.
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    repeat: u64,
+    /// Point-count factors to measure, comma separated, each above 0 and at most 64.
+    #[arg(long, value_delimiter = ',', default_value = "1", value_parser = parse_scale)]
     scales: Vec<f64>,
+}
+
+/// Largest `--scales` factor: 64 × a 130,000-point KITTI scan is 8 million points (≈ 300 MB),
+/// already more than any sensor gives; larger factors only exhaust memory.
+const MAX_SCALE: f64 = 64.0;
+
+fn parse_scale(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if !(v > 0.0 && v <= MAX_SCALE) {
+        return Err(format!("{v} is not in (0, {MAX_SCALE}]"));
+    }
+    Ok(v)
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
@@ -87,7 +102,7 @@ fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
         None => Config::default(),
     };
     let file = read_scan_file(&args.input, args.sensor)?;
-    let repeat = args.repeat.max(1);
+    let repeat = args.repeat as usize;
     println!(
         "{} ({} points, rings {}), median of {repeat} runs, milliseconds (stages: wall clock)",
         args.input.display(),

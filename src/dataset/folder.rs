@@ -217,7 +217,7 @@ fn parse_header_field(field: &str) -> Option<(Col, f64)> {
 /// Reads ego poses (vehicle → world) from a CSV or KITTI odometry file (see the module docs).
 /// `timing` gives the times of KITTI rows and is ignored for CSV.
 pub fn read_poses(path: &Path, timing: Option<&FrameTiming>) -> Result<Vec<Pose>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_regular_text(path)?;
     let loc = |line: usize| format!("{}: line {}", path.display(), line);
     let mut lines = text
         .lines()

@@ -25,7 +25,7 @@ pub struct SegmentFile {
 
 /// Reads the `origin_x, origin_y, origin_z` columns of one segment CSV, times `unit_m`.
 pub fn read_segment_csv(path: &Path, unit_m: f64) -> Result<Vec<[f64; 3]>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_regular_text(path)?;
     let mut lines = text.lines().enumerate();
     let (_, header) = lines
         .next()

@@ -12,7 +12,7 @@ use crate::eval::Row;
 
 /// Reads a `frame,id,x,y` CSV file.
 pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let file = crate::error::open_regular_file(path)?;
     read_rows_from(file, &path.display().to_string())
 }
 

@@ -43,7 +43,7 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<Vec<Point>> {
 
 /// Reads a `.bin` file.
 pub fn read(path: &Path) -> Result<Vec<Point>> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::error::read_regular_file(path)?;
     parse(&bytes, &path.display().to_string())
 }
 

@@ -268,7 +268,7 @@ pub fn velo_yaw_to_rot_y(yaw: f64) -> f64 {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+    crate::error::read_regular_text(path)
 }
 
 fn parse_f64(s: &str, loc: &dyn Fn() -> String, what: &str) -> Result<f64> {

@@ -71,7 +71,7 @@ enum Frame {
 impl PcapReader {
     /// Opens a capture file.
     pub fn open(path: &Path) -> Result<Self> {
-        let f = File::open(path).map_err(|e| Error::io(path, e))?;
+        let f = crate::error::open_regular_file(path)?;
         Self::from_reader(&path.display().to_string(), f)
     }
 

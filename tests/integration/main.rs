@@ -8,6 +8,7 @@ mod common;
 mod bags;
 mod detection;
 mod evaluation;
+mod hostile;
 mod kitti;
 mod layering;
 mod output;

@@ -64,7 +64,7 @@ enum DataKind {
 
 /// Reads a PCD file.
 pub fn read_pcd(path: &Path) -> Result<PcdCloud> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::error::read_regular_file(path)?;
     parse_pcd(&bytes, &path.display().to_string())
 }
 

@@ -400,7 +400,7 @@ struct McapReader {
 
 impl McapReader {
     fn open(path: &Path, topics: &[String]) -> Result<Self> {
-        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let file = crate::error::open_regular_file(path)?;
         Ok(Self {
             path: path.to_path_buf(),
             file: BufReader::with_capacity(1 << 16, file),

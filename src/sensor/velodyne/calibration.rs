@@ -142,7 +142,7 @@ impl Calibration {
     /// the focal parameters (used by the HDL-64E's two-point correction) are not applied.
     /// The distance resolution comes from the file's `distance_resolution`, else `model`'s.
     pub fn from_ros_yaml(path: &Path, model: SensorModel) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::error::read_regular_text(path)?;
         Self::from_ros_yaml_str(&text, &path.display().to_string(), model)
     }
 
