@@ -35,18 +35,75 @@ pub struct Config {
 }
 
 impl Config {
-    /// Reads a TOML configuration file; missing fields take their defaults.
+    /// Reads a TOML configuration file; missing fields take their defaults. The result is
+    /// [validated](Self::validate); errors name the file and the field.
     pub fn from_file(path: &Path) -> Result<Self> {
         let text = crate::error::read_regular_text(path)?;
         Self::from_toml_str(&text).map_err(|e| match e {
             Error::Format { message, .. } => Error::format(path.display().to_string(), message),
-            other => other,
+            other => other.in_context(path.display()),
         })
     }
 
-    /// Parses TOML text.
+    /// Parses TOML text and [validates](Self::validate) it. Every command reads its
+    /// configuration through here (or starts from the valid default), so none starts with a
+    /// value that a stage would refuse later, or worse, accept.
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        toml::from_str(text).map_err(|e| Error::format("config", e.to_string()))
+        let cfg: Self = toml::from_str(text).map_err(|e| Error::format("config", e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every section's ranges and cross-field rules, and that what the configuration
+    /// names exists: the calibration file is read and the source address parsed. The error
+    /// names the field (`detection.radius_m`, …) and why.
+    pub fn validate(&self) -> Result<()> {
+        let s = &self.sensor;
+        for (name, v) in [
+            ("height_m", s.height_m),
+            ("offset_x_m", s.offset_x_m),
+            ("offset_y_m", s.offset_y_m),
+        ] {
+            if !v.is_finite() {
+                return Err(Error::invalid(
+                    format!("sensor.{name}"),
+                    format!("must be a finite number, got {v}"),
+                ));
+            }
+        }
+        self.detection.validate()?;
+        let d = &self.detection;
+        // A segment passes when its largest extent reaches min_extent_m while x, y stay within
+        // max_extent_xy_m and z within max_extent_z_m (detect/mod.rs): impossible when the
+        // minimum exceeds both maxima.
+        if d.min_extent_m > d.max_extent_xy_m.max(d.max_extent_z_m) {
+            return Err(Error::invalid(
+                "detection.min_extent_m",
+                format!(
+                    "{} exceeds both max_extent_xy_m {} and max_extent_z_m {}: no segment could \
+                     pass",
+                    d.min_extent_m, d.max_extent_xy_m, d.max_extent_z_m
+                ),
+            ));
+        }
+        self.tracking.validate()?;
+        let v = &self.velodyne;
+        if !(v.cut_azimuth_deg.is_finite() && (0.0..360.0).contains(&v.cut_azimuth_deg)) {
+            return Err(Error::invalid(
+                "velodyne.cut_azimuth_deg",
+                format!("must be in [0, 360), got {}", v.cut_azimuth_deg),
+            ));
+        }
+        if v.data_port == 0 || v.position_port == 0 {
+            return Err(Error::invalid(
+                "velodyne.data_port / position_port",
+                "port 0 is not a port packets are sent to",
+            ));
+        }
+        crate::sensor::pcap::CaptureFilter::from_config(v)?;
+        crate::sensor::velodyne::DecodeOptions::from_config(v, s)
+            .map_err(|e| e.in_context("velodyne.calibration"))?;
+        Ok(())
     }
 
     /// The configuration as TOML with a comment above every section and field.
@@ -177,5 +234,81 @@ mod tests {
         );
         assert_eq!(cfg.tracking.max_coast_s, 1.5);
         assert_eq!(cfg.tracking.gate_chi2, 9.21);
+    }
+
+    #[test]
+    fn invalid_configs_are_rejected_naming_the_field() {
+        let cases = [
+            ("[detection]\nradius_m = 0.0", "detection.radius_m"),
+            ("[detection]\nradius_m = -0.3", "detection.radius_m"),
+            ("[detection]\nradius_m = nan", "detection.radius_m"),
+            ("[detection]\nradius_m = inf", "detection.radius_m"),
+            (
+                "[detection]\nground_sector_deg = 0.0",
+                "detection.ground_sector_deg",
+            ),
+            (
+                "[detection]\nground_sector_deg = 720.0",
+                "detection.ground_sector_deg",
+            ),
+            (
+                "[detection]\nground_max_slope_deg = 90.0",
+                "detection.ground_max_slope_deg",
+            ),
+            ("[detection]\nmin_range_m = -1.0", "detection.min_range_m"),
+            ("[detection]\nmin_extent_m = 50.0", "detection.min_extent_m"),
+            (
+                "[tracking]\nprocess_noise_psd_m2_s3 = nan",
+                "tracking.process_noise_psd_m2_s3",
+            ),
+            (
+                "[tracking]\nmeasurement_noise_m2 = -0.02",
+                "tracking.measurement_noise_m2",
+            ),
+            ("[tracking]\ngate_chi2 = -1.0", "tracking.gate_chi2"),
+            ("[tracking]\ngate_chi2 = inf", "tracking.gate_chi2"),
+            ("[tracking]\nconfirm_hits = 0", "tracking.confirm_hits"),
+            ("[tracking]\nconfirm_window = 40", "tracking.confirm_window"),
+            ("[tracking]\ngrid_cell_m = 0.0", "tracking.grid_cell_m"),
+            (
+                "[tracking]\noccluder_half_width_m = -1.0",
+                "tracking.occluder_half_width_m",
+            ),
+            (
+                "[tracking]\nmoving_speed_off_mps = 9.0",
+                "tracking.moving_speed_off_mps",
+            ),
+            ("[sensor]\nheight_m = nan", "sensor.height_m"),
+            (
+                "[velodyne]\ncut_azimuth_deg = 400.0",
+                "velodyne.cut_azimuth_deg",
+            ),
+            ("[velodyne]\ndata_port = 0", "velodyne.data_port"),
+            (
+                "[velodyne]\nsource_address = \"not-an-ip\"",
+                "velodyne.source_address",
+            ),
+            (
+                "[velodyne]\ncalibration = \"/no/such/calibration.yaml\"",
+                "/no/such/calibration.yaml",
+            ),
+        ];
+        for (text, field) in cases {
+            let err = Config::from_toml_str(text)
+                .err()
+                .unwrap_or_else(|| panic!("accepted: {text}"))
+                .to_string();
+            assert!(err.contains(field), "{text}: {err}");
+        }
+        // The same through a file: the message names the file too.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("bad.toml");
+        std::fs::write(&p, "[tracking]\nconfirm_hits = 0\n").unwrap();
+        let err = Config::from_file(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("bad.toml") && err.contains("tracking.confirm_hits"),
+            "{err}"
+        );
+        Config::default().validate().unwrap();
     }
 }
