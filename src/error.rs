@@ -7,13 +7,13 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The operating system refused a read or write.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {cause}", path.display())]
     Io {
         /// File or folder involved.
         path: PathBuf,
-        /// What the OS said.
-        #[source]
-        source: std::io::Error,
+        /// What the OS said. Part of the message and deliberately not the error's `source()`:
+        /// a chain printer (`anyhow`'s `{:#}`) would print it a second time.
+        cause: std::io::Error,
     },
     /// Input that does not follow its format. `location` names the file and, where known, the
     /// byte offset, line or record (for example `scan.pcd: byte 1234` or `gt.csv: line 7`).
@@ -39,7 +39,7 @@ impl Error {
     pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.as_ref().to_path_buf(),
-            source,
+            cause: source,
         }
     }
 
@@ -123,11 +123,22 @@ mod tests {
 
     #[test]
     fn devices_and_folders_are_refused_by_name() {
-        let e = read_regular_file(Path::new("/dev/zero")).unwrap_err().to_string();
-        assert!(e.contains("/dev/zero") && e.contains("not a regular file"), "{e}");
+        let e = read_regular_file(Path::new("/dev/zero"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("/dev/zero") && e.contains("not a regular file"),
+            "{e}"
+        );
         let dir = tempfile::tempdir().unwrap();
         let e = read_regular_text(dir.path()).unwrap_err().to_string();
         assert!(e.contains("is a folder"), "{e}");
+        // The OS reason once, not twice, also through a chain printer.
+        // (`anyhow`'s `{:#}` prints the message, then every `source()`.)
+        let e = read_regular_file(&dir.path().join("none")).unwrap_err();
+        assert!(std::error::Error::source(&e).is_none());
+        let text = e.to_string();
+        assert_eq!(text.matches("os error 2").count(), 1, "{text}");
         let f = dir.path().join("a.txt");
         std::fs::write(&f, "abc").unwrap();
         assert_eq!(read_regular_text(&f).unwrap(), "abc");
