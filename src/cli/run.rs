@@ -45,8 +45,9 @@ pub struct RunArgs {
     /// scans before the first valid fix are skipped and counted.
     #[arg(long, value_name = "ADDR:PORT", requires = "udp")]
     gps_udp: Option<SocketAddr>,
-    /// Live sensor: stop after this many seconds without a packet (0 = wait until Ctrl-C).
-    #[arg(long, default_value_t = 10.0, value_name = "SECONDS")]
+    /// Live sensor: stop after this many seconds without a packet (0 = wait until Ctrl-C; at
+    /// most one week).
+    #[arg(long, default_value_t = 10.0, value_name = "SECONDS", value_parser = parse_idle_timeout)]
     idle_timeout: f64,
     /// ROS 2 bag: the PointCloud2 or VelodyneScan topic (default: the bag's only one).
     #[arg(long, value_name = "TOPIC")]
@@ -88,6 +89,24 @@ pub struct RunArgs {
     /// Output folder.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+}
+
+/// Longest `--idle-timeout`: a week. Longer is "wait until Ctrl-C" in practice, which `0` says.
+const MAX_IDLE_TIMEOUT_S: f64 = 7.0 * 86_400.0;
+
+/// `--idle-timeout`: a number of seconds in [0, one week]. Negative and NaN used to mean "wait
+/// forever" silently, and 1e30 panicked converting to a Duration.
+fn parse_idle_timeout(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number of seconds"))?;
+    if !(0.0..=MAX_IDLE_TIMEOUT_S).contains(&v) {
+        return Err(format!(
+            "{v} is not in [0, {MAX_IDLE_TIMEOUT_S}] seconds (0 = wait until Ctrl-C)"
+        ));
+    }
+    Ok(v)
 }
 
 fn input_spec(args: &RunArgs) -> InputSpec {
