@@ -68,6 +68,17 @@ enum Frame {
     Other,
 }
 
+/// Longest parser detail kept in a warning: the pcapng parser's errors can carry the raw bytes
+/// of the block (kilobytes), which tell a user nothing the byte offset does not.
+const MAX_DETAIL_CHARS: usize = 120;
+
+fn cut_detail(detail: &str) -> String {
+    match detail.char_indices().nth(MAX_DETAIL_CHARS) {
+        Some((i, _)) => format!("{}… ({} characters cut)", &detail[..i], detail.len() - i),
+        None => detail.to_string(),
+    }
+}
+
 impl PcapReader {
     /// Opens a capture file.
     pub fn open(path: &Path) -> Result<Self> {
@@ -225,8 +236,15 @@ impl PcapReader {
                     }
                     continue;
                 }
+                Err(PcapError::BufferTooSmall) => {
+                    self.stop(
+                        "corrupt record",
+                        "record larger than the 1 MiB buffer (corrupt length field?)".into(),
+                    );
+                    continue;
+                }
                 Err(e) => {
-                    let msg = format!("corrupt record ({e})");
+                    let msg = format!("corrupt record ({})", cut_detail(&e.to_string()));
                     self.stop("corrupt record", msg);
                     continue;
                 }
@@ -618,6 +636,10 @@ impl ScanSource for CaptureSource {
         }
     }
 
+    fn warnings(&self) -> Vec<String> {
+        CaptureSource::warnings(self)
+    }
+
     fn skipped(&self) -> SkipCounts {
         let mut s = self.reader.skipped().clone();
         s.merge(&self.skipped);
@@ -627,5 +649,19 @@ impl ScanSource for CaptureSource {
 
     fn recycle(&mut self, scan: Scan) {
         self.asm.recycle(scan.points);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn long_parser_details_are_cut() {
+        let long = "ab".repeat(2000);
+        let cut = super::cut_detail(&long);
+        assert!(
+            cut.len() < 200 && cut.ends_with("(3880 characters cut)"),
+            "{cut}"
+        );
+        assert_eq!(super::cut_detail("short"), "short");
     }
 }
