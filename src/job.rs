@@ -54,6 +54,9 @@ pub struct JobReport {
     pub elapsed_s: f64,
     /// Everything skipped: by the source, while reading poses, and by the run.
     pub skipped: SkipCounts,
+    /// The source's account of what it skipped (the file and why), see
+    /// [`ScanSource::warnings`](crate::source::ScanSource::warnings).
+    pub warnings: Vec<String>,
     /// True when the job ended on the stop flag (Ctrl-C) rather than at the end of the input.
     pub interrupted: bool,
     /// What the MCAP holds, when one was written.
@@ -163,6 +166,7 @@ pub fn run_job(
         confirmed_tracks,
         elapsed_s,
         skipped,
+        warnings: input.source.warnings(),
         interrupted: summary.interrupted,
         #[cfg(feature = "foxglove")]
         mcap,

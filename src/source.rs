@@ -74,6 +74,12 @@ pub trait ScanSource {
         SkipCounts::default()
     }
 
+    /// What went wrong with the input items it skipped, one line each naming the file (and
+    /// offset) and why, for the report that [`ScanSource::skipped`] only counts.
+    fn warnings(&self) -> Vec<String> {
+        Vec::new()
+    }
+
     /// Ego poses the source itself receives while it runs (a live sensor's GPS), for the scans
     /// it has delivered so far: `None` when it has none, so the caller keeps its own poses.
     fn live_poses(&self) -> Option<PoseTrack> {

@@ -111,15 +111,31 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     for w in src.warnings() {
         eprintln!("warning: {w}");
     }
+    // Only status-A sentences are fixes (as `run` counts them); status-V ones are said apart.
+    let valid = (src.positions().iter())
+        .filter(|f| f.gprmc.as_ref().is_some_and(|g| g.valid))
+        .count();
+    let invalid = src.positions().len() - valid;
     eprintln!(
-        "{}: {n} scans ({}) to {}; skipped: {}; GPS fixes: {}",
+        "{}: {n} scans ({}) to {}; skipped: {}; GPS fixes: {valid}{}",
         args.capture.display(),
         src.model()
             .map(|m| m.to_string())
             .unwrap_or_else(|| "no data packets".into()),
         args.out.display(),
         src.skipped(),
-        src.positions().len()
+        if invalid > 0 {
+            format!(" ({invalid} position packets without a valid fix)")
+        } else {
+            String::new()
+        }
     );
+    if n == 0 {
+        anyhow::bail!(
+            "{}: no scan could be decoded (skipped: {})",
+            args.capture.display(),
+            src.skipped()
+        );
+    }
     Ok(())
 }

@@ -163,6 +163,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let report = run_job(&opts, &cfg, Some(&stop), &mut |n| {
         eprintln!("lidartrack run: {n}")
     })?;
+    // Every skipped item by name, the first few: the counts below say how many in all.
+    const MAX_WARNINGS: usize = 10;
+    for w in report.warnings.iter().take(MAX_WARNINGS) {
+        eprintln!("lidartrack run: warning: {w}");
+    }
+    if report.warnings.len() > MAX_WARNINGS {
+        eprintln!(
+            "lidartrack run: ... and {} more warnings",
+            report.warnings.len() - MAX_WARNINGS
+        );
+    }
     if report.interrupted {
         eprintln!("lidartrack run: interrupted, wrote what was tracked");
     }
@@ -197,5 +208,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         );
     }
     println!("wrote {}", args.out.display());
+    // An input of which nothing could be used is an error, not an empty success. A live sensor
+    // that sent nothing skippable before it went quiet is not (there was nothing to reject).
+    if report.frames == 0 && (report.skipped.total() > 0 || args.udp.is_none()) {
+        bail!(
+            "no frame of the input could be used: 0 frames; input skipped: {}",
+            report.skipped
+        );
+    }
     Ok(())
 }

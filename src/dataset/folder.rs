@@ -171,6 +171,10 @@ impl ScanSource for FolderSource {
     fn skipped(&self) -> SkipCounts {
         self.skipped.clone()
     }
+
+    fn warnings(&self) -> Vec<String> {
+        self.errors.clone()
+    }
 }
 
 #[derive(Clone, Copy)]

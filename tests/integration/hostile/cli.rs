@@ -114,3 +114,85 @@ fn os_errors_are_printed_once() {
     );
     assert_eq!(e.matches("os error 2").count(), 1, "{e}");
 }
+
+/// A capture whose every datagram is rejected: 2368 data packets of the wrong length, and
+/// position packets on 8308 whose GPRMC has status V (no fix).
+fn rejected_capture(path: &std::path::Path) {
+    use lidartrack::sensor::pcap::PcapWriter;
+    use std::net::{Ipv4Addr, SocketAddrV4};
+    let src = SocketAddrV4::new(Ipv4Addr::new(192, 168, 1, 201), 2368);
+    let data = SocketAddrV4::new(Ipv4Addr::BROADCAST, 2368);
+    let gps = SocketAddrV4::new(Ipv4Addr::BROADCAST, 8308);
+    let mut w = PcapWriter::new(Vec::new(), "mem").unwrap();
+    let mut pos = vec![0u8; 512];
+    let nmea = b"$GPRMC,120000,V,4807.038,N,01131.000,E,0.0,0.0,010120,,*00";
+    pos[206..206 + nmea.len()].copy_from_slice(nmea);
+    for i in 0..5 {
+        w.write_udp(i as f64 * 0.1, src, data, &[0u8; 100]).unwrap();
+        w.write_udp(i as f64 * 0.1 + 0.05, src, gps, &pos).unwrap();
+    }
+    std::fs::write(path, w.finish().unwrap()).unwrap();
+}
+
+#[test]
+fn inputs_of_which_nothing_is_usable_exit_1_with_the_counts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cap = tmp.path().join("bad.pcap");
+    rejected_capture(&cap);
+    let out = tmp.path().join("conv");
+    let e = fails(
+        &[
+            "convert",
+            cap.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        1,
+    );
+    assert!(
+        e.contains("no scan could be decoded") && e.contains("5 "),
+        "{e}"
+    );
+    // Status-V sentences are not fixes.
+    assert!(
+        e.contains("GPS fixes: 0 (5 position packets without a valid fix)"),
+        "{e}"
+    );
+    let out = tmp.path().join("run");
+    let e = fails(
+        &[
+            "run",
+            "--input",
+            cap.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        1,
+    );
+    assert!(e.contains("0 frames") && e.contains("5 "), "{e}");
+
+    // A folder of one unreadable scan: exit 1, and the file and the reason are named.
+    let dir = tmp.path().join("scans");
+    std::fs::create_dir(&dir).unwrap();
+    std::fs::write(
+        dir.join("000.pcd"),
+        "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1000000000\nDATA binary\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("run2");
+    let e = fails(
+        &[
+            "run",
+            "--input",
+            dir.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        1,
+    );
+    assert!(
+        e.contains("000.pcd") && e.contains("POINTS 1000000000"),
+        "{e}"
+    );
+    assert!(e.contains("1 unreadable scan file"), "{e}");
+}
