@@ -6,3 +6,4 @@
 pub mod folder;
 pub mod lidarnet;
 pub mod scan_file;
+pub mod trajectories;

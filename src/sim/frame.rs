@@ -67,6 +67,7 @@ pub struct SimFrame {
     pub gps_pose: Option<Pose>,
     /// GPS/INS samples with times in `[t_i, t_{i+1})`.
     pub gps_samples: Vec<Pose>,
-    /// Every object of the scene at the frame time.
+    /// Every object present in the scene at the frame time (all of them, except recorded
+    /// people before their first or after their last sample).
     pub ground_truth: Vec<GroundTruth>,
 }

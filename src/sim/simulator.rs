@@ -250,6 +250,9 @@ impl Simulator {
 
         out.ground_truth.clear();
         for (i, o) in objects.iter().enumerate() {
+            if !self.placed[i].present {
+                continue; // a recorded person before their first or after their last sample
+            }
             let c = self.placed[i].centre;
             out.ground_truth.push(GroundTruth {
                 frame: index,

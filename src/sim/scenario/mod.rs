@@ -3,25 +3,34 @@
 //! In: scenario TOML (a file, or the name of a built-in one). Out: a [`Scenario`] that has been
 //! checked by building its [`Scene`], and the scene itself, which gives for any time `t` the ego
 //! pose and every object's solids ([`Scene::place`]). Object ids are assigned in file order:
-//! people `1, 2, …`; static objects from `1001` on, walls first, then cars, poles, trees. The
-//! file format is documented in `docs/simulator.md`.
+//! people `1, 2, …` (the scripted `[[person]]` entries, then the people of each `[[recorded]]`
+//! entry in increasing recording id); static objects from `1001` on, walls first, then cars,
+//! poles, trees. The file format is documented in `docs/simulator.md`.
 //!
 //! One concept per file, so that each can change alone:
 //! - `schema`: the sections of the file other than terrain and paths (sensor, GPS, people,
 //!   static objects) as serde structs;
 //! - `terrain`: the ground, its height and where a ray meets it;
 //! - `paths`: scripted waypoint paths, and where they put their walker at time `t`;
-//! - `motion`: how a person moves (for now along a scripted path), kept apart from the body;
+//! - `motion`: how a person moves (along a scripted path or a recorded trajectory), kept apart
+//!   from the body;
+//! - `interpolate`: a recorded trajectory between its samples (monotone cubic, stops kept);
+//! - `recorded`: people from a trajectory CSV (`[[recorded]]`), and scenarios made around a
+//!   window of a recording;
 //! - `body`: what a person's body is made of, given their build and where they are;
+//! - `builds`: real adults' builds (ANSUR II statistics), drawn with a seed;
 //! - `scene`: the validated scenario, its objects with ids and classes, placed at time `t`;
 //! - `builtins`: the scenarios shipped with the program.
 //!
 //! Every public item is re-exported here: callers name `sim::scenario::X`, never a file.
 
 mod body;
+mod builds;
 mod builtins;
+mod interpolate;
 mod motion;
 mod paths;
+mod recorded;
 mod scene;
 mod schema;
 mod terrain;
@@ -29,9 +38,12 @@ mod terrain;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+pub use builds::{Build, Population};
 pub use builtins::BUILTIN_NAMES;
+pub use interpolate::{RecordedPath, LINEAR_TOLERANCE_M, STOP_MIN_S, STOP_RADIUS_M};
 pub use motion::PathState;
 pub use paths::{Path, PathSpec};
+pub use recorded::{window_scenario, RecordedSpec, VehiclePlan, WindowOptions};
 pub use scene::{ObjectClass, PlacedObject, Scene, SceneObject, FIRST_STATIC_ID, GROUND_INTENSITY};
 pub use schema::{BoxSpec, GpsModel, PersonSpec, PoleSpec, SimSensor, TreeSpec};
 pub use terrain::{Ground, HEIGHTFIELD_STEP_M};
@@ -61,6 +73,10 @@ pub struct Scenario {
     /// People, ids 1, 2, … in this order.
     #[serde(default, rename = "person")]
     pub people: Vec<PersonSpec>,
+    /// People from recorded trajectories, ids after the scripted people's, per entry in
+    /// increasing recording id.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub recorded: Vec<RecordedSpec>,
     /// Walls (boxes).
     #[serde(default, rename = "wall")]
     pub walls: Vec<BoxSpec>,
@@ -83,10 +99,21 @@ impl Scenario {
         Ok(s)
     }
 
-    /// Reads a scenario file.
+    /// Reads a scenario file. The relative paths of its `[[recorded]]` files are taken from
+    /// the file's folder.
     pub fn from_file(path: &std::path::Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        Self::from_toml_str(&text, &path.display().to_string())
+        let name = path.display().to_string();
+        let mut s: Scenario =
+            toml::from_str(&text).map_err(|e| Error::format(&name, e.to_string()))?;
+        let folder = path.parent().unwrap_or(std::path::Path::new(""));
+        for r in &mut s.recorded {
+            if r.file.is_relative() {
+                r.file = folder.join(&r.file);
+            }
+        }
+        Scene::new(&s).map_err(|e| Error::format(&name, e.to_string()))?;
+        Ok(s)
     }
 
     /// A built-in name or else a file path.

@@ -3,9 +3,11 @@
 //!
 //! In: a `[[person]]` entry. Out: a [`Motion`] that answers [`Motion::at`] with a
 //! [`PathState`], the one thing the body model and the scene need to know about movement. The
-//! scene holds a `Motion` rather than a [`Path`] so that a second kind of movement (a recorded
-//! trajectory, say) is one more variant here, with the scene and the body left as they are.
+//! scene holds a `Motion` rather than a [`Path`] so that a second kind of movement is one more
+//! variant here, with the scene and the body left as they are: a recorded trajectory
+//! ([`RecordedPath`], interpolated between its samples) is the second.
 
+use super::interpolate::RecordedPath;
 use super::{Path, PersonSpec};
 use crate::error::Result;
 
@@ -27,6 +29,9 @@ pub struct PathState {
 pub(super) enum Motion {
     /// Waypoints at scripted speeds with waits (`path`, `speed_mps`, … of the entry).
     Scripted(Path),
+    /// A recorded trajectory, smoothly interpolated between its samples; the person exists only
+    /// from the first sample to the last.
+    Recorded(RecordedPath),
 }
 
 impl Motion {
@@ -40,6 +45,16 @@ impl Motion {
     pub(super) fn at(&self, t: f64) -> PathState {
         match self {
             Motion::Scripted(path) => path.at(t),
+            Motion::Recorded(path) => path.at(t),
+        }
+    }
+
+    /// Whether the person is in the scene at time `t`, seconds (a scripted walker always is).
+    #[inline]
+    pub(super) fn present(&self, t: f64) -> bool {
+        match self {
+            Motion::Scripted(_) => true,
+            Motion::Recorded(path) => path.present(t),
         }
     }
 }

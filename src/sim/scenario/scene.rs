@@ -81,6 +81,9 @@ pub struct SceneObject {
     pub id: u32,
     /// Class.
     pub class: ObjectClass,
+    /// For a person from a `[[recorded]]` entry: the entry's index and the person's id in the
+    /// recording.
+    pub recorded: Option<(usize, i64)>,
     kind: ObjectKind,
 }
 
@@ -103,6 +106,10 @@ pub struct PlacedObject {
     pub centre: [f64; 3],
     /// Heading of the object, radians (walking direction for people).
     pub yaw_rad: f64,
+    /// Whether the object is in the scene at that instant (a recorded person exists only from
+    /// their first to their last sample; then `primitives` is empty and no ground truth is
+    /// written for them).
+    pub present: bool,
 }
 
 /// A validated scenario ready to evaluate at any time.
@@ -173,15 +180,45 @@ impl Scene {
             objects.push(SceneObject {
                 id: i as u32 + 1,
                 class: ObjectClass::Person,
+                recorded: None,
                 kind: ObjectKind::Person {
                     body: Body::new(p.height_m, p.width_m, p.depth_m),
                     motion: Motion::of_person(p, &what)?,
                 },
             });
         }
+        for (e, spec) in scenario.recorded.iter().enumerate() {
+            let what = format!("recorded {} ({})", e + 1, spec.file.display());
+            for person in spec.people(scenario.duration_s, &what)? {
+                let id = objects.len() as u32 + 1;
+                if id >= FIRST_STATIC_ID {
+                    return Err(Error::invalid(
+                        what,
+                        format!(
+                            "more than {} people: choose ids or a shorter window",
+                            FIRST_STATIC_ID - 1
+                        ),
+                    ));
+                }
+                objects.push(SceneObject {
+                    id,
+                    class: ObjectClass::Person,
+                    recorded: Some((e, person.recording_id)),
+                    kind: ObjectKind::Person {
+                        body: person.body,
+                        motion: Motion::Recorded(person.motion),
+                    },
+                });
+            }
+        }
         let mut id = FIRST_STATIC_ID;
         let mut next = |class, kind| {
-            let o = SceneObject { id, class, kind };
+            let o = SceneObject {
+                id,
+                class,
+                recorded: None,
+                kind,
+            };
             id += 1;
             o
         };
@@ -231,9 +268,18 @@ impl Scene {
     pub fn place(&self, index: usize, t: f64, out: &mut PlacedObject) {
         let ground = &self.scenario.ground;
         out.primitives.clear();
+        out.present = true;
         match &self.objects[index].kind {
             ObjectKind::Person { body, motion } => {
                 let s = motion.at(t);
+                if !motion.present(t) {
+                    // Not (yet, or any more) in the scene: no solids; the centre is kept where
+                    // the walk begins or ends, but nothing reads it.
+                    out.present = false;
+                    out.centre = [s.x_m, s.y_m, ground.height(s.x_m, s.y_m)];
+                    out.yaw_rad = s.yaw_rad;
+                    return;
+                }
                 let z0 = ground.height(s.x_m, s.y_m);
                 body.primitives(&s, z0, &mut out.primitives);
                 out.centre = [s.x_m, s.y_m, z0 + body.height_m() / 2.0];
