@@ -1,5 +1,8 @@
 //! `lidartrack compare`: a scenario suite. Runs scenarios over several seeds in both
 //! association modes and prints the mean and spread of each metric per scenario and mode.
+//! With `--trajectories`, the real-motion experiment instead: every window of each recording,
+//! both modes (and any variants) on the same detections, per-scene and pooled tables with
+//! bootstrap intervals and paired differences (`lidartrack::experiment::real_motion`).
 
 use std::path::PathBuf;
 
@@ -34,6 +37,49 @@ pub struct CompareArgs {
     /// Also write every run's metrics as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
+    #[command(flatten)]
+    real: RealMotionArgs,
+}
+
+/// The real-motion experiment's options (used when `--trajectories` is given).
+#[derive(Debug, Args)]
+pub struct RealMotionArgs {
+    /// A recorded trajectory CSV (t,id,x,y; repeatable): run the real-motion experiment on
+    /// its windows instead of the scenario suite.
+    #[arg(long = "trajectories", value_name = "FILE.csv")]
+    pub trajectories: Vec<PathBuf>,
+    /// Window length, seconds.
+    #[arg(long, default_value_t = 30.0, value_name = "S")]
+    pub window_s: f64,
+    /// At most this many windows per recording (the first ones).
+    #[arg(long, value_name = "N")]
+    pub max_windows: Option<usize>,
+    /// Windows with fewer people are skipped.
+    #[arg(long, default_value_t = 2, value_name = "N")]
+    pub min_people: usize,
+    /// The vehicle: parked (at the scene's edge), through[:SPEED] (laps through the scene) or
+    /// past[:SPEED] (once along it); SPEED in m/s, default 1.5.
+    #[arg(long, default_value = "through:1.5", value_name = "PLAN")]
+    pub vehicle: String,
+    /// Seed of the simulation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Bootstrap resamples.
+    #[arg(long, default_value_t = 2000, value_name = "N")]
+    pub resamples: usize,
+    /// Windows simulated at once (each uses two threads).
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub jobs: usize,
+    /// A geometric-model variant to run besides the paper's enhanced mode (repeatable; `all`
+    /// for every one). `--variant list` prints them.
+    #[arg(long = "variant", value_name = "NAME")]
+    pub variants: Vec<String>,
+    /// Choose a variant on all scenes but one and report it on the one left out, per scene.
+    #[arg(long)]
+    pub cross_validate: bool,
+    /// Write the per-window differences as an SVG figure.
+    #[arg(long, value_name = "FILE.svg")]
+    pub svg: Option<PathBuf>,
 }
 
 type Getter = fn(&Metrics) -> f64;
@@ -55,6 +101,9 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
         Some(p) => Config::from_file(p)?,
         None => Config::default(),
     };
+    if !args.real.trajectories.is_empty() || args.real.variants.iter().any(|v| v == "list") {
+        return real_motion(&args.real, &cfg, args.json.as_deref());
+    }
     let names: Vec<String> = if args.scenarios.is_empty() {
         BUILTINS.iter().map(|s| s.to_string()).collect()
     } else {
@@ -107,6 +156,233 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     }
     Ok(())
+}
+
+/// The real-motion experiment: runs, prints the tables, writes JSON and the figure.
+fn real_motion(
+    a: &RealMotionArgs,
+    cfg: &Config,
+    json: Option<&std::path::Path>,
+) -> anyhow::Result<()> {
+    use lidartrack::experiment::real_motion::{run_real_motion, Arm};
+    use lidartrack::experiment::windows::{both_modes, RealMotionOptions, Recording};
+    use lidartrack::sim::scenario::VehiclePlan;
+    use lidartrack::track::variants;
+
+    if a.variants.iter().any(|v| v == "list") {
+        for v in variants::VARIANTS {
+            println!("{:<18}{}", v.name, v.description);
+        }
+        return Ok(());
+    }
+    let opts = RealMotionOptions {
+        window_s: a.window_s,
+        min_people: a.min_people,
+        max_windows: a.max_windows,
+        vehicle: VehiclePlan::parse(&a.vehicle)?,
+        seed: a.seed,
+        resamples: a.resamples,
+        jobs: a.jobs,
+        ..RealMotionOptions::default()
+    };
+    let recordings = a
+        .trajectories
+        .iter()
+        .map(|p| Recording::read(p))
+        .collect::<lidartrack::Result<Vec<_>>>()?;
+    let [conventional, enhanced] = both_modes(&cfg.tracking);
+    let mut arms = vec![
+        Arm {
+            name: "conventional".into(),
+            tracking: conventional,
+        },
+        Arm {
+            name: "enhanced".into(),
+            tracking: enhanced.clone(),
+        },
+    ];
+    let wanted: Vec<&str> = if a.variants.iter().any(|v| v == "all") {
+        variants::VARIANTS.iter().map(|v| v.name).collect()
+    } else {
+        a.variants.iter().map(String::as_str).collect()
+    };
+    for name in wanted {
+        if name == "paper" {
+            continue; // the paper's model is the `enhanced` arm
+        }
+        arms.push(Arm {
+            name: name.to_string(),
+            tracking: variants::variant(name, &enhanced)?,
+        });
+    }
+    let started = std::time::Instant::now();
+    let run = run_real_motion(
+        &recordings,
+        cfg,
+        &arms,
+        &opts,
+        |_| false,
+        |done, total| {
+            eprint!("\rcompare: {done}/{total} windows");
+        },
+    )?;
+    eprintln!(" in {:.0} s", started.elapsed().as_secs_f64());
+    let others: Vec<usize> = (1..arms.len()).collect();
+    let mut tables = Vec::new();
+    for scene in &run.scenes {
+        tables.push(run.compare(scene, &[scene.as_str()], 0, &others));
+    }
+    if run.scenes.len() > 1 {
+        let all: Vec<&str> = run.scenes.iter().map(String::as_str).collect();
+        tables.push(run.compare("pooled", &all, 0, &others));
+    }
+    println!(
+        "real motion: {} windows of {} s, vehicle {}, seed {}; intervals: {:.0} % bootstrap over windows ({} resamples); \
+         differences paired on the same windows",
+        run.windows.len(),
+        opts.window_s,
+        opts.vehicle.label(),
+        opts.seed,
+        100.0 * opts.level,
+        opts.resamples
+    );
+    for t in &tables {
+        print!("{}", real_motion_table(t));
+    }
+    let mut cv = serde_json::Value::Null;
+    if a.cross_validate {
+        let candidates: Vec<usize> = (1..arms.len()).collect();
+        let folds = run.cross_validate(0, &candidates);
+        println!("\ncross-validation (choose on the other scenes, report on the one left out):");
+        for f in &folds {
+            let why: Vec<String> = f
+                .training
+                .iter()
+                .map(|(n, d, m)| format!("{n} ΔIDSW {d:+.0} ΔMOTA {:+.2}", 100.0 * m))
+                .collect();
+            println!(
+                "  {:<10} chosen {:<16} ({})",
+                f.held_out,
+                f.chosen,
+                why.join("; ")
+            );
+        }
+        let held = run.held_out(0, &folds);
+        for t in &held {
+            print!("{}", real_motion_table(t));
+        }
+        cv = serde_json::json!({ "folds": folds, "held_out": held });
+    }
+    if let Some(path) = json {
+        let doc = serde_json::json!({
+            "options": run.options,
+            "arms": run.arms,
+            "tables": tables,
+            "cross_validation": cv,
+            "windows": run.windows,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&doc)? + "\n")
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    }
+    if let Some(path) = &a.svg {
+        write_differences_svg(path, &run, 0, 1)?;
+    }
+    Ok(())
+}
+
+/// The per-window differences `arm − baseline` of `run` as an SVG.
+pub fn write_differences_svg(
+    path: &std::path::Path,
+    run: &lidartrack::experiment::real_motion::RealMotionRun,
+    baseline: usize,
+    arm: usize,
+) -> anyhow::Result<()> {
+    use lidartrack::output::window_plots::{differences_svg, WindowDifference};
+    let scenes: Vec<(String, Vec<WindowDifference>)> = run
+        .scenes
+        .iter()
+        .map(|s| {
+            let w = run
+                .windows
+                .iter()
+                .filter(|w| &w.spec.scene == s)
+                .map(|w| {
+                    let (a, b) = (&w.metrics[arm], &w.metrics[baseline]);
+                    WindowDifference {
+                        start_s: w.spec.start_s,
+                        idsw: a.idsw as f64 - b.idsw as f64,
+                        mota_pp: 100.0 * (a.mota - b.mota),
+                    }
+                })
+                .collect();
+            (s.clone(), w)
+        })
+        .collect();
+    differences_svg(
+        path,
+        &format!(
+            "Per-window paired differences, {} windows of {} s (vehicle {})",
+            run.windows.len(),
+            run.options.window_s,
+            run.options.vehicle.label()
+        ),
+        &format!("{} − {}", run.arms[arm], run.arms[baseline]),
+        &scenes,
+    )?;
+    Ok(())
+}
+
+/// One comparison as a text table: a row per arm, then a row per paired difference.
+fn real_motion_table(t: &lidartrack::experiment::real_motion::Comparison) -> String {
+    use lidartrack::experiment::stats::{Interval, Metric};
+    let cell = |m: Metric, i: &Interval, signed: bool| {
+        let k = if m.is_ratio() { 100.0 } else { 1.0 };
+        let d = if m.is_ratio() { 1 } else { 0 };
+        if signed {
+            format!(
+                "{:+.d$} [{:+.d$}, {:+.d$}]",
+                k * i.value,
+                k * i.lo,
+                k * i.hi
+            )
+        } else {
+            format!("{:.d$} [{:.d$}, {:.d$}]", k * i.value, k * i.lo, k * i.hi)
+        }
+    };
+    let mut out = format!(
+        "\n{}: {} windows, {} frames, {} truth rows; events: {}\n",
+        t.scene,
+        t.windows,
+        t.frames,
+        t.truth_rows,
+        t.events
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    out.push_str(&format!("{:<28}", "arm"));
+    for m in Metric::ALL {
+        let unit = if m.is_ratio() { " %" } else { "" };
+        out.push_str(&format!("{:>24}", format!("{}{unit}", m.as_str())));
+    }
+    out.push_str("   switches at close/merged/occluded\n");
+    for a in &t.arms {
+        out.push_str(&format!("{:<28}", a.arm));
+        for m in Metric::ALL {
+            out.push_str(&format!("{:>24}", cell(m, &a.metrics[m.as_str()], false)));
+        }
+        let at: Vec<String> = a.switches_at.values().map(|v| v.to_string()).collect();
+        out.push_str(&format!("   {}\n", at.join("/")));
+    }
+    for d in &t.differences {
+        out.push_str(&format!("{:<28}", format!("Δ {} − {}", d.arm, d.baseline)));
+        for m in Metric::ALL {
+            out.push_str(&format!("{:>24}", cell(m, &d.metrics[m.as_str()], true)));
+        }
+        out.push('\n');
+    }
+    out
 }
 
 /// Mean and sample standard deviation (0 for a single value); NaNs (undefined ratios) skipped.

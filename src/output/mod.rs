@@ -3,7 +3,8 @@
 //!
 //! - [`tracks`]: track files (`tracks.csv`, `tracks.jsonl`) and the sink that collects their rows;
 //! - [`foxglove`]: an MCAP file for Foxglove's 3D panel (point clouds, track boxes, transforms);
-//! - [`plots`]: SVG pictures of a run (the paper's figures).
+//! - [`plots`]: SVG pictures of a run (the paper's figures);
+//! - [`window_plots`]: SVG pictures of an experiment over many windows (paired differences).
 //!
 //! PCD files are written by [`crate::formats::pcd`], KITTI results by [`crate::kitti::results`].
 
@@ -12,3 +13,5 @@ pub mod foxglove;
 #[cfg(feature = "plots")]
 pub mod plots;
 pub mod tracks;
+#[cfg(feature = "plots")]
+pub mod window_plots;

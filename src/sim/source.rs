@@ -13,7 +13,7 @@
 use std::sync::mpsc::{sync_channel, Receiver};
 use std::thread::JoinHandle;
 
-use super::{GroundTruth, Scenario, SimFrame};
+use super::{GroundTruth, Label, Scenario, SimFrame};
 use crate::error::{Error, Result};
 use crate::source::ScanSource;
 use crate::types::{Pose, PoseTrack, Scan};
@@ -30,6 +30,7 @@ pub struct SimSource {
     live: Option<PoseTrack>,
     truth: Vec<GroundTruth>,
     true_poses: Vec<Pose>,
+    last_labels: Vec<Label>,
 }
 
 impl SimSource {
@@ -60,6 +61,7 @@ impl SimSource {
             live: None,
             truth: Vec::new(),
             true_poses: Vec::new(),
+            last_labels: Vec::new(),
         })
     }
 
@@ -76,6 +78,12 @@ impl SimSource {
     /// The true vehicle pose of every frame delivered so far.
     pub fn true_poses(&self) -> &[Pose] {
         &self.true_poses
+    }
+
+    /// What each point of the last delivered scan hit, parallel to its points (for judging
+    /// segments against the truth, e.g. a segment holding two people).
+    pub fn last_labels(&self) -> &[Label] {
+        &self.last_labels
     }
 }
 
@@ -94,6 +102,7 @@ impl ScanSource for SimSource {
         };
         self.truth.extend(frame.ground_truth.iter().copied());
         self.true_poses.push(frame.true_pose);
+        self.last_labels = frame.labels;
         self.gps_history.extend(frame.gps_samples.iter().copied());
         if self.gps_history.is_empty() {
             self.gps_history

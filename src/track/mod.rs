@@ -22,6 +22,7 @@ pub mod geometric;
 pub mod kalman;
 pub mod lifecycle;
 mod tracker;
+pub mod variants;
 
 pub use geometric::{GeometricKind, GeometricModel};
 pub use tracker::{Track, TrackStatus, Tracker};

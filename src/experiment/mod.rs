@@ -1,6 +1,12 @@
 //! The paper's experiment on the simulator: one scenario, detected once, tracked in every
 //! association mode on exactly the same observations, and scored against the simulator's truth.
 //!
+//! The same at scale on recorded human motion lives in the submodules: [`windows`] (a window of
+//! a recording simulated, detected once, tracked by any configuration), [`events`] (ambiguous
+//! events from the truth and the identity switches at them), [`stats`] (pooling and bootstrap
+//! intervals over windows) and [`real_motion`] (every window of every recording, per-scene and
+//! pooled tables, cross-validation across scenes).
+//!
 //! In: a [`Scenario`], a seed, a [`Config`] and the modes to compare. Out: an [`Experiment`] with
 //! the ground truth, each mode's track rows and [`Metrics`], and what the pictures need (all
 //! observations and the vehicle path in the world frame, one person's geometric model).
@@ -12,6 +18,11 @@
 //! - **hypotheses**: every track that is confirmed (observed, coasting or occluded) and flagged
 //!   moving in that frame. Stationary tracks (poles, trees, parked cars) are counted apart in
 //!   [`ModeResult::stationary_tracks`].
+
+pub mod events;
+pub mod real_motion;
+pub mod stats;
+pub mod windows;
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
