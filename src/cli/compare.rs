@@ -80,6 +80,14 @@ pub struct RealMotionArgs {
     /// Write the per-window differences as an SVG figure.
     #[arg(long, value_name = "FILE.svg")]
     pub svg: Option<PathBuf>,
+    /// Keep each window's detections in this folder and read them back on the next run with
+    /// the same recording, window, vehicle, seeds and detection settings.
+    #[arg(long, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
+    /// Also print which segment descriptors tell two nearby people apart (swap accuracy per
+    /// scene, range normalisation learned on the other scenes).
+    #[arg(long)]
+    pub study: bool,
 }
 
 type Getter = fn(&Metrics) -> f64;
@@ -183,6 +191,7 @@ fn real_motion(
         seed: a.seed,
         resamples: a.resamples,
         jobs: a.jobs,
+        cache: a.cache.clone(),
         ..RealMotionOptions::default()
     };
     let recordings = a
@@ -249,6 +258,37 @@ fn real_motion(
     for t in &tables {
         print!("{}", real_motion_table(t));
     }
+    let mut study = serde_json::Value::Null;
+    if a.study {
+        let windows: Vec<_> = run.kept.iter().map(|(w, _)| w.clone()).collect();
+        let geo = lidartrack::track::geometric::GeometricParams {
+            feature_floor: cfg.tracking.feature_spread_floor,
+            size_floor_m: cfg.tracking.size_spread_floor_m,
+            size_prior_m: cfg.tracking.size_prior_spread_m,
+        };
+        let rows = lidartrack::experiment::geometry_study::study(
+            &windows,
+            &cfg.detection.normaliser(),
+            &geo,
+        );
+        println!("\nswap accuracy of each descriptor (two people within 1.5 m, both with ≥ 5 observations; models: mean of the last 20):");
+        print!("{:<40}{:>8}", "descriptor", "norm");
+        for s in &run.scenes {
+            print!("{:>16}", s);
+        }
+        println!("{:>16}{:>8}", "pooled", "ICC");
+        for r in &rows {
+            print!("{:<40}{:>8}", r.name, r.normalisation);
+            for s in &run.scenes {
+                match r.per_scene.get(s) {
+                    Some(acc) => print!("{:>16}", format!("{:.1} % ({})", 100.0 * acc.accuracy, acc.tests)),
+                    None => print!("{:>16}", "-"),
+                }
+            }
+            println!("{:>16}{:>8.2}", format!("{:.1} %", 100.0 * r.pooled.accuracy), r.icc);
+        }
+        study = serde_json::to_value(&rows)?;
+    }
     let mut cv = serde_json::Value::Null;
     if a.cross_validate {
         let candidates: Vec<usize> = (1..arms.len()).collect();
@@ -279,6 +319,7 @@ fn real_motion(
             "arms": run.arms,
             "tables": tables,
             "cross_validation": cv,
+            "descriptor_study": study,
             "windows": run.windows,
         });
         std::fs::write(path, serde_json::to_string_pretty(&doc)? + "\n")

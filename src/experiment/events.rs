@@ -21,7 +21,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::eval::Row;
 use crate::sim::{occlusion_intervals, GroundTruth, ObjectClass};
@@ -39,7 +39,7 @@ pub const BEFORE_FRAMES: i64 = 5;
 pub const AFTER_FRAMES: i64 = 20;
 
 /// What makes an event ambiguous.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum EventKind {
     /// Two people within the closeness distance.
@@ -65,7 +65,7 @@ impl EventKind {
 }
 
 /// One ambiguous event.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AmbiguousEvent {
     /// Kind.
     pub kind: EventKind,

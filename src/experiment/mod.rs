@@ -20,6 +20,7 @@
 //!   [`ModeResult::stationary_tracks`].
 
 pub mod events;
+pub mod geometry_study;
 pub mod real_motion;
 pub mod stats;
 pub mod windows;

@@ -17,7 +17,7 @@ use serde::Serialize;
 use super::events::EventKind;
 use super::stats::{bootstrap, sum_counts, Counts, Interval, Metric};
 use super::windows::{
-    detect_window, plan_windows, track_window, DetectedWindow, RealMotionOptions, Recording,
+    detect_window_cached, plan_windows, track_window, DetectedWindow, RealMotionOptions, Recording,
     TrackedWindow, WindowSpec,
 };
 use crate::config::Config;
@@ -210,7 +210,7 @@ fn run_window(
     opts: &RealMotionOptions,
     keep: bool,
 ) -> Result<WindowOutcome> {
-    let detected = detect_window(rec, spec, cfg, opts)?;
+    let detected = detect_window_cached(rec, spec, cfg, opts)?;
     let mut tracked = Vec::with_capacity(arms.len());
     for a in arms {
         tracked.push(track_window(&detected, &a.tracking, opts).map_err(|e| {

@@ -23,7 +23,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::events::{self, AmbiguousEvent, MERGED_MIN_POINTS};
 use crate::config::Config;
@@ -69,6 +69,9 @@ pub struct RealMotionOptions {
     pub level: f64,
     /// Windows simulated and detected at the same time (each also uses a simulator thread).
     pub jobs: usize,
+    /// A folder where each window's detections are kept, named by a hash of everything they
+    /// depend on, and read back instead of simulating again (none: no cache).
+    pub cache: Option<PathBuf>,
 }
 
 impl Default for RealMotionOptions {
@@ -88,6 +91,7 @@ impl Default for RealMotionOptions {
             bootstrap_seed: 1,
             level: 0.95,
             jobs: 1,
+            cache: None,
         }
     }
 }
@@ -144,7 +148,7 @@ impl Recording {
 }
 
 /// One window of a recording.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WindowSpec {
     /// Scene (recording) name.
     pub scene: String,
@@ -215,6 +219,156 @@ pub struct DetectedWindow {
     pub events: Vec<AmbiguousEvent>,
     /// The true vehicle pose of each frame.
     pub true_poses: Vec<Pose>,
+}
+
+/// An observation as the cache stores it (the tracker's `Observation` is not serialisable).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct CachedObservation {
+    p: [f64; 2],
+    f: Option<[f64; 8]>,
+    s: Option<[f64; 3]>,
+    i: usize,
+    t: Option<i64>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct CachedFrame {
+    frame: i64,
+    time_s: f64,
+    ego: Pose,
+    obs: Vec<CachedObservation>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct CachedWindow {
+    key: String,
+    spec: WindowSpec,
+    scenario: Scenario,
+    frames: Vec<CachedFrame>,
+    truth: Vec<Row>,
+    events: Vec<AmbiguousEvent>,
+    true_poses: Vec<Pose>,
+}
+
+/// FNV-1a, 64 bits: a stable hash for cache file names (not for security).
+fn fnv1a(text: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// Everything a window's detections depend on, as text.
+fn cache_key(rec: &Recording, spec: &WindowSpec, cfg: &Config, opts: &RealMotionOptions) -> String {
+    let stamp = std::fs::metadata(&rec.file)
+        .map(|m| format!("{} {:?}", m.len(), m.modified().ok()))
+        .unwrap_or_default();
+    format!(
+        "v1 {} {stamp} {} {} {} {} {} {:?} {} {} {} {}",
+        rec.file.display(),
+        spec.start_s,
+        opts.window_s,
+        opts.vehicle.label(),
+        opts.seed,
+        opts.build_seed,
+        opts.population,
+        opts.close_m,
+        opts.range_m,
+        toml::to_string(&cfg.detection).unwrap_or_default(),
+        toml::to_string(&cfg.sensor).unwrap_or_default(),
+    )
+}
+
+/// [`detect_window`] through the cache folder of `opts` (when set): read back if a file with
+/// the same key exists, else detected and written. A cache file that cannot be read is
+/// detected again and overwritten.
+pub fn detect_window_cached(
+    rec: &Recording,
+    spec: &WindowSpec,
+    cfg: &Config,
+    opts: &RealMotionOptions,
+) -> Result<DetectedWindow> {
+    let Some(dir) = &opts.cache else {
+        return detect_window(rec, spec, cfg, opts);
+    };
+    let key = cache_key(rec, spec, cfg, opts);
+    let path = dir.join(format!(
+        "{}-w{:03}-{:016x}.json",
+        spec.scene,
+        spec.index,
+        fnv1a(&key)
+    ));
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        if let Ok(c) = serde_json::from_str::<CachedWindow>(&text) {
+            if c.key == key {
+                return Ok(DetectedWindow {
+                    spec: c.spec,
+                    scenario: c.scenario,
+                    frames: c
+                        .frames
+                        .into_iter()
+                        .map(|f| DetectedFrame {
+                            frame: f.frame,
+                            time_s: f.time_s,
+                            ego: f.ego,
+                            truth_ids: f.obs.iter().map(|o| o.t).collect(),
+                            observations: f
+                                .obs
+                                .into_iter()
+                                .map(|o| Observation {
+                                    position_vehicle_m: o.p,
+                                    features: o.f,
+                                    size_m: o.s,
+                                    source_index: o.i,
+                                    ..Observation::default()
+                                })
+                                .collect(),
+                        })
+                        .collect(),
+                    truth: c.truth,
+                    events: c.events,
+                    true_poses: c.true_poses,
+                });
+            }
+        }
+    }
+    let w = detect_window(rec, spec, cfg, opts)?;
+    let c = CachedWindow {
+        key,
+        spec: w.spec.clone(),
+        scenario: w.scenario.clone(),
+        frames: w
+            .frames
+            .iter()
+            .map(|f| CachedFrame {
+                frame: f.frame,
+                time_s: f.time_s,
+                ego: f.ego,
+                obs: f
+                    .observations
+                    .iter()
+                    .zip(&f.truth_ids)
+                    .map(|(o, t)| CachedObservation {
+                        p: o.position_vehicle_m,
+                        f: o.features,
+                        s: o.size_m,
+                        i: o.source_index,
+                        t: *t,
+                    })
+                    .collect(),
+            })
+            .collect(),
+        truth: w.truth.clone(),
+        events: w.events.clone(),
+        true_poses: w.true_poses.clone(),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let text = serde_json::to_string(&c)
+        .map_err(|e| Error::invalid("cache", format!("cannot serialise a window: {e}")))?;
+    std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+    Ok(w)
 }
 
 /// Simulates window `spec` of `rec` and detects every frame once.
