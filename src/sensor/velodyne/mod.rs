@@ -4,47 +4,60 @@
 //! sensor frame (x forward, y left, z up, metres) whose points keep ring (0 = lowest beam),
 //! azimuth (radians, counter-clockwise from +x) and firing time; GPS fixes and a coarse pose track.
 //!
-//! - [`packet`]: packet layout, validation, per-model firing timing.
+//! - [`packet`]: packet layout, validation, packet times, per-model firing timing.
 //! - [`calibration`]: built-in tables and the ROS driver's YAML calibration.
-//! - [`frame`]: decoding and revolution assembly, model checks, loss counting.
+//! - [`assembler`]: packets to scans: revolution cuts, loss counting, point buffers.
+//! - [`model_check`]: which model the first packets are from (the product byte is checked).
+//! - [`reference`]: the reference decoder, the plain statement of packet bytes → points.
+//! - `kernel`: the fast decoding kernels (portable, AVX2, AVX-512) and the choice between them.
 //! - [`position`]: position packets, `$GPRMC`, pose track.
 //! - [`encode`]: scans back into HDL-32E packets (for simulated captures).
 //!
 //! See `docs/velodyne.md` for the sensor facts and the choices made.
 
+pub mod assembler;
 pub mod calibration;
 pub mod encode;
-pub mod frame;
+mod kernel;
+pub mod model_check;
 pub mod packet;
 pub mod position;
+pub mod reference;
 
 use std::path::PathBuf;
 
+use documented::DocumentedFields;
 use serde::{Deserialize, Serialize};
 
+pub use assembler::{DecodeOptions, ScanAssembler};
 pub use calibration::Calibration;
-pub use frame::{DecodeOptions, ModelChoice, ScanAssembler};
+pub use kernel::KernelChoice;
+pub use model_check::ModelChoice;
+pub use packet::packet_time_s;
+pub use reference::ReferenceDecoder;
 
-use crate::config::{Config, Documented};
 use crate::error::Result;
+use crate::sensor::SensorConfig;
 use crate::source::SkipCounts;
 use crate::types::{Scan, SensorModel};
 
 /// `[velodyne]`: how Velodyne packets are read.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(default, deny_unknown_fields)]
 pub struct VelodyneConfig {
-    /// Take the model from each capture's product byte (checked against the timing; a
-    /// contradiction is an error). When false, `[sensor] model` is used and contradictions warn.
+    /// true: take the model from each capture's product byte, checked against the packets'
+    /// timing (a contradiction is an error); false: use `[sensor] model`, and contradictions
+    /// only warn.
     pub use_product_byte: bool,
-    /// ROS velodyne driver calibration YAML; empty for the model's built-in table.
+    /// Path of a ROS velodyne driver calibration YAML (radians, metres); empty for the model's
+    /// built-in table.
     pub calibration: String,
     /// A scan ends where the azimuth wraps past this angle: degrees, sensor convention
     /// (clockwise seen from above, 0 = forward).
     pub cut_azimuth_deg: f64,
-    /// UDP port of data packets.
+    /// UDP port of data packets (1206 bytes).
     pub data_port: u16,
-    /// UDP port of position (GPS) packets.
+    /// UDP port of position packets (512 bytes, `$GPRMC`).
     pub position_port: u16,
     /// Only packets from this IPv4 source address; empty for any.
     pub source_address: String,
@@ -63,53 +76,28 @@ impl Default for VelodyneConfig {
     }
 }
 
-impl Documented for VelodyneConfig {
-    const SECTION: &'static str = "velodyne";
-    const SECTION_DOC: &'static str =
-        "Velodyne packet decoding (captures, live UDP): model choice, calibration, scan cut, ports.";
-    const FIELD_DOCS: &'static [(&'static str, &'static str)] = &[
-        (
-            "use_product_byte",
-            "true: model from the packets' product byte, checked against their timing (a contradiction is an error); false: [sensor] model, contradictions only warn.",
-        ),
-        (
-            "calibration",
-            "Path of a ROS velodyne driver calibration YAML (radians, metres); empty = built-in table.",
-        ),
-        (
-            "cut_azimuth_deg",
-            "A scan ends where the azimuth wraps past this angle, degrees, sensor convention (clockwise from forward).",
-        ),
-        ("data_port", "UDP port of data packets (1206 bytes)."),
-        ("position_port", "UDP port of position packets (512 bytes, $GPRMC)."),
-        (
-            "source_address",
-            "Only read packets from this IPv4 source address; empty = any.",
-        ),
-    ];
-}
-
 impl DecodeOptions {
-    /// Decoder options from the configuration (reads the calibration file if one is named).
-    pub fn from_config(config: &Config) -> Result<Self> {
-        let v = &config.velodyne;
-        let model = if v.use_product_byte {
+    /// Decoder options from the `[velodyne]` section, with `[sensor] model` for captures whose
+    /// product byte is not trusted and for the calibration file (reads it if one is named).
+    pub fn from_config(velodyne: &VelodyneConfig, sensor: &SensorConfig) -> Result<Self> {
+        let model = if velodyne.use_product_byte {
             ModelChoice::Auto
         } else {
-            ModelChoice::Fixed(config.sensor.model)
+            ModelChoice::Fixed(sensor.model)
         };
-        let calibration = if v.calibration.is_empty() {
+        let calibration = if velodyne.calibration.is_empty() {
             None
         } else {
             Some(Calibration::from_ros_yaml(
-                &PathBuf::from(&v.calibration),
-                config.sensor.model,
+                &PathBuf::from(&velodyne.calibration),
+                sensor.model,
             )?)
         };
         Ok(Self {
             model,
             calibration,
-            cut_azimuth_deg: v.cut_azimuth_deg,
+            cut_azimuth_deg: velodyne.cut_azimuth_deg,
+            kernel: KernelChoice::Auto,
         })
     }
 }

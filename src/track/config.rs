@@ -1,0 +1,242 @@
+//! The `[tracking]` configuration section and the association mode it chooses. Every default is
+//! argued in `docs/tracking.md`.
+
+use documented::DocumentedFields;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// How observations are assigned to tracks inside an ambiguous gated group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum AssociationMode {
+    /// Plain GNN: the kinematic cost everywhere.
+    Conventional,
+    /// The paper's: kinematics first; where a gate holds two or more observations or an
+    /// observation falls in two or more gates, the geometric score decides in that group.
+    #[default]
+    Enhanced,
+}
+
+impl AssociationMode {
+    /// The mode's name as written in configuration files and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AssociationMode::Conventional => "conventional",
+            AssociationMode::Enhanced => "enhanced",
+        }
+    }
+}
+
+/// The `[tracking]` section. Defaults are argued in `docs/tracking.md`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, DocumentedFields)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackingConfig {
+    /// `conventional` (plain GNN) or `enhanced` (the paper's: the geometric score decides
+    /// ambiguous groups).
+    pub association: AssociationMode,
+    /// Spectral density `q` of the white acceleration noise per axis, m²/s³.
+    pub process_noise_psd_m2_s3: f64,
+    /// Measurement noise variance per axis of an observed centroid, m² (`R = r·I`).
+    pub measurement_noise_m2: f64,
+    /// χ² gate on the squared Mahalanobis distance (2 dof; 9.21 = 99 %).
+    pub gate_chi2: f64,
+    /// Variance of the velocity of a new track per axis, m²/s².
+    pub initial_velocity_variance_m2_s2: f64,
+    /// `M`: hits needed within the last `confirm_window` scans to confirm a tentative track.
+    pub confirm_hits: u32,
+    /// `N`: window for `confirm_hits`, scans (at most 32). A tentative track is dropped after
+    /// `N − M + 1` consecutive misses.
+    pub confirm_window: u32,
+    /// A confirmed track unobserved for longer than this is deleted, seconds (a tentative one
+    /// goes by the `confirm_window` rule).
+    pub max_coast_s: f64,
+    /// A confirmed track found occluded (shadowed by, or merged with, an observation) during
+    /// its coast is deleted after this long unobserved instead of `max_coast_s`, seconds.
+    pub occluded_max_coast_s: f64,
+    /// Half width of every observation taken as an occluder, metres: an unobserved track
+    /// farther from the sensor, within `atan(w / range)` of the observation's bearing, is in
+    /// its shadow.
+    pub occluder_half_width_m: f64,
+    /// An unobserved track within this distance of an observation counts as merged with it,
+    /// metres.
+    pub occlusion_near_m: f64,
+    /// A tentative track observed closer than this to another observed track is a duplicate
+    /// and dropped, metres (0: off).
+    pub duplicate_merge_distance_m: f64,
+    /// `K`: recent feature vectors in a track's geometric model (paper: 20).
+    pub geometric_window: usize,
+    /// Floor on a feature's spread in the geometric score, in normalised (η) units.
+    pub feature_spread_floor: f64,
+    /// Floor on a size dimension's spread for external detections, metres.
+    pub size_spread_floor_m: f64,
+    /// Prior spread of a size dimension for external detections, metres; it weighs as two
+    /// samples, so it dominates while a track has seen few detections.
+    pub size_prior_spread_m: f64,
+    /// Weight of the kinematic cost added to the geometric score in ambiguous groups.
+    pub enhanced_kinematic_weight: f64,
+    /// A stationary track becomes moving when speed − `k`·σ_speed exceeds this, m/s.
+    pub moving_speed_on_mps: f64,
+    /// A moving track becomes stationary when its speed falls below this, m/s.
+    pub moving_speed_off_mps: f64,
+    /// `k`, the number of speed standard deviations for `moving_speed_on_mps`.
+    pub moving_confidence_sigmas: f64,
+    /// Cell size of the spatial grid that finds candidate pairs, metres.
+    pub grid_cell_m: f64,
+    /// Observations with a detector score below this may update tracks but start none
+    /// (unset: off, every unassigned observation starts a tentative track).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub birth_min_score: Option<f64>,
+}
+
+impl Default for TrackingConfig {
+    fn default() -> Self {
+        Self {
+            association: AssociationMode::Enhanced,
+            process_noise_psd_m2_s3: 1.0,
+            measurement_noise_m2: 0.02,
+            gate_chi2: 9.21,
+            initial_velocity_variance_m2_s2: 4.0,
+            confirm_hits: 2,
+            confirm_window: 3,
+            max_coast_s: 2.0,
+            occluded_max_coast_s: 4.0,
+            occluder_half_width_m: 0.4,
+            occlusion_near_m: 1.0,
+            duplicate_merge_distance_m: 0.3,
+            geometric_window: 20,
+            feature_spread_floor: 0.2,
+            size_spread_floor_m: 0.05,
+            size_prior_spread_m: 0.3,
+            enhanced_kinematic_weight: 1.0,
+            moving_speed_on_mps: 0.5,
+            moving_speed_off_mps: 0.3,
+            moving_confidence_sigmas: 2.0,
+            grid_cell_m: 2.0,
+            birth_min_score: None,
+        }
+    }
+}
+
+impl TrackingConfig {
+    /// Checks ranges; the message names the field.
+    pub fn validate(&self) -> Result<()> {
+        let positive = [
+            ("process_noise_psd_m2_s3", self.process_noise_psd_m2_s3),
+            ("measurement_noise_m2", self.measurement_noise_m2),
+            ("gate_chi2", self.gate_chi2),
+            (
+                "initial_velocity_variance_m2_s2",
+                self.initial_velocity_variance_m2_s2,
+            ),
+            ("max_coast_s", self.max_coast_s),
+            ("occluded_max_coast_s", self.occluded_max_coast_s),
+            ("feature_spread_floor", self.feature_spread_floor),
+            ("size_spread_floor_m", self.size_spread_floor_m),
+            ("size_prior_spread_m", self.size_prior_spread_m),
+            ("grid_cell_m", self.grid_cell_m),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(
+                    format!("tracking.{name}"),
+                    format!("must be a positive finite number, got {v}"),
+                ));
+            }
+        }
+        let non_negative = [
+            ("occluder_half_width_m", self.occluder_half_width_m),
+            ("occlusion_near_m", self.occlusion_near_m),
+            (
+                "duplicate_merge_distance_m",
+                self.duplicate_merge_distance_m,
+            ),
+            ("enhanced_kinematic_weight", self.enhanced_kinematic_weight),
+            ("moving_speed_on_mps", self.moving_speed_on_mps),
+            ("moving_speed_off_mps", self.moving_speed_off_mps),
+            ("moving_confidence_sigmas", self.moving_confidence_sigmas),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(
+                    format!("tracking.{name}"),
+                    format!("must be a non-negative finite number, got {v}"),
+                ));
+            }
+        }
+        if self.confirm_hits == 0 || self.confirm_window < self.confirm_hits {
+            return Err(Error::invalid(
+                "tracking.confirm_hits",
+                format!(
+                    "need 1 ≤ confirm_hits ≤ confirm_window, got {} of {}",
+                    self.confirm_hits, self.confirm_window
+                ),
+            ));
+        }
+        if self.confirm_window > 32 {
+            return Err(Error::invalid(
+                "tracking.confirm_window",
+                format!("at most 32 scans, got {}", self.confirm_window),
+            ));
+        }
+        if let Some(s) = self.birth_min_score {
+            if !s.is_finite() {
+                return Err(Error::invalid(
+                    "tracking.birth_min_score",
+                    format!("must be a finite number, got {s}"),
+                ));
+            }
+        }
+        if self.geometric_window == 0 {
+            return Err(Error::invalid(
+                "tracking.geometric_window",
+                "must be at least 1",
+            ));
+        }
+        if self.moving_speed_off_mps > self.moving_speed_on_mps {
+            return Err(Error::invalid(
+                "tracking.moving_speed_off_mps",
+                "must not exceed moving_speed_on_mps (hysteresis)",
+            ));
+        }
+        if self.occluded_max_coast_s < self.max_coast_s {
+            return Err(Error::invalid(
+                "tracking.occluded_max_coast_s",
+                "must be at least max_coast_s",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tracking_section_parses_and_validates() {
+        let cfg: TrackingConfig =
+            toml::from_str("association = \"conventional\"\nmax_coast_s = 1.5\n").unwrap();
+        assert_eq!(cfg.association, AssociationMode::Conventional);
+        assert_eq!(cfg.max_coast_s, 1.5);
+        assert_eq!(cfg.gate_chi2, 9.21);
+        let err = toml::from_str::<TrackingConfig>("association = \"greedy\"\n").unwrap_err();
+        assert!(err.to_string().contains("greedy"), "{err}");
+        assert!(TrackingConfig::default().validate().is_ok());
+        let bad = TrackingConfig {
+            confirm_hits: 4,
+            confirm_window: 3,
+            ..TrackingConfig::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("confirm_hits"));
+        let bad = TrackingConfig {
+            occluded_max_coast_s: 1.0,
+            ..TrackingConfig::default()
+        };
+        assert!(bad.validate().is_err());
+    }
+}
