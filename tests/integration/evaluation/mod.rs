@@ -1,4 +1,5 @@
-//! Evaluation: the `eval` command, and the metrics against py-motmetrics and TrackEval.
+//! Evaluation: the `eval` command, the metrics against py-motmetrics and TrackEval, the real-motion experiment's statistics.
 
 mod cli;
 mod crosscheck;
+mod real_motion_stats;

@@ -194,7 +194,7 @@ fn scenario_from_a_small_csv() {
 /// The shared recordings read whole, and HOTEL's standing people stand.
 #[test]
 fn shared_recordings_read_and_standing_people_stand() {
-    let Some(dir) = lidartrack::testing::data_file(
+    let Some(dir) = crate::common::data_file(
         "shared_recordings_read_and_standing_people_stand",
         "trajectories",
     ) else {
