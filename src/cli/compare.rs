@@ -230,7 +230,8 @@ fn real_motion(
         cfg,
         &arms,
         &opts,
-        |_| false,
+        // The study reads every window's detections again.
+        |_| a.study,
         |done, total| {
             eprint!("\rcompare: {done}/{total} windows");
         },
@@ -281,11 +282,18 @@ fn real_motion(
             print!("{:<40}{:>8}", r.name, r.normalisation);
             for s in &run.scenes {
                 match r.per_scene.get(s) {
-                    Some(acc) => print!("{:>16}", format!("{:.1} % ({})", 100.0 * acc.accuracy, acc.tests)),
+                    Some(acc) => print!(
+                        "{:>16}",
+                        format!("{:.1} % ({})", 100.0 * acc.accuracy, acc.tests)
+                    ),
                     None => print!("{:>16}", "-"),
                 }
             }
-            println!("{:>16}{:>8.2}", format!("{:.1} %", 100.0 * r.pooled.accuracy), r.icc);
+            println!(
+                "{:>16}{:>8.2}",
+                format!("{:.1} %", 100.0 * r.pooled.accuracy),
+                r.icc
+            );
         }
         study = serde_json::to_value(&rows)?;
     }
@@ -332,7 +340,7 @@ fn real_motion(
 }
 
 /// The per-window differences `arm − baseline` of `run` as an SVG.
-pub fn write_differences_svg(
+pub(super) fn write_differences_svg(
     path: &std::path::Path,
     run: &lidartrack::experiment::real_motion::RealMotionRun,
     baseline: usize,
@@ -374,7 +382,7 @@ pub fn write_differences_svg(
 }
 
 /// One comparison as a text table: a row per arm, then a row per paired difference.
-fn real_motion_table(t: &lidartrack::experiment::real_motion::Comparison) -> String {
+pub(super) fn real_motion_table(t: &lidartrack::experiment::real_motion::Comparison) -> String {
     use lidartrack::experiment::stats::{Interval, Metric};
     let cell = |m: Metric, i: &Interval, signed: bool| {
         let k = if m.is_ratio() { 100.0 } else { 1.0 };

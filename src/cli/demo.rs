@@ -26,7 +26,13 @@ Writes into the output folder:\n  \
     ground_truth.csv        frame,id,x,y of the people that are scored\n  \
     observations.svg        all observations and the vehicle path (paper Fig. 7)\n  \
     tracks.svg              identities over time, truth and both modes (Figs. 8-10)\n  \
-    geometric_model.svg     histograms of one person's geometric model (Fig. 6)")]
+    geometric_model.svg     histograms of one person's geometric model (Fig. 6)\n\n\
+Then the real-motion result (skipped with --no-real-motion or without a recording): the first\n\
+--real-windows windows of one recorded scene (--trajectories; default the shared ZARA1 file\n\
+under $LIDARTRACK_TEST_DATA or ../shared/data), both modes on the same detections:\n  \
+    real_motion.json               the table's numbers and every window's metrics\n  \
+    real_motion_differences.svg    per window, enhanced − conventional (IDSW, MOTA)\n  \
+    real_motion_tracks.svg         identities over time in the window where the modes differ most")]
 pub struct DemoArgs {
     /// Output folder.
     #[arg(long, default_value = "out/demo", value_name = "DIR")]
@@ -43,6 +49,15 @@ pub struct DemoArgs {
     /// Stop after this many frames.
     #[arg(long)]
     frames: Option<usize>,
+    /// Recorded trajectory CSV (t,id,x,y) for the real-motion part.
+    #[arg(long, value_name = "FILE.csv")]
+    trajectories: Option<PathBuf>,
+    /// Windows (30 s each, the recording's first ones) of the real-motion part.
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    real_windows: usize,
+    /// Skip the real-motion part.
+    #[arg(long)]
+    no_real_motion: bool,
 }
 
 pub fn run(args: DemoArgs) -> anyhow::Result<()> {
@@ -98,7 +113,154 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     );
     print!("{}", side_by_side(&exp));
     write_outputs(&args.out, &exp)?;
+    if !args.no_real_motion {
+        real_motion(&args, &cfg)?;
+    }
     println!("\nwrote {}", args.out.display());
+    Ok(())
+}
+
+/// The recording of the real-motion part: the one given, else the shared ZARA1 file if present.
+fn recording_path(args: &DemoArgs) -> Option<PathBuf> {
+    if let Some(p) = &args.trajectories {
+        return Some(p.clone());
+    }
+    let mut roots: Vec<PathBuf> = std::env::var_os("LIDARTRACK_TEST_DATA")
+        .map(PathBuf::from)
+        .into_iter()
+        .collect();
+    roots.push(PathBuf::from("../shared/data"));
+    roots
+        .into_iter()
+        .map(|r| r.join("trajectories/zara1.csv"))
+        .find(|p| p.is_file())
+}
+
+/// The claim as measured on recorded motion, small enough for the demo: a few windows of one
+/// scene, both modes on the same detections, the same tables and figure as `compare
+/// --trajectories`, and one window's identities.
+fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
+    use lidartrack::experiment::real_motion::{run_real_motion, Arm};
+    use lidartrack::experiment::windows::{both_modes, RealMotionOptions, Recording};
+
+    let Some(path) = recording_path(args) else {
+        println!(
+            "\nreal motion: skipped (no recording found; pass --trajectories FILE.csv, e.g. \
+             ../shared/data/trajectories/zara1.csv)"
+        );
+        return Ok(());
+    };
+    let recording = Recording::read(&path)?;
+    let opts = RealMotionOptions {
+        max_windows: Some(args.real_windows),
+        seed: args.seed,
+        jobs: 2,
+        ..RealMotionOptions::default()
+    };
+    let [conventional, enhanced] = both_modes(&cfg.tracking);
+    let arms = [
+        Arm {
+            name: "conventional".into(),
+            tracking: conventional,
+        },
+        Arm {
+            name: "enhanced".into(),
+            tracking: enhanced,
+        },
+    ];
+    let started = std::time::Instant::now();
+    let run = run_real_motion(
+        std::slice::from_ref(&recording),
+        cfg,
+        &arms,
+        &opts,
+        |_| true,
+        |_, _| {},
+    )?;
+    let Some(scene) = run.scenes.first().cloned() else {
+        println!("\nreal motion: {} has no window to score", path.display());
+        return Ok(());
+    };
+    println!(
+        "\nreal motion: {} windows of {} s of '{}' ({}), vehicle {}, in {:.1} s; 95 % bootstrap \
+         intervals over windows, differences paired on the same windows",
+        run.windows.len(),
+        opts.window_s,
+        scene,
+        path.display(),
+        opts.vehicle.label(),
+        started.elapsed().as_secs_f64()
+    );
+    let table = run.compare(&scene, &[scene.as_str()], 0, &[1]);
+    print!("{}", super::compare::real_motion_table(&table));
+    println!(
+        "(a few windows only: `lidartrack compare --trajectories …` runs whole recordings; \
+         README, Real motion)"
+    );
+
+    let doc = serde_json::json!({
+        "recording": path.display().to_string(),
+        "options": run.options,
+        "arms": run.arms,
+        "table": table,
+        "windows": run.windows,
+    });
+    let json = args.out.join("real_motion.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&doc)? + "\n")
+        .with_context(|| format!("writing {}", json.display()))?;
+    super::compare::write_differences_svg(
+        &args.out.join("real_motion_differences.svg"),
+        &run,
+        0,
+        1,
+    )?;
+
+    // The window where the two modes' identity switches differ most (the first on a tie).
+    if let Some((w, tracked)) = run
+        .kept
+        .iter()
+        .enumerate()
+        .max_by_key(|(i, (_, t))| {
+            let d = t[1].metrics.idsw as i64 - t[0].metrics.idsw as i64;
+            (d.abs(), std::cmp::Reverse(*i))
+        })
+        .map(|(_, k)| k)
+    {
+        let time_of: BTreeMap<i64, f64> = w.frames.iter().map(|f| (f.frame, f.time_s)).collect();
+        let paths = |rows: &[eval::Row]| {
+            let mut m: BTreeMap<i64, plots::Path2> = BTreeMap::new();
+            for r in rows {
+                let t = time_of.get(&r.frame).copied().unwrap_or(0.0);
+                m.entry(r.id).or_default().push((t, r.x_m, r.y_m));
+            }
+            m
+        };
+        let truth = paths(&w.truth);
+        let modes: Vec<BTreeMap<i64, plots::Path2>> =
+            tracked.iter().map(|t| paths(&t.rows)).collect();
+        let labels: Vec<String> = tracked
+            .iter()
+            .zip(&run.arms)
+            .map(|(t, a)| format!("{a}: {} IDSW", t.metrics.idsw))
+            .collect();
+        let mut panels: Vec<(&str, &BTreeMap<i64, plots::Path2>)> = vec![("ground truth", &truth)];
+        for (l, m) in labels.iter().zip(&modes) {
+            panels.push((l.as_str(), m));
+        }
+        let vehicle: Vec<(f64, f64)> = w.true_poses.iter().map(|p| (p.x_m, p.y_m)).collect();
+        plots::tracks_svg(
+            &args.out.join("real_motion_tracks.svg"),
+            &format!(
+                "{} window {} ({:.0}–{:.0} s): identities over time (one colour per identity)",
+                w.spec.scene,
+                w.spec.index,
+                w.spec.start_s,
+                w.spec.start_s + opts.window_s
+            ),
+            &panels,
+            &vehicle,
+        )?;
+    }
     Ok(())
 }
 

@@ -11,7 +11,11 @@
 //! assignment over the swapped one (ties count half). 50 % means the descriptor cannot tell the
 //! two apart; it is the decision an ambiguous group asks for, without kinematics. The paper's
 //! score (`track::GeometricModel` on all eight LiDARNet-normalised features) is measured the same
-//! way. Also reported: the intraclass correlation of each descriptor (between-person variance
+//! way, and so are the same form of score over all eleven range-standardised descriptors and,
+//! as the yardstick the geometry competes with, a kinematic rule (each person's last two
+//! observations extrapolated at constant velocity; the nearer prediction wins). Also reported:
+//! the paper's score on only the tests the kinematic rule gets wrong (what geometry could add
+//! if it spoke only there), and the intraclass correlation of each descriptor (between-person variance
 //! over total, after the range normalisation), the classic measure of how much of a
 //! descriptor's spread is identity rather than noise.
 
@@ -141,6 +145,9 @@ impl RangeModel {
 #[derive(Debug, Clone)]
 struct Seen {
     frame: i64,
+    time_s: f64,
+    /// Segment position in the world (through the ego pose the tracker gets).
+    world_m: [f64; 2],
     range_m: f64,
     d: [f64; NDESC],
     obs: Observation,
@@ -164,8 +171,13 @@ fn window_people(w: &DetectedWindow, norm: &Normaliser) -> WindowPeople {
                 continue;
             }
             if let Some(d) = descriptors(o, norm) {
+                let (x, y) = f
+                    .ego
+                    .vehicle_to_world(o.position_vehicle_m[0], o.position_vehicle_m[1]);
                 people.entry(*id).or_default().push(Seen {
                     frame: f.frame,
+                    time_s: f.time_s,
+                    world_m: [x, y],
                     range_m: range_of(o),
                     d,
                     obs: o.clone(),
@@ -218,7 +230,11 @@ pub struct StudyRow {
 /// Runs the study on `windows` (from several scenes). The range model used on a scene is
 /// learned on the others (all of them when there is only one scene, which the caller should
 /// say is in-sample).
-pub fn study(windows: &[DetectedWindow], norm: &Normaliser, geo: &GeometricParams) -> Vec<StudyRow> {
+pub fn study(
+    windows: &[DetectedWindow],
+    norm: &Normaliser,
+    geo: &GeometricParams,
+) -> Vec<StudyRow> {
     let scenes: Vec<String> = {
         let mut s: Vec<String> = windows.iter().map(|w| w.spec.scene.clone()).collect();
         s.dedup();
@@ -243,8 +259,10 @@ pub fn study(windows: &[DetectedWindow], norm: &Normaliser, geo: &GeometricParam
         .collect();
 
     // Per scene, per rule: (right, tests). Rules: each descriptor raw and range-normalised,
-    // then the paper's score.
-    let n_rules = 2 * NDESC + 1;
+    // then the paper's score, the same score over all eleven range-standardised descriptors,
+    // a kinematic yardstick (constant velocity from the last two observations), and the paper's
+    // score on the tests the yardstick gets wrong.
+    let n_rules = 2 * NDESC + 4;
     let mut tally: BTreeMap<&str, Vec<(f64, usize)>> = BTreeMap::new();
     // For the ICC: per rule's descriptor (normalised by range), the values per person.
     let mut icc_values: Vec<BTreeMap<(String, i64), Vec<f64>>> = vec![BTreeMap::new(); NDESC];
@@ -300,15 +318,7 @@ pub fn study(windows: &[DetectedWindow], norm: &Normaliser, geo: &GeometricParam
                 for k in 0..NDESC {
                     let straight = (oa[k] - ma[k]).powi(2) + (ob[k] - mb[k]).powi(2);
                     let swapped = (oa[k] - mb[k]).powi(2) + (ob[k] - ma[k]).powi(2);
-                    let r = &mut t[norm_i * NDESC + k];
-                    r.0 += if straight < swapped {
-                        1.0
-                    } else if straight == swapped {
-                        0.5
-                    } else {
-                        0.0
-                    };
-                    r.1 += 1;
+                    vote(&mut t[norm_i * NDESC + k], straight, swapped);
                 }
             }
             // The paper's score, with its own models of the two people.
@@ -323,22 +333,84 @@ pub fn study(windows: &[DetectedWindow], norm: &Normaliser, geo: &GeometricParam
             let sc = |m: &GeometricModel, o: &Observation| m.score(o, geo).unwrap_or(1.0);
             let straight = sc(&ga, &sa[ia].obs) + sc(&gb, &sb[ib].obs);
             let swapped = sc(&ga, &sb[ib].obs) + sc(&gb, &sa[ia].obs);
-            let r = &mut t[2 * NDESC];
-            r.0 += if straight < swapped {
-                1.0
-            } else if straight == swapped {
-                0.5
-            } else {
-                0.0
+            vote(&mut t[2 * NDESC], straight, swapped);
+            let paper = (straight, swapped);
+            // The paper's form of score (diagonal, model spread shrunk towards the population's
+            // 1 and floored) over the eleven range-standardised descriptors.
+            let z = |s: &Seen| rm.standardise(s.range_m, &s.d);
+            let zscore = |h: &[Seen], o: &Seen| {
+                let n = h.len() as f64;
+                let zo = z(o);
+                let mut sum = 0.0;
+                for k in 0..NDESC {
+                    let m = h.iter().map(|s| z(s)[k]).sum::<f64>() / n;
+                    let var = if h.len() > 1 {
+                        h.iter().map(|s| (z(s)[k] - m).powi(2)).sum::<f64>() / (n - 1.0)
+                    } else {
+                        0.0
+                    };
+                    let shrunk = ((n - 1.0) * var + 2.0) / (n + 1.0);
+                    sum += (zo[k] - m).powi(2) / shrunk.max(geo.feature_floor.powi(2));
+                }
+                sum / NDESC as f64
             };
-            r.1 += 1;
+            let straight = zscore(hist_a, &sa[ia]) + zscore(hist_b, &sb[ib]);
+            let swapped = zscore(hist_a, &sb[ib]) + zscore(hist_b, &sa[ia]);
+            vote(&mut t[2 * NDESC + 1], straight, swapped);
+            // Kinematics: each person's last two observations extrapolated to now.
+            let predict = |s: &[Seen], i: usize, at_s: f64| {
+                let (p, q) = (&s[i - 2], &s[i - 1]);
+                let dt = (q.time_s - p.time_s).max(1e-6);
+                let h = at_s - q.time_s;
+                [
+                    q.world_m[0] + (q.world_m[0] - p.world_m[0]) / dt * h,
+                    q.world_m[1] + (q.world_m[1] - p.world_m[1]) / dt * h,
+                ]
+            };
+            let (pa, pb) = (
+                predict(sa, ia, sa[ia].time_s),
+                predict(sb, ib, sb[ib].time_s),
+            );
+            let d2 = |p: [f64; 2], s: &Seen| {
+                (p[0] - s.world_m[0]).powi(2) + (p[1] - s.world_m[1]).powi(2)
+            };
+            let straight = d2(pa, &sa[ia]) + d2(pb, &sb[ib]);
+            let swapped = d2(pa, &sb[ib]) + d2(pb, &sa[ia]);
+            vote(&mut t[2 * NDESC + 2], straight, swapped);
+            // Where kinematics errs, how often the geometry would have been right: what the
+            // geometric score could add if it only spoke there.
+            if straight >= swapped {
+                vote(&mut t[2 * NDESC + 3], paper.0, paper.1);
+            }
         }
     }
     let icc: Vec<f64> = icc_values.iter().map(icc_of).collect();
     let mut rows = Vec::new();
     for rule in 0..n_rules {
         let (name, normalisation, icc) = if rule == 2 * NDESC {
-            ("paper score (8 features, LiDARNet η)".to_string(), "raw", f64::NAN)
+            (
+                "paper score (8 features, LiDARNet η)".to_string(),
+                "raw",
+                f64::NAN,
+            )
+        } else if rule == 2 * NDESC + 1 {
+            (
+                "paper-form score, all 11 descriptors".to_string(),
+                "range",
+                f64::NAN,
+            )
+        } else if rule == 2 * NDESC + 2 {
+            (
+                "kinematics: constant velocity, last 2".to_string(),
+                "-",
+                f64::NAN,
+            )
+        } else if rule == 2 * NDESC + 3 {
+            (
+                "paper score where kinematics errs".to_string(),
+                "raw",
+                f64::NAN,
+            )
         } else {
             let k = rule % NDESC;
             (
@@ -366,13 +438,29 @@ pub fn study(windows: &[DetectedWindow], norm: &Normaliser, geo: &GeometricParam
             normalisation,
             per_scene,
             pooled: Accuracy {
-                accuracy: if tests > 0 { right / tests as f64 } else { f64::NAN },
+                accuracy: if tests > 0 {
+                    right / tests as f64
+                } else {
+                    f64::NAN
+                },
                 tests,
             },
             icc,
         });
     }
     rows
+}
+
+/// Counts one pair test: right when the true assignment costs less, half on a tie.
+fn vote(tally: &mut (f64, usize), straight: f64, swapped: f64) {
+    tally.0 += if straight < swapped {
+        1.0
+    } else if straight == swapped {
+        0.5
+    } else {
+        0.0
+    };
+    tally.1 += 1;
 }
 
 /// Intraclass correlation ICC(1): `(MSB − MSW) / (MSB + (k̄ − 1) MSW)` over groups (people)
