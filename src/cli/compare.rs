@@ -81,7 +81,8 @@ pub struct RealMotionArgs {
     #[arg(long, value_name = "FILE.svg")]
     pub svg: Option<PathBuf>,
     /// Keep each window's detections in this folder and read them back on the next run with
-    /// the same recording, window, vehicle, seeds and detection settings.
+    /// the same recording, window, vehicle, seeds and detection settings (the key does not
+    /// cover the simulator's code: empty the folder after changing it).
     #[arg(long, value_name = "DIR")]
     pub cache: Option<PathBuf>,
     /// Also print which segment descriptors tell two nearby people apart (swap accuracy per
