@@ -342,7 +342,7 @@ pub fn study(
                 let n = h.len() as f64;
                 let zo = z(o);
                 let mut sum = 0.0;
-                for k in 0..NDESC {
+                for (k, zk) in zo.iter().enumerate() {
                     let m = h.iter().map(|s| z(s)[k]).sum::<f64>() / n;
                     let var = if h.len() > 1 {
                         h.iter().map(|s| (z(s)[k] - m).powi(2)).sum::<f64>() / (n - 1.0)
@@ -350,7 +350,7 @@ pub fn study(
                         0.0
                     };
                     let shrunk = ((n - 1.0) * var + 2.0) / (n + 1.0);
-                    sum += (zo[k] - m).powi(2) / shrunk.max(geo.feature_floor.powi(2));
+                    sum += (zk - m).powi(2) / shrunk.max(geo.feature_floor.powi(2));
                 }
                 sum / NDESC as f64
             };

@@ -78,7 +78,7 @@ pub fn differences_svg(
             (0.0, 1.0)
         };
         let (top, bottom) = col.split_vertically(340);
-        let panels: [(&DrawingArea<SVGBackend, _>, (f64, f64), String, bool); 2] = [
+        let panels = [
             (&top, (i0, i1), format!("{scene}: Δ IDSW ({what})"), true),
             (
                 &bottom,

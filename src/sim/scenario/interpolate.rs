@@ -191,8 +191,8 @@ impl RecordedPath {
                 let d = |k: usize| (p[k + 1][a] - p[k][a]) / h(k);
                 m[0][a] = end_slope(h(0), h(1), d(0), d(1));
                 m[n - 1][a] = end_slope(h(n - 2), h(n - 3), d(n - 2), d(n - 3));
-                for k in 1..n - 1 {
-                    m[k][a] = interior_slope(h(k - 1), h(k), d(k - 1), d(k));
+                for (k, mk) in m.iter_mut().enumerate().take(n - 1).skip(1) {
+                    mk[a] = interior_slope(h(k - 1), h(k), d(k - 1), d(k));
                 }
             }
         }
