@@ -1,5 +1,5 @@
 //! Scan files for detection runs: a `.pcd` or KITTI `.bin` path in, a [`Scan`] with rings out
-//! (inferred from elevation when the file has none, see [`super::rings`]), plus the record map
+//! (inferred from elevation when the file has none, see [`crate::sensor::rings`]), plus the record map
 //! needed to write per-record outputs in input order. Also [`resample`], which thins or densifies
 //! a real scan for scaling measurements.
 

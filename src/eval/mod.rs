@@ -7,7 +7,8 @@
 //! py-motmetrics' global id matching, HOTA/DetA/AssA/LocA as TrackEval 1.3.0 computes it).
 //! The exact definitions are in `docs/evaluation.md`.
 //!
-//! [`csv`] reads and writes the `frame,id,x,y` files; [`kitti`] is kitti-score's KITTI rule.
+//! [`csv`] reads and writes the `frame,id,x,y` files; [`metrics`] computes the scores (KITTI's own
+//! rule, kitti-score's, sits with the KITTI application in `kitti::score`).
 
 pub mod csv;
 pub mod metrics;

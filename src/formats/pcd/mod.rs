@@ -1,5 +1,5 @@
 //! PCD (Point Cloud Library) files: [`read`] takes any PCD v0.7 (ascii, binary,
-//! binary_compressed) to points; [`write`] writes lidartrack's own field set.
+//! binary_compressed) to points; [`mod@write`] writes lidartrack's own field set.
 
 pub mod read;
 pub mod write;

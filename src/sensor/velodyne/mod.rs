@@ -6,9 +6,9 @@
 //!
 //! - [`packet`]: packet layout, validation, packet times, per-model firing timing.
 //! - [`calibration`]: built-in tables and the ROS driver's YAML calibration.
-//! - [`assembler`]: packets to scans: revolution cuts, loss counting, point buffers.
-//! - [`model_check`]: which model the first packets are from (the product byte is checked).
-//! - [`reference`]: the reference decoder, the plain statement of packet bytes → points.
+//! - `assembler`: packets to scans: revolution cuts, loss counting, point buffers.
+//! - `model_check`: which model the first packets are from (the product byte is checked).
+//! - [`mod@reference`]: the reference decoder, the plain statement of packet bytes → points.
 //! - `kernel`: the fast decoding kernels (portable, AVX2, AVX-512) and the choice between them.
 //! - [`position`]: position packets, `$GPRMC`, pose track.
 //! - [`encode`]: scans back into HDL-32E packets (for simulated captures).

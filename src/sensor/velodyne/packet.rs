@@ -126,7 +126,7 @@ pub struct DataPacket<'a> {
     pub toh_us: u32,
     /// Return mode.
     pub return_mode: ReturnMode,
-    /// Product id byte as sent (may lie; see [`super::model_check`]).
+    /// Product id byte as sent (may lie: the decoder checks it against the packets' timing).
     pub product: u8,
 }
 

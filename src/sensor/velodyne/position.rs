@@ -293,7 +293,7 @@ impl PoseBuilder {
     }
 
     /// A live track: the last `n` poses (all projected around the same first fix) plus one
-    /// dead-reckoned from the last fix's speed and course [`DEAD_RECKONING_S`] ahead, so a scan
+    /// dead-reckoned from the last fix's speed and course 1 s (`DEAD_RECKONING_S`) ahead, so a scan
     /// after the last fix gets the pose the vehicle has moved on to, not the stale fix (at
     /// 15 m/s and 1 Hz that is up to 15 m). `None` before the first valid fix.
     pub fn recent_track(&self, n: usize) -> Option<PoseTrack> {
