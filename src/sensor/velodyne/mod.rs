@@ -6,20 +6,20 @@
 //!
 //! - [`packet`]: packet layout, validation, packet times, per-model firing timing.
 //! - [`calibration`]: built-in tables and the ROS driver's YAML calibration.
-//! - [`assembler`]: packets to scans: revolution cuts, loss counting, point buffers.
-//! - [`model_check`]: which model the first packets are from (the product byte is checked).
-//! - [`reference`]: the reference decoder, the plain statement of packet bytes → points.
+//! - `assembler`: packets to scans: revolution cuts, loss counting, point buffers.
+//! - `model_check`: which model the first packets are from (the product byte is checked).
+//! - [`mod@reference`]: the reference decoder, the plain statement of packet bytes → points.
 //! - `kernel`: the fast decoding kernels (portable, AVX2, AVX-512) and the choice between them.
 //! - [`position`]: position packets, `$GPRMC`, pose track.
 //! - [`encode`]: scans back into HDL-32E packets (for simulated captures).
 //!
 //! See `docs/velodyne.md` for the sensor facts and the choices made.
 
-pub mod assembler;
+pub(crate) mod assembler;
 pub mod calibration;
 pub mod encode;
 mod kernel;
-pub mod model_check;
+pub(crate) mod model_check;
 pub mod packet;
 pub mod position;
 pub mod reference;
