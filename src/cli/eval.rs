@@ -16,9 +16,11 @@ enum Sim {
 
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  lidartrack eval --gt out/sim/gt.csv --tracks out/run/tracks.csv\n  \
+    after_help = "Examples:\n  lidartrack eval --gt out/sim/ground_truth.csv --tracks out/run/tracks.csv\n  \
                         lidartrack eval --gt gt.csv --tracks tracks.csv --max-dist 2.0 --json\n\n\
-Both CSV files need a header naming frame,id,x,y (extra columns are ignored); x, y in metres.\n\
+Both CSV files need a header naming frame,id,x,y or frame,id,x_m,y_m (extra columns are\n\
+ignored); x, y in metres. A simulation's ground_truth.csv holds every person, seen or not\n\
+(`run` on the simulation folder scores only those seen, in metrics.json).\n\
 Definitions of every metric: docs/evaluation.md."
 )]
 pub struct EvalArgs {

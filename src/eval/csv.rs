@@ -1,7 +1,7 @@
 //! `frame,id,x,y` CSV files for [`Row`]s.
 //!
-//! In: a CSV file whose header names at least the columns `frame`, `id`, `x`, `y` (any order,
-//! surrounding spaces allowed, extra columns ignored); `x`, `y` in metres. Out: [`Row`]s in file
+//! In: a CSV file whose header names at least the columns `frame`, `id`, `x`, `y` (or `x_m`,
+//! `y_m`; any order, surrounding spaces allowed, extra columns ignored); `x`, `y` in metres. Out: [`Row`]s in file
 //! order. Errors name the file and the line. [`write_rows`] writes the same format.
 
 use std::io::Write;
@@ -26,12 +26,20 @@ pub fn read_rows_from(reader: impl std::io::Read, name: &str) -> Result<Vec<Row>
         .headers()
         .map_err(|e| Error::format(format!("{name}: line 1"), format!("bad header: {e}")))?
         .clone();
+    // `x_m`, `y_m` (the simulator's ground_truth.csv, the units-in-names rule) count as `x`, `y`.
     let col = |want: &str| -> Result<usize> {
-        headers.iter().position(|h| h == want).ok_or_else(|| {
+        let alias = format!("{want}_m");
+        let found = headers.iter().position(|h| h == want);
+        let found = found.or_else(|| {
+            (want == "x" || want == "y")
+                .then(|| headers.iter().position(|h| h == alias))
+                .flatten()
+        });
+        found.ok_or_else(|| {
             Error::format(
                 format!("{name}: line 1"),
                 format!(
-                    "header must name the columns frame,id,x,y; `{want}` is missing (header: {})",
+                    "header must name the columns frame,id,x,y (or x_m,y_m); `{want}` is missing (header: {})",
                     headers.iter().collect::<Vec<_>>().join(",")
                 ),
             )
@@ -185,5 +193,16 @@ mod tests {
         assert_eq!(back.len(), 2);
         assert!((back[0].x_m - 1.0 / 3.0).abs() < 1e-6);
         assert_eq!((back[1].frame, back[1].id, back[1].y_m), (4, 2, 1000.0));
+    }
+
+    #[test]
+    fn simulator_ground_truth_columns_are_read() {
+        // The header `simulate` writes to ground_truth.csv.
+        let text =
+            "frame,time_s,id,class,x_m,y_m,z_m,visible_points\n3,0.3,7,person,1.5,-2.0,0.9,40\n";
+        let rows = read_rows_from(text.as_bytes(), "ground_truth.csv").unwrap();
+        assert_eq!(rows.len(), 1);
+        assert_eq!((rows[0].frame, rows[0].id), (3, 7));
+        assert_eq!((rows[0].x_m, rows[0].y_m), (1.5, -2.0));
     }
 }
