@@ -162,7 +162,16 @@ impl PcapReader {
                             let t = b.ts_sec as f64
                                 + b.ts_usec as f64 * if self.legacy_ns { 1e-9 } else { 1e-6 };
                             let link = self.legacy_link.unwrap_or(Linktype::ETHERNET);
-                            if b.caplen < b.origlen {
+                            // The fraction is below one second; a larger one (0xFFFFFFFF µs is
+                            // 71 minutes) would shift the scan times silently.
+                            let frac_limit = if self.legacy_ns {
+                                1_000_000_000
+                            } else {
+                                1_000_000
+                            };
+                            if b.ts_usec >= frac_limit {
+                                Frame::Skip("record timestamp fraction of a second or more")
+                            } else if b.caplen < b.origlen {
                                 Frame::Skip("truncated record (snap length)")
                             } else {
                                 let len = (b.caplen as usize).min(b.data.len());
@@ -654,6 +663,24 @@ impl ScanSource for CaptureSource {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn timestamp_fractions_of_a_second_or_more_are_skipped_and_counted() {
+        use std::net::{Ipv4Addr, SocketAddrV4};
+        let a = SocketAddrV4::new(Ipv4Addr::new(192, 168, 1, 201), 2368);
+        let mut w = super::PcapWriter::new(Vec::new(), "mem").unwrap();
+        w.write_udp(1.0, a, a, &[1u8; 10]).unwrap();
+        w.write_udp(2.0, a, a, &[2u8; 10]).unwrap();
+        let mut bytes = w.finish().unwrap();
+        // First record header after the 24-byte file header: ts_sec, then ts_usec.
+        bytes[28..32].copy_from_slice(&u32::MAX.to_le_bytes());
+        let mut r = super::PcapReader::from_reader("t.pcap", std::io::Cursor::new(bytes)).unwrap();
+        let d = r.next_datagram().expect("the second record");
+        assert_eq!((d.payload[0], d.time_s), (2, 2.0));
+        assert!(r.next_datagram().is_none());
+        assert_eq!(r.skipped().total(), 1, "{}", r.skipped());
+        assert!(r.skipped().to_string().contains("fraction of a second"));
+    }
+
     #[test]
     fn long_parser_details_are_cut() {
         let long = "ab".repeat(2000);
