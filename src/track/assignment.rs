@@ -58,6 +58,9 @@ pub struct Associator {
     cost: Vec<f64>,
     /// Per track of the last solve: whether it was in an ambiguous group.
     pub in_ambiguous_group: Vec<bool>,
+    /// Enhanced mode: consult the geometric score only in groups whose kinematic margin
+    /// ([`super::variants::kinematic_margin`]) is below this; `None`: always (the paper).
+    pub kinematic_margin: Option<f64>,
 }
 
 const NONE: usize = usize::MAX;
@@ -161,6 +164,29 @@ impl Associator {
             }
         }
         let (nr, nc) = (self.rows.len(), self.cols.len());
+        // Opt-in (`enhanced_kinematic_margin`): kinematics keeps a group it is sure of.
+        let group: Vec<(usize, usize, f64)> = match (mode, self.kinematic_margin) {
+            (AssociationMode::Enhanced, Some(_)) => self.order[start..end]
+                .iter()
+                .map(|&(_, i)| {
+                    let e = edges[i];
+                    (
+                        self.local_track[e.track],
+                        self.local_obs[e.obs],
+                        e.kinematic,
+                    )
+                })
+                .collect(),
+            _ => Vec::new(),
+        };
+        let mode = match self.kinematic_margin {
+            Some(m)
+                if !group.is_empty() && super::variants::kinematic_margin(nr, nc, &group)? >= m =>
+            {
+                AssociationMode::Conventional
+            }
+            _ => mode,
+        };
         self.cost.clear();
         self.cost.resize(nr * nc, f64::NAN);
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -75,6 +75,12 @@ pub struct TrackingConfig {
     pub size_prior_spread_m: f64,
     /// Weight of the kinematic cost added to the geometric score in ambiguous groups.
     pub enhanced_kinematic_weight: f64,
+    /// Enhanced mode consults the geometric score in an ambiguous group only when the group's
+    /// best kinematic assignment beats the next best (as many pairs) by less than this, in
+    /// kinematic cost units (`L^m + ln det S` summed, i.e. −2 ln of the likelihood ratio);
+    /// otherwise the kinematic assignment stands (unset: always consulted, the paper).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub enhanced_kinematic_margin: Option<f64>,
     /// A stationary track becomes moving when speed − `k`·σ_speed exceeds this, m/s.
     pub moving_speed_on_mps: f64,
     /// A moving track becomes stationary when its speed falls below this, m/s.
@@ -109,6 +115,7 @@ impl Default for TrackingConfig {
             size_spread_floor_m: 0.05,
             size_prior_spread_m: 0.3,
             enhanced_kinematic_weight: 1.0,
+            enhanced_kinematic_margin: None,
             moving_speed_on_mps: 0.5,
             moving_speed_off_mps: 0.3,
             moving_confidence_sigmas: 2.0,
@@ -184,6 +191,14 @@ impl TrackingConfig {
                 return Err(Error::invalid(
                     "tracking.birth_min_score",
                     format!("must be a finite number, got {s}"),
+                ));
+            }
+        }
+        if let Some(m) = self.enhanced_kinematic_margin {
+            if !(m.is_finite() && m >= 0.0) {
+                return Err(Error::invalid(
+                    "tracking.enhanced_kinematic_margin",
+                    format!("must be a non-negative finite number, got {m}"),
                 ));
             }
         }

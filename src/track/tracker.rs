@@ -225,6 +225,7 @@ impl Tracker {
         }
         let tracks = &self.tracks;
         let geo = self.geo;
+        self.assoc.kinematic_margin = cfg.enhanced_kinematic_margin;
         self.stats = self.assoc.solve(
             self.tracks.len(),
             observations.len(),

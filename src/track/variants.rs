@@ -58,6 +58,81 @@ fn window_five(c: &mut TrackingConfig) {
     c.geometric_window = 5;
 }
 
+// The decision rule, gated: constant-velocity kinematics picks the right assignment of two
+// nearby people 99 % of the time, the paper's score 84 %, but 76 % of the time where kinematics
+// errs (docs/real-motion.md). So the geometric score decides a group only when kinematics is
+// unsure: its best assignment beats the next best by less than Δ in kinematic cost (−2 ln of
+// the likelihood ratio: Δ = 2 is a ratio of e, Δ = 8 of e⁴ ≈ 55).
+fn margin_one(c: &mut TrackingConfig) {
+    c.enhanced_kinematic_margin = Some(1.0);
+}
+
+fn margin_two(c: &mut TrackingConfig) {
+    c.enhanced_kinematic_margin = Some(2.0);
+}
+
+fn margin_four(c: &mut TrackingConfig) {
+    c.enhanced_kinematic_margin = Some(4.0);
+}
+
+fn margin_eight(c: &mut TrackingConfig) {
+    c.enhanced_kinematic_margin = Some(8.0);
+}
+
+/// How sure kinematics is of a group: the kinematic cost of the group's second-best
+/// assignment minus its best, among assignments with as many pairs as the best (fewer pairs
+/// never win in either mode). `pairs` are (row, column, kinematic cost) of the group's
+/// admissible pairs in an `nr × nc` matrix. Infinite when no other assignment has as many
+/// pairs.
+///
+/// Any other assignment with as many pairs lacks at least one pair of the best, so the second
+/// best is the best of the problems that forbid one pair of the best in turn (Murty's split).
+pub fn kinematic_margin(nr: usize, nc: usize, pairs: &[(usize, usize, f64)]) -> Result<f64> {
+    if pairs
+        .iter()
+        .any(|&(r, c, k)| r >= nr || c >= nc || !k.is_finite())
+    {
+        return Err(Error::invalid(
+            "assignment",
+            format!("bad group pair for a {nr} × {nc} group: {pairs:?}"),
+        ));
+    }
+    let (lo, hi) = pairs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.2), hi.max(p.2))
+        });
+    // As in the assignment: one more admissible pair always beats any saving in cost.
+    let forbidden = hi + (nr.max(nc) as f64 + 1.0) * (hi - lo) + 1.0;
+    let mut cost = vec![forbidden; nr * nc];
+    for &(r, c, k) in pairs {
+        cost[r * nc + c] = k;
+    }
+    let best = |cost: &Vec<f64>| -> Result<(Vec<(usize, usize)>, f64)> {
+        let (ri, ci) = lsap::solve(nr, nc, cost, false)
+            .map_err(|e| Error::invalid("assignment", format!("lsap failed: {e:?}")))?;
+        let chosen: Vec<(usize, usize)> = ri
+            .into_iter()
+            .zip(ci)
+            .filter(|&(r, c)| cost[r * nc + c] < forbidden)
+            .collect();
+        let sum = chosen.iter().map(|&(r, c)| cost[r * nc + c]).sum();
+        Ok((chosen, sum))
+    };
+    let (first, first_sum) = best(&cost)?;
+    let mut margin = f64::INFINITY;
+    for &(r, c) in &first {
+        let keep = cost[r * nc + c];
+        cost[r * nc + c] = forbidden;
+        let (other, other_sum) = best(&cost)?;
+        if other.len() == first.len() {
+            margin = margin.min(other_sum - first_sum);
+        }
+        cost[r * nc + c] = keep;
+    }
+    Ok(margin)
+}
+
 /// Every variant, the reference first.
 pub const VARIANTS: &[Variant] = &[
     Variant {
@@ -104,6 +179,28 @@ pub const VARIANTS: &[Variant] = &[
                       features' drift with range",
         apply: window_five,
     },
+    Variant {
+        name: "margin-1",
+        description: "decision rule: geometry decides an ambiguous group only when its best \
+                      kinematic assignment beats the next by less than 1 (cost units, \
+                      −2 ln likelihood ratio); otherwise the kinematic assignment stands",
+        apply: margin_one,
+    },
+    Variant {
+        name: "margin-2",
+        description: "decision rule: geometry only below a kinematic margin of 2",
+        apply: margin_two,
+    },
+    Variant {
+        name: "margin-4",
+        description: "decision rule: geometry only below a kinematic margin of 4",
+        apply: margin_four,
+    },
+    Variant {
+        name: "margin-8",
+        description: "decision rule: geometry only below a kinematic margin of 8",
+        apply: margin_eight,
+    },
 ];
 
 /// The configuration of variant `name`: `base` with the variant's changes, in enhanced mode.
@@ -126,4 +223,84 @@ pub fn variant(name: &str, base: &TrackingConfig) -> Result<TrackingConfig> {
     (v.apply)(&mut c);
     c.validate()?;
     Ok(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::track::assignment::{Associator, Edge};
+
+    fn square(straight: f64, swap: f64) -> Vec<Edge> {
+        let mut edges = Vec::new();
+        for t in 0..2 {
+            for o in 0..2 {
+                edges.push(Edge {
+                    track: t,
+                    obs: o,
+                    kinematic: if t == o { straight } else { swap },
+                });
+            }
+        }
+        edges
+    }
+
+    #[test]
+    fn margin_is_second_best_minus_best() {
+        // 2 × 2, straight 0.5 + 0.5, swap 3 + 3: margin 5.
+        let pairs = [(0, 0, 0.5), (0, 1, 3.0), (1, 0, 3.0), (1, 1, 0.5)];
+        assert!((kinematic_margin(2, 2, &pairs).unwrap() - 5.0).abs() < 1e-12);
+        // 2 × 3: best 0→0 (1), 1→1 (1) = 2; next: 0→0, 1→2 (4) = 5, or 0→2 (2), 1→1 = 3.
+        let pairs = [(0, 0, 1.0), (0, 2, 2.0), (1, 1, 1.0), (1, 2, 4.0)];
+        assert!((kinematic_margin(2, 3, &pairs).unwrap() - 1.0).abs() < 1e-12);
+        // The only alternative has fewer pairs: kinematics is certain.
+        let pairs = [(0, 0, 5.0), (0, 1, 0.1), (1, 1, 5.0)];
+        assert_eq!(kinematic_margin(2, 2, &pairs).unwrap(), f64::INFINITY);
+        assert!(kinematic_margin(1, 1, &[(1, 0, 1.0)]).is_err());
+    }
+
+    /// Geometry prefers the swap in both cases. Where kinematics is clear (margin 5 > Δ = 2)
+    /// its straight assignment stands; in a near-tie (margin 0.4 < 2) geometry decides, as in
+    /// the paper's mode (no margin).
+    #[test]
+    fn geometry_decides_only_near_ties() {
+        let geo = |t: usize, o: usize| if t == o { 8.0 } else { 0.5 };
+        let mut assoc = Associator::default();
+        let mut out = Vec::new();
+        let mut run = |assoc: &mut Associator, edges: &[Edge]| {
+            assoc
+                .solve(2, 2, edges, AssociationMode::Enhanced, 1.0, geo, &mut out)
+                .unwrap();
+            out.clone()
+        };
+        let clear = square(0.5, 3.0);
+        let near_tie = square(1.0, 1.2);
+        assert_eq!(run(&mut assoc, &clear), vec![Some(1), Some(0)]);
+        assoc.kinematic_margin = Some(2.0);
+        assert_eq!(run(&mut assoc, &clear), vec![Some(0), Some(1)]);
+        assert_eq!(run(&mut assoc, &near_tie), vec![Some(1), Some(0)]);
+        // Conventional mode ignores the margin.
+        assoc
+            .solve(
+                2,
+                2,
+                &near_tie,
+                AssociationMode::Conventional,
+                1.0,
+                geo,
+                &mut out,
+            )
+            .unwrap();
+        assert_eq!(out, vec![Some(0), Some(1)]);
+    }
+
+    #[test]
+    fn margin_variants_only_set_the_margin() {
+        let base = TrackingConfig::default();
+        let c = variant("margin-4", &base).unwrap();
+        assert_eq!(c.enhanced_kinematic_margin, Some(4.0));
+        let mut expect = base.clone();
+        expect.association = AssociationMode::Enhanced;
+        expect.enhanced_kinematic_margin = Some(4.0);
+        assert_eq!(c, expect);
+    }
 }
