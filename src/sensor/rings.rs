@@ -1,30 +1,94 @@
 //! Ring (laser index) inference for clouds that arrive without a ring field (PCD x y z
-//! intensity, KITTI `.bin`): points in, each point's `ring` set from its elevation angle.
+//! intensity, KITTI `.bin`): points in, each point's `ring` set (0 = the lowest beam).
 //!
-//! How: the elevation `atan2(z, √(x²+y²))` of every point is compared with the sensor's nominal
-//! beam elevations and the nearest beam wins (ring 0 is the lowest beam).
-//! - **HDL-32E**: 32 beams from −30.67° to +10.67° in steps of 4/3° (the sensor manual's table;
-//!   the beams have no vertical offset, so elevation recovers the ring exactly up to range noise).
-//! - **HDL-64E (KITTI)**: nominal table of the two laser blocks: the upper block's 32 beams from
-//!   +2.0° down to −8.33° in steps of 1/3°, the lower block's 32 beams from −8.83° down to
-//!   −24.33° in steps of 1/2°. Each KITTI unit has its own calibration and the scans are
-//!   motion-compensated, so this is approximate: a point near the midpoint between two beams
-//!   (about ±0.17° in the upper block) can land on a neighbouring ring. Ground removal and the
-//!   layer count only need rings that grow with elevation, which this keeps.
-//! - **VLP-16**: −15° … +15° in 2° steps. **VLP-32C**: the manual's 32 uneven angles.
-//! - **Unknown**: rings are left as they are.
+//! Two ways, tried in this order:
+//!
+//! 1. **Point order (HDL-64E, KITTI).** KITTI stores a scan laser by laser, top laser first, and
+//!    each laser's returns in the order of its sweep: azimuth (counter-clockwise from +x, in
+//!    `[0, 2π)`) rising from the front (0) round to the front again. A new laser therefore
+//!    begins wherever the azimuth falls back by more than [`RUN_DROP_DEG`]; inside one laser it
+//!    never falls by more than 0.015° (motion-compensation jitter, measured on all 176 KITTI
+//!    scans in the shared data). Cropping a scan (the shared sequence keeps only x > 0) keeps the
+//!    order, so the rule holds for the front half too. The runs are accepted only if they look
+//!    like 64 lasers, top first: at least [`MIN_RUNS`] and at most 64 runs of
+//!    [`MIN_RUN_POINTS`] points or more (smaller runs are stray points, e.g. a `(0, 0, 0)` pad
+//!    point at the end of the KITTI drive's PCDs, and join the run before them), and each run's
+//!    mean elevation lies near the measured elevation of the laser it is given (mean deviation
+//!    at most [`MAX_MEAN_DEVIATION_DEG`], every run within [`MAX_RUN_DEVIATION_DEG`]). Then run
+//!    `k` is ring `63 − k`, exactly the sensor's laser, which elevation cannot give (below).
+//!    A truncated scan (the last of KITTI tracking sequence 0000 stops after 53 lasers) loses
+//!    its lowest rings, not the numbering; a laser with no return at all would shift the rings
+//!    below it by one (never seen in the 176 scans), which neither the layer count nor the
+//!    ground order notices.
+//! 2. **Elevation (every model, and HDL-64E clouds in another order).** The elevation
+//!    `atan2(z, √(x²+y²))` of every point is compared with the sensor's beam elevations and the
+//!    nearest beam wins.
+//!    - **HDL-32E**: 32 beams from −30.67° to +10.67° in steps of 4/3° (the sensor manual's
+//!      table; the beams have no vertical offset, so elevation recovers the ring exactly up to
+//!      range noise).
+//!    - **HDL-64E (KITTI)**: [`HDL64E_KITTI_ELEVATIONS_DEG`], each laser's elevation as it shows
+//!      in KITTI's clouds (the median over the 22 KITTI drive scans of each point-order run's
+//!      mean elevation). The nominal two-block table (+2.0° … −8.33° in 1/3° steps, −8.83° …
+//!      −24.33° in 1/2° steps) lies 0.6–0.9° below what KITTI's scans show, one to two beams,
+//!      so it left ring 0 empty and gave 4 % of the points their laser; the measured table gives
+//!      96 % of the lower block's points their laser but only 9 % of the upper block's, whose
+//!      returns spread over about 1° per laser (vertical offsets and motion compensation) while
+//!      the beams are 1/3° apart (figures: `docs/kitti-segments.md`).
+//!    - **VLP-16**: −15° … +15° in 2° steps. **VLP-32C**: the manual's 32 uneven angles.
+//!    - **Unknown**: rings are left as they are.
 
 use crate::types::{Point, SensorModel};
 
-/// Nominal beam elevations of `model`, degrees, ascending (index = ring), or `None`.
+/// Each HDL-64E laser's elevation in KITTI's clouds, degrees, ascending (index = ring): for
+/// every one of the 22 KITTI drive scans (`pcd/kitti-drive/`, not the tracking sequence) the
+/// mean elevation of each point-order run, then the median over the scans, rounded to 0.01°.
+/// Lower block (rings 0–31) about 0.5° apart, upper block (32–63) about 1/3°.
+pub const HDL64E_KITTI_ELEVATIONS_DEG: [f64; 64] = [
+    -23.65, -23.13, -22.63, -22.02, -21.58, -21.18, -20.68, -20.09, -19.56, -19.03, -18.57, -18.15,
+    -17.65, -17.18, -16.6, -16.1, -15.48, -15.11, -14.61, -14.17, -13.58, -13.08, -12.52, -12.1,
+    -11.65, -11.21, -10.72, -10.13, -9.64, -9.22, -8.75, -8.21, -7.53, -7.14, -6.96, -6.58, -6.2,
+    -5.87, -5.61, -5.29, -4.88, -4.59, -4.26, -3.91, -3.6, -3.23, -2.96, -2.58, -2.27, -1.92, -1.6,
+    -1.27, -0.89, -0.56, -0.27, 0.13, 0.45, 0.81, 1.08, 1.49, 1.76, 2.21, 2.47, 2.84,
+];
+
+/// A fall of the azimuth by more than this starts a new laser's run, degrees. Real laser
+/// boundaries in KITTI's scans fall by 300° or more, the jitter inside a laser by at most
+/// 0.015°.
+pub const RUN_DROP_DEG: f32 = 5.0;
+/// Runs with fewer points than this are stray points, not a laser; they join the run before.
+pub const MIN_RUN_POINTS: u32 = 8;
+/// Fewest laser runs for the point order to be trusted (a firing-order or sorted cloud has far
+/// fewer or far more).
+pub const MIN_RUNS: usize = 32;
+/// Largest mean |run elevation − its laser's elevation| accepted, degrees (KITTI's scans:
+/// median 0.13°, worst 0.54°; a bottom-first or interleaved order: 6–13°).
+pub const MAX_MEAN_DEVIATION_DEG: f64 = 1.0;
+/// Largest |run elevation − its laser's elevation| of any one run accepted, degrees (KITTI's
+/// scans: worst 0.95°).
+pub const MAX_RUN_DEVIATION_DEG: f64 = 2.0;
+/// Returns closer to the sensor's axis than this (horizontally) have no usable azimuth and
+/// start no run, metres.
+const MIN_AZIMUTH_RANGE_M: f32 = 0.1;
+
+/// How [`infer_rings_how`] set the rings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RingSource {
+    /// From the order of the points (KITTI's laser-by-laser layout), with the number of laser
+    /// runs found.
+    PointOrder {
+        /// Laser runs found (64 for a whole KITTI scan).
+        runs: usize,
+    },
+    /// From each point's elevation and the beam table.
+    Elevation,
+}
+
+/// Beam elevations of `model`, degrees, ascending (index = ring), or `None`. For the HDL-64E,
+/// the elevations measured in KITTI's clouds ([`HDL64E_KITTI_ELEVATIONS_DEG`]).
 pub fn beam_elevations_deg(model: SensorModel) -> Option<Vec<f64>> {
     match model {
         SensorModel::Hdl32e => Some((0..32).map(|i| -30.67 + i as f64 * 4.0 / 3.0).collect()),
-        SensorModel::Hdl64e => {
-            let mut v: Vec<f64> = (0..32).map(|i| -24.33 + i as f64 * 0.5).collect();
-            v.extend((0..32).map(|i| -8.33 + i as f64 / 3.0));
-            Some(v)
-        }
+        SensorModel::Hdl64e => Some(HDL64E_KITTI_ELEVATIONS_DEG.to_vec()),
         SensorModel::Vlp16 => Some((0..16).map(|i| -15.0 + 2.0 * i as f64).collect()),
         SensorModel::Vlp32c => {
             let mut v = vec![
@@ -39,20 +103,128 @@ pub fn beam_elevations_deg(model: SensorModel) -> Option<Vec<f64>> {
     }
 }
 
-/// Sets every point's `ring` to the nearest nominal beam of `model` by elevation. Returns false
-/// (and changes nothing) for [`SensorModel::Unknown`].
+/// Sets every point's `ring` (see the module docs). Returns false (and changes nothing) for
+/// [`SensorModel::Unknown`].
 pub fn infer_rings(points: &mut [Point], model: SensorModel) -> bool {
-    let Some(table) = beam_elevations_deg(model) else {
-        return false;
-    };
-    let table_rad: Vec<f32> = table.iter().map(|d| d.to_radians() as f32).collect();
+    infer_rings_how(points, model).is_some()
+}
+
+/// As [`infer_rings`], and says how: from the point order (HDL-64E clouds in KITTI's layout)
+/// or from elevation; `None` for [`SensorModel::Unknown`] (nothing changed).
+pub fn infer_rings_how(points: &mut [Point], model: SensorModel) -> Option<RingSource> {
+    if model == SensorModel::Hdl64e {
+        if let Some(runs) = rings_from_point_order(points, &HDL64E_KITTI_ELEVATIONS_DEG) {
+            return Some(RingSource::PointOrder { runs });
+        }
+    }
+    let table = beam_elevations_deg(model)?;
+    rings_from_elevation(points, &table);
+    Some(RingSource::Elevation)
+}
+
+/// Sets every point's ring to the nearest beam of `table_deg` (ascending) by elevation.
+pub fn rings_from_elevation(points: &mut [Point], table_deg: &[f64]) {
+    let table_rad: Vec<f32> = table_deg.iter().map(|d| d.to_radians() as f32).collect();
     // Midpoints between neighbouring beams; the ring is the number of midpoints below.
     let mids: Vec<f32> = table_rad.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
     for p in points.iter_mut() {
         let e = p.elevation_rad();
         p.ring = mids.partition_point(|&m| m < e) as u16;
     }
-    true
+}
+
+/// One raw run of the point order: its points with a usable azimuth and the sum of their
+/// elevation tangents.
+#[derive(Debug, Clone, Copy, Default)]
+struct Run {
+    points: u32,
+    tan_sum: f64,
+}
+
+/// Most raw runs looked at (twice the lasers: stray runs included); a cloud with more is not in
+/// laser order.
+const MAX_RAW_RUNS: usize = 128;
+
+/// Walks the points in order and calls `f(raw run index, point)` for each; the run index rises
+/// where the azimuth falls back by more than [`RUN_DROP_DEG`] (points without a usable azimuth
+/// stay in the current run). Stops early, returning `None`, at [`MAX_RAW_RUNS`] runs; else
+/// returns the number of raw runs.
+fn walk_runs(points: &mut [Point], mut f: impl FnMut(usize, &mut Point)) -> Option<usize> {
+    let drop = RUN_DROP_DEG.to_radians();
+    let min_r2 = MIN_AZIMUTH_RANGE_M * MIN_AZIMUTH_RANGE_M;
+    let mut run = 0usize;
+    let mut last_az: Option<f32> = None;
+    for p in points.iter_mut() {
+        if p.x * p.x + p.y * p.y >= min_r2 {
+            if last_az.is_some_and(|a| p.azimuth_rad < a - drop) {
+                run += 1;
+                if run >= MAX_RAW_RUNS {
+                    return None;
+                }
+            }
+            last_az = Some(p.azimuth_rad);
+        }
+        f(run, p);
+    }
+    Some(run + 1)
+}
+
+/// Rings from KITTI's laser-by-laser order (module docs, way 1) against the lasers' elevations
+/// `table_deg` (ascending, index = ring). Returns the number of laser runs, or `None` (points
+/// unchanged) when the order does not look like one run per laser, top laser first.
+/// Two passes over the points, no allocation.
+pub fn rings_from_point_order(points: &mut [Point], table_deg: &[f64]) -> Option<usize> {
+    let lasers = table_deg.len();
+    if points.is_empty() || lasers == 0 || lasers > MAX_RAW_RUNS {
+        return None;
+    }
+    let min_r2 = MIN_AZIMUTH_RANGE_M * MIN_AZIMUTH_RANGE_M;
+    let mut runs = [Run::default(); MAX_RAW_RUNS];
+    let raw = walk_runs(points, |r, p| {
+        let rho2 = p.x * p.x + p.y * p.y;
+        if rho2 >= min_r2 {
+            runs[r].points += 1;
+            runs[r].tan_sum += f64::from(p.z) / f64::from(rho2.sqrt());
+        }
+    })?;
+    // Each raw run's ring: the laser runs (enough points) count down from the top laser; a
+    // stray run takes the ring of the laser run before it (the first laser run's, if first).
+    let mut ring_of = [0u16; MAX_RAW_RUNS];
+    let mut laser_runs = 0usize;
+    let (mut dev_sum, mut dev_max) = (0.0f64, 0.0f64);
+    for (r, run) in runs[..raw].iter().enumerate() {
+        if run.points < MIN_RUN_POINTS {
+            continue;
+        }
+        if laser_runs == lasers {
+            return None;
+        }
+        let ring = lasers - 1 - laser_runs;
+        let elevation_deg = (run.tan_sum / f64::from(run.points)).atan().to_degrees();
+        let dev = (elevation_deg - table_deg[ring]).abs();
+        dev_sum += dev;
+        dev_max = dev_max.max(dev);
+        // Stray runs before the first laser run take its ring; those after a laser run take
+        // that run's (below).
+        ring_of[r] = ring as u16;
+        if laser_runs == 0 {
+            ring_of[..r].fill(ring as u16);
+        }
+        laser_runs += 1;
+    }
+    if laser_runs < MIN_RUNS.min(lasers)
+        || dev_sum / laser_runs as f64 > MAX_MEAN_DEVIATION_DEG
+        || dev_max > MAX_RUN_DEVIATION_DEG
+    {
+        return None;
+    }
+    for r in 1..raw {
+        if runs[r].points < MIN_RUN_POINTS {
+            ring_of[r] = ring_of[r - 1];
+        }
+    }
+    walk_runs(points, |r, p| p.ring = ring_of[r])?;
+    Some(laser_runs)
 }
 
 /// True when every point has ring 0, i.e. the cloud most likely came without rings.
@@ -78,7 +250,10 @@ mod tests {
                 Point::from_xyz((20.0 * e2.cos()) as f32, 0.0, (20.0 * e2.sin()) as f32, 0.0)
             })
             .collect();
-        assert!(infer_rings(&mut pts, SensorModel::Hdl32e));
+        assert_eq!(
+            infer_rings_how(&mut pts, SensorModel::Hdl32e),
+            Some(RingSource::Elevation)
+        );
         for (i, p) in pts.iter().enumerate() {
             assert_eq!(p.ring as usize, i);
         }
@@ -89,10 +264,111 @@ mod tests {
         let t = beam_elevations_deg(SensorModel::Hdl64e).unwrap();
         assert_eq!(t.len(), 64);
         assert!(t.windows(2).all(|w| w[0] < w[1]));
-        assert!((t[63] - 2.0).abs() < 0.01);
         let mut pts = vec![Point::from_xyz(1.0, 0.0, 0.5, 0.0)];
         pts[0].ring = 7;
         assert!(!infer_rings(&mut pts, SensorModel::Unknown));
         assert_eq!(pts[0].ring, 7);
+    }
+
+    /// A KITTI-like front-half scan: 64 lasers top first, each sweeping azimuth from 0 to
+    /// 90° and then from 270° to 360°, `per_laser` returns each, elevations off the table by
+    /// `offset_deg` plus an alternating `spread_deg` (the upper block's spread in KITTI).
+    fn kitti_like(per_laser: usize, offset_deg: f64, spread_deg: f64) -> Vec<Point> {
+        let mut pts = Vec::new();
+        for ring in (0..64).rev() {
+            for k in 0..per_laser {
+                let phase = k as f64 / per_laser as f64 * 180.0;
+                let az = if phase < 90.0 { phase } else { phase + 180.0 };
+                let wobble = if k % 2 == 0 { spread_deg } else { -spread_deg };
+                let el = (HDL64E_KITTI_ELEVATIONS_DEG[ring] + offset_deg + wobble).to_radians();
+                let (rho, az) = (15.0, az.to_radians());
+                let z = rho * el.tan();
+                pts.push(Point::from_xyz(
+                    (rho * az.cos()) as f32,
+                    (rho * az.sin()) as f32,
+                    z as f32,
+                    0.0,
+                ));
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn hdl64e_rings_come_from_the_point_order_where_elevation_cannot_tell() {
+        // Returns spread ±0.4° about their laser's elevation, more than the upper block's
+        // beam spacing: elevation misplaces many, the order none.
+        let mut pts = kitti_like(200, 0.2, 0.4);
+        let truth: Vec<u16> = (0..64u16).rev().flat_map(|r| [r; 200]).collect();
+        let mut by_elevation = pts.clone();
+        rings_from_elevation(&mut by_elevation, &HDL64E_KITTI_ELEVATIONS_DEG);
+        let wrong = by_elevation
+            .iter()
+            .zip(&truth)
+            .filter(|(p, t)| p.ring != **t)
+            .count();
+        assert!(wrong > 1000, "{wrong}");
+        assert_eq!(
+            infer_rings_how(&mut pts, SensorModel::Hdl64e),
+            Some(RingSource::PointOrder { runs: 64 })
+        );
+        assert!(pts.iter().zip(&truth).all(|(p, t)| p.ring == *t));
+    }
+
+    #[test]
+    fn stray_points_truncated_scans_and_points_on_the_axis_keep_the_numbering() {
+        let mut pts = kitti_like(50, 0.0, 0.0);
+        // A pad point at the origin after the last laser, and one stray return at azimuth 0
+        // (a run of its own), as in KITTI's files: both join the lowest laser.
+        pts.push(Point::from_xyz(12.3, 0.0, -5.6, 0.0));
+        pts.push(Point::from_xyz(0.0, 0.0, 0.0, 0.0));
+        assert_eq!(
+            rings_from_point_order(&mut pts, &HDL64E_KITTI_ELEVATIONS_DEG),
+            Some(64)
+        );
+        assert_eq!(pts[63 * 50].ring, 0);
+        assert!(pts[64 * 50..].iter().all(|p| p.ring == 0));
+        // A scan cut after 40 lasers: the top 40 rings, numbered from the top.
+        let mut cut = kitti_like(50, 0.0, 0.0);
+        cut.truncate(40 * 50);
+        assert_eq!(
+            rings_from_point_order(&mut cut, &HDL64E_KITTI_ELEVATIONS_DEG),
+            Some(40)
+        );
+        assert_eq!((cut[0].ring, cut[40 * 50 - 1].ring), (63, 24));
+    }
+
+    #[test]
+    fn other_orders_fall_back_to_elevation() {
+        let base = kitti_like(50, 0.0, 0.0);
+        // Bottom laser first: 64 runs, but their elevations contradict the numbering.
+        let mut reversed_lasers: Vec<Point> = base.chunks(50).rev().flatten().copied().collect();
+        assert_eq!(
+            rings_from_point_order(&mut reversed_lasers, &HDL64E_KITTI_ELEVATIONS_DEG),
+            None
+        );
+        assert!(reversed_lasers.iter().all(|p| p.ring == 0));
+        assert_eq!(
+            infer_rings_how(&mut reversed_lasers, SensorModel::Hdl64e),
+            Some(RingSource::Elevation)
+        );
+        assert_eq!(
+            (reversed_lasers[0].ring, reversed_lasers[3199].ring),
+            (0, 63)
+        );
+        // Firing order (all lasers at one azimuth, then the next azimuth): one run.
+        let mut firing: Vec<Point> = (0..50)
+            .flat_map(|k| base.iter().skip(k).step_by(50).copied())
+            .collect();
+        assert_eq!(
+            rings_from_point_order(&mut firing, &HDL64E_KITTI_ELEVATIONS_DEG),
+            None
+        );
+        // Every point reversed: each run mixes two lasers' halves, bottom lasers first.
+        let mut backwards: Vec<Point> = base.iter().rev().copied().collect();
+        assert_eq!(
+            rings_from_point_order(&mut backwards, &HDL64E_KITTI_ELEVATIONS_DEG),
+            None
+        );
     }
 }
