@@ -11,8 +11,10 @@
 //! 2. A reference ground point `g = (ρ_g, z_g)` starts under the sensor at `(0, z₀)`, `z₀` the
 //!    median height of the lowest ring's returns at 1–30 m (the ground under the sensor,
 //!    estimated per scan so the mounting height need not be known; a tilted or sloped vehicle
-//!    shifts all sectors alike). A ring counts as the lowest only with at least
-//!    [`Z0_MIN_RETURNS`] returns: a few strays below the lowest beam that sees the ground (a
+//!    shifts all sectors alike). When the lowest ring sees objects beside the vehicle as much as
+//!    the ground (its median more than [`Z0_SPLIT_M`] above its lower quartile: cars and walls
+//!    closer than where the beam meets the road), the lower quartile stands in for the median.
+//!    A ring counts as the lowest only with at least [`Z0_MIN_RETURNS`] returns: a few strays below the lowest beam that sees the ground (a
 //!    ditch, a kerb drop, a stray reflection), to which a nominal beam table gives a ring of
 //!    their own, would otherwise set the ground a metre too low and leave nearly every point
 //!    standing.
@@ -202,19 +204,43 @@ impl GroundFilter {
     }
 
     /// The ground under the sensor from the heights in `zbuf`: the median of the returns of the
-    /// ring under the sensor (see the module docs) at 1–30 m horizontal range; without rings, a
-    /// low quantile of all returns there stands in for the ground; with none there, the lowest
+    /// ring under the sensor (see the module docs) at 1–30 m horizontal range, or their lower
+    /// quartile when the median lies more than [`Z0_SPLIT_M`] above it; without rings, a low
+    /// quantile of all returns there stands in for the ground; with none there, the lowest
     /// height `min_z`.
     fn z0(&mut self, has_rings: bool, min_z: f32) -> f32 {
         if self.zbuf.is_empty() {
             return min_z;
         }
         let q = if has_rings { 0.5 } else { 0.1 };
-        let k = ((self.zbuf.len() - 1) as f32 * q) as usize;
-        let (_, m, _) = self.zbuf.select_nth_unstable_by(k, f32::total_cmp);
-        *m
+        let n = self.zbuf.len();
+        let k = ((n - 1) as f32 * q) as usize;
+        let (below, m, _) = self.zbuf.select_nth_unstable_by(k, f32::total_cmp);
+        let m = *m;
+        if !has_rings {
+            return m;
+        }
+        // The lower quartile of all the heights is the one of those below the median.
+        let k25 = ((n - 1) as f32 * 0.25) as usize;
+        if k25 >= below.len() {
+            return m;
+        }
+        let (_, q25, _) = below.select_nth_unstable_by(k25, f32::total_cmp);
+        if m - *q25 > Z0_SPLIT_M {
+            *q25
+        } else {
+            m
+        }
     }
 }
+
+/// Height between the median and the lower quartile of the lowest ring's returns beyond which
+/// the ring is taken to see objects beside the vehicle as much as the ground, metres; the
+/// lower quartile then gives the ground. On the road the two lie within 0.24 m (the two real
+/// HDL-32E scans: 0.20 and 0.24 m; 174 of the 176 KITTI scans at most 0.23 m); in the KITTI
+/// drive's scans 7 and 8, where cars and walls stand 2 m beside the vehicle, closer than the
+/// 3.9 m at which the HDL-64E's lowest beam meets the road, 0.59 and 0.75 m.
+pub const Z0_SPLIT_M: f32 = 0.4;
 
 /// How many of the lowest rings may give the ground under the sensor.
 pub const Z0_RINGS: usize = 4;
