@@ -23,7 +23,10 @@
 //!    points below `g` are ground too (dips, kerb drops, lower terrain). A ground point becomes
 //!    the new `g`, so the reference follows slopes and uneven terrain while a face that climbs
 //!    faster than `max_slope_deg` (a leg, a pole, a car's side) is left standing. The run cap
-//!    stops a long gap behind an occluder from excusing a tall rise.
+//!    stops a long gap behind an occluder from excusing a tall rise. With a *bounded descent*
+//!    ([`GroundFilter::set_bounded_descent`], the HDL-64E's, [`bounded_descent_for`]) a ground
+//!    point further below `g` than the same allowance does not become the new `g`: a reflection
+//!    seen under the road must not pull the reference down and leave the road standing.
 //!
 //! What this keeps: a person's or pole's points from about `height_tolerance_m` plus one beam
 //! step up; the lowest return on the object's foot, which lies within the tolerance of the ground
@@ -31,7 +34,7 @@
 //! per bin (branch-free for the usual bins of up to four returns), O(n log(n/bins)); buffers are
 //! reused across frames.
 
-use crate::types::Point;
+use crate::types::{Point, SensorModel};
 
 /// Parameters of [`GroundFilter::classify`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,12 +69,19 @@ pub struct GroundFilter {
     cursor: Vec<u32>,
     zbuf: Vec<f32>,
     ground_z0_m: f64,
+    bounded_descent: bool,
 }
 
 impl GroundFilter {
     /// An empty filter.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Whether the reference may drop only within the slope band ([`bounded_descent_for`]);
+    /// off by default.
+    pub fn set_bounded_descent(&mut self, on: bool) {
+        self.bounded_descent = on;
     }
 
     /// Height of the ground under the sensor estimated for the last scan, metres (sensor frame).
@@ -194,10 +204,17 @@ impl GroundFilter {
             let (mut g_rho, mut g_z) = (0.0f32, z0);
             for e in &self.sorted[a..b] {
                 let run = (e.rho - g_rho).clamp(0.0, cap);
-                if e.z - g_z <= tol + tan_slope * run {
+                let band = tol + tan_slope * run;
+                let dz = e.z - g_z;
+                if dz <= band {
                     is_ground[e.idx as usize] = true;
-                    g_rho = e.rho;
-                    g_z = e.z;
+                    // With a bounded descent the reference follows the terrain down as it
+                    // does up, within the slope band; a return further below (a reflection
+                    // seen under the road) is ground but does not drag the reference down.
+                    if !self.bounded_descent || dz >= -band {
+                        g_rho = e.rho;
+                        g_z = e.z;
+                    }
                 }
             }
         }
@@ -241,6 +258,17 @@ impl GroundFilter {
 /// drive's scans 7 and 8, where cars and walls stand 2 m beside the vehicle, closer than the
 /// 3.9 m at which the HDL-64E's lowest beam meets the road, 0.59 and 0.75 m.
 pub const Z0_SPLIT_M: f32 = 0.4;
+
+/// Whether the ground reference of `model`'s scans drops only within the slope band, as it
+/// rises (see the module docs): for the HDL-64E. KITTI's lowest beams see reflections under
+/// the road (sequence 0000, frame 40: returns of rings 0–3 4 m below the road 13 m ahead,
+/// which left the road of their sectors standing and merged it with the cyclist there). On
+/// the HDL-32E the rule would move 613 of a real scan's 69,088 points to the ground
+/// (`pcd/hdl32e/251370668.pcd`, 21,161 → 21,774); it is left off there so that the paper's
+/// sensor gives what it gave.
+pub fn bounded_descent_for(model: SensorModel) -> bool {
+    model == SensorModel::Hdl64e
+}
 
 /// How many of the lowest rings may give the ground under the sensor.
 pub const Z0_RINGS: usize = 4;

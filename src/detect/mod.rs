@@ -245,6 +245,8 @@ impl Detector {
         let pts = &scan.points;
         if ground {
             self.ground
+                .set_bounded_descent(ground::bounded_descent_for(scan.sensor));
+            self.ground
                 .classify(pts, &self.cfg.ground_params(), &mut self.is_ground);
         } else {
             self.is_ground.clear();
