@@ -29,9 +29,10 @@ pub struct KittiArgs {
     /// Sequence number (e.g. 0017); repeat for several, or `all` for every calib/*.txt.
     #[arg(long, value_name = "SSSS", required = true)]
     seq: Vec<String>,
-    /// Object class to track and score (Pedestrian or Car; case-insensitive).
+    /// Object class to track and score (Pedestrian or Car; case-insensitive); PointRCNN's
+    /// per-class path only.
     #[arg(long, value_enum, ignore_case = true)]
-    class: Class,
+    class: Option<Class>,
     /// Output folder.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -77,6 +78,38 @@ pub struct KittiArgs {
     /// Association mode (overrides the configuration).
     #[arg(long, value_enum)]
     mode: Option<super::ModeArg>,
+    /// What is tracked: PointRCNN's boxes of `--class` (kitti-score's per-class rule), the seed
+    /// method on the raw scans (`segments`: velodyne/SSSS/*.bin), or PointRCNN's boxes of all
+    /// three classes merged (`pointrcnn-merged`); the last two scored with the class-agnostic
+    /// rule (docs/kitti-segments.md).
+    #[arg(long, value_enum, default_value = "pointrcnn")]
+    detector: DetectorArg,
+    /// With `--detector segments`: print (and write OUT/detection.txt) the detection quality
+    /// against the labels.
+    #[arg(long)]
+    detection_report: bool,
+    /// With `--detector segments|pointrcnn-merged`: only these frames, `FIRST..END` (END not
+    /// included).
+    #[arg(long, value_name = "FIRST..END")]
+    frames: Option<String>,
+    /// With `--detector segments|pointrcnn-merged`: draw OUT/tracks_SSSS.svg, the tracks over
+    /// the drive.
+    #[arg(long)]
+    pictures: bool,
+    /// With `--detector segments`: draw OUT/frame_NNNNNN.svg of this frame (repeat for more).
+    #[arg(long, value_name = "FRAME")]
+    picture_frame: Vec<i64>,
+}
+
+/// `--detector`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum DetectorArg {
+    /// PointRCNN's boxes of one class.
+    Pointrcnn,
+    /// The seed method on the raw scans.
+    Segments,
+    /// PointRCNN's boxes of all classes, class dropped.
+    PointrcnnMerged,
 }
 
 /// `--confidence`: the command-line face of [`ConfidenceRule`].
@@ -91,9 +124,13 @@ enum ConfidenceArg {
 }
 
 pub fn run(args: KittiArgs) -> anyhow::Result<()> {
+    if args.detector != DetectorArg::Pointrcnn {
+        return run_agnostic(args);
+    }
     let class = match args.class {
-        Class::Pedestrian => DetectionClass::Pedestrian,
-        Class::Car => DetectionClass::Car,
+        Some(Class::Pedestrian) => DetectionClass::Pedestrian,
+        Some(Class::Car) => DetectionClass::Car,
+        None => anyhow::bail!("--class is required with --detector pointrcnn"),
     };
     let preset = kitti::preset(class, args.online);
     let mut tracking = match &args.config {
@@ -177,6 +214,68 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         f / report.with_output_s.max(1e-9),
         class.name(),
         report.gate_m
+    );
+    Ok(())
+}
+
+/// `--detector segments|pointrcnn-merged`: flags to [`segments::run_segments`], tables printed.
+fn run_agnostic(args: KittiArgs) -> anyhow::Result<()> {
+    use lidartrack::kitti::segments::{self, DetectorKind, SegmentsOptions};
+    let [seq] = args.seq.as_slice() else {
+        anyhow::bail!("--detector segments|pointrcnn-merged runs one sequence: give one --seq");
+    };
+    let seq: u32 = seq
+        .parse()
+        .with_context(|| format!("--seq {seq}: not a sequence number"))?;
+    let mut config = match &args.config {
+        Some(p) => Config::from_file(p)?,
+        None => segments::kitti_config(),
+    };
+    if let Some(m) = args.mode {
+        config.tracking.association = m.into();
+    }
+    let frames = match &args.frames {
+        Some(f) => {
+            let (a, b) = f
+                .split_once("..")
+                .with_context(|| format!("--frames {f}: expected FIRST..END"))?;
+            Some(
+                a.parse::<i64>().with_context(|| format!("--frames {f}"))?
+                    ..b.parse::<i64>().with_context(|| format!("--frames {f}"))?,
+            )
+        }
+        None => None,
+    };
+    let detector = match args.detector {
+        DetectorArg::PointrcnnMerged => DetectorKind::PointRcnn,
+        _ => DetectorKind::Segments,
+    };
+    let report = segments::run_segments(&SegmentsOptions {
+        data: args.data,
+        seq,
+        frames,
+        config,
+        detector,
+        detection_report: args.detection_report,
+        picture_frames: args.picture_frame,
+        pictures: args.pictures,
+        out_dir: args.out,
+    })?;
+    if let Some(d) = &report.detection {
+        println!("{}", d.table());
+    }
+    print!("{}", report.table());
+    println!(
+        "{} frames, {} {} in {:.2} s ({:.0} frames/s, detection and tracking)",
+        report.frames,
+        report.detections,
+        if detector == DetectorKind::Segments {
+            "segments"
+        } else {
+            "detections"
+        },
+        report.loop_s,
+        report.frames as f64 / report.loop_s.max(1e-9)
     );
     Ok(())
 }

@@ -8,8 +8,11 @@
 //!   whole-track post-processing with gap interpolation);
 //! - [`results`]: KITTI tracking results rows from world-frame boxes;
 //! - [`score`]: kitti-score's rule (ground-plane rows per class, the match gates);
+//! - [`agnostic`]: kitti-score's class-agnostic rule (people and vehicles, all or moving);
+//! - [`segments`]: the seed method on the raw scans (segments, not boxes), scored with it;
 //! - [`run`]: the whole command over many sequences ([`run_kitti`]).
 
+pub mod agnostic;
 pub mod dataset;
 mod interpolate;
 pub mod presets;
@@ -17,6 +20,7 @@ pub mod results;
 pub mod rows;
 pub mod run;
 pub mod score;
+pub mod segments;
 pub mod tracking;
 
 pub use dataset::{DetectionClass, Sequence};

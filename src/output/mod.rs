@@ -3,12 +3,14 @@
 //!
 //! - [`tracks`]: track files (`tracks.csv`, `tracks.jsonl`) and the sink that collects their rows;
 //! - [`foxglove`]: an MCAP file for Foxglove's 3D panel (point clouds, track boxes, transforms);
-//! - [`plots`]: SVG pictures of a run (the paper's figures).
+//! - [`plots`]: SVG pictures of a run (the paper's figures);
+//! - [`kitti_plots`]: SVG pictures of a KITTI drive (tracks over the drive, per-frame views).
 //!
 //! PCD files are written by [`crate::formats::pcd`], KITTI results by [`crate::kitti::results`].
 
 #[cfg(feature = "foxglove")]
 pub mod foxglove;
+pub mod kitti_plots;
 #[cfg(feature = "plots")]
 pub mod plots;
 pub mod tracks;

@@ -28,16 +28,16 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(0, 0, 0),
 ];
 
-fn colour(i: usize) -> RGBColor {
+pub(super) fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
-fn draw_err(path: &Path, e: impl std::fmt::Display) -> Error {
+pub(super) fn draw_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::invalid(path.display().to_string(), format!("drawing failed: {e}"))
 }
 
 /// Bounds `(min_x, max_x, min_y, max_y)` of a point set with a margin, or a unit box if empty.
-fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f64) {
+pub(super) fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f64, f64) {
     let mut b = (
         f64::INFINITY,
         f64::NEG_INFINITY,

@@ -1,0 +1,27 @@
+//! The seed method end to end on KITTI tracking: raw HDL-64E scans (`velodyne/SSSS/*.bin`) in,
+//! through the library's one frame loop ([`crate::pipeline::run_source`]) — ground removal,
+//! RBNN-2, segments, features, the tracker in the world frame of the OXTS poses — and KITTI
+//! result rows, detection quality against the labels, class-agnostic scores and pictures out.
+//!
+//! - [`source`]: the sequence's scans as a [`crate::source::ScanSource`];
+//! - [`boxes`]: a segment's oriented box, and a box as a KITTI result row;
+//! - [`report`]: detection quality (coverage by range and group, splits, merges, unlabelled
+//!   segments, object points lost to the ground);
+//! - [`run`]: the whole sequence ([`run_segments`]), also for PointRCNN's boxes of all classes
+//!   merged, the learned detector to compare with;
+//! - [`pictures`]: top view of the drive, per-frame views.
+//!
+//! What it measures and what limits it: `docs/kitti-segments.md`.
+
+pub mod boxes;
+pub mod pictures;
+pub mod report;
+pub mod run;
+pub mod source;
+
+pub use report::DetectionReport;
+pub use run::{
+    kitti_config, run_segments, DetectorKind, ObjectFollow, ScoreRow, SegmentsOptions,
+    SegmentsReport,
+};
+pub use source::KittiScans;
