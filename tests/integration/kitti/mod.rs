@@ -2,4 +2,5 @@
 
 mod cli;
 mod results;
+mod segments;
 mod tracking;

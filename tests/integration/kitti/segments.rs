@@ -1,0 +1,263 @@
+//! `lidartrack kitti --detector segments` (the seed method on KITTI tracking 0000's raw HDL-64E
+//! scans) and `--detector pointrcnn-merged` on a slice of the sequence, scored by kitti-score
+//! itself: `kitti_agnostic.py` + `mot_oracle.py` run from their command lines on the rows the
+//! command wrote must give the figures of our `metrics.json` (people and vehicles, all and
+//! moving). The slice's figures are also pinned to what they were at commit time, so that a
+//! change to rings, ground, clustering or the tracker shows here.
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Frames of the slice: the van and the cyclist ahead, parked cars beside, a pedestrian at the
+/// end (frames 20–29 hold pedestrian 2).
+const FRAMES: (i64, i64) = (0, 30);
+
+fn py_json(py: &Path, args: &[&OsStr]) -> serde_json::Value {
+    let o = Command::new(py).args(args).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// A KITTI folder holding sequence 0000's calib and oxts and only the slice's label rows, so
+/// that `kitti_agnostic.py` scores the frames the command ran (the command drops the other
+/// label rows itself).
+fn sliced_kitti(data: &Path, dir: &Path) -> PathBuf {
+    let k = dir.join("kitti");
+    for sub in ["calib", "oxts", "label_02"] {
+        std::fs::create_dir_all(k.join(sub)).unwrap();
+    }
+    for sub in ["calib", "oxts"] {
+        std::fs::copy(
+            data.join(sub).join("0000.txt"),
+            k.join(sub).join("0000.txt"),
+        )
+        .unwrap();
+    }
+    let labels = std::fs::read_to_string(data.join("label_02/0000.txt")).unwrap();
+    let kept: String = labels
+        .lines()
+        .filter(|l| {
+            let f: i64 = l.split_whitespace().next().unwrap().parse().unwrap();
+            (FRAMES.0..FRAMES.1).contains(&f)
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(k.join("label_02/0000.txt"), kept).unwrap();
+    k
+}
+
+fn run_command(data: &Path, out: &Path, extra: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
+        .args(["kitti", "--seq", "0000", "--data"])
+        .arg(data)
+        .arg("--frames")
+        .arg(format!("{}..{}", FRAMES.0, FRAMES.1))
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Scores `results` with the scripts and checks them against `ours` (one metrics.json entry).
+fn check_against_scripts(
+    py: &Path,
+    tools: &Path,
+    kitti: &Path,
+    results: &Path,
+    group: &str,
+    moving: bool,
+    ours: &serde_json::Value,
+    dir: &Path,
+) {
+    let prefix = dir.join(format!("{group}{}", if moving { "_moving" } else { "" }));
+    let script = tools.join("kitti_agnostic.py");
+    let mut args: Vec<&OsStr> = vec![
+        script.as_os_str(),
+        "--data".as_ref(),
+        kitti.as_os_str(),
+        "--seq".as_ref(),
+        "0000".as_ref(),
+        "--results".as_ref(),
+        results.as_os_str(),
+        "--group".as_ref(),
+        group.as_ref(),
+        "-o".as_ref(),
+        prefix.as_os_str(),
+    ];
+    if moving {
+        args.push("--moving".as_ref());
+    }
+    let counts = py_json(py, &args);
+    let gate = counts["gate_m"].as_f64().unwrap();
+    let r = py_json(
+        py,
+        &[
+            tools.join("mot_oracle.py").as_os_str(),
+            counts["gt"].as_str().unwrap().as_ref(),
+            counts["hyp"].as_str().unwrap().as_ref(),
+            "--max-dist".as_ref(),
+            gate.to_string().as_ref(),
+        ],
+    );
+    let what = format!("{group} moving={moving}");
+    // The scripts' CSVs hold 4 decimals: MOTP agrees to that, the rest exactly.
+    for (k, rk, tol) in [
+        ("mota", "MOTA", 1e-9),
+        ("idf1", "IDF1", 1e-9),
+        ("hota", "HOTA", 1e-9),
+        ("motp", "MOTP", 1e-4),
+    ] {
+        let (a, b) = (ours[k].as_f64().unwrap(), r[rk].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= tol,
+            "{what} {k}: ours {a}, kitti-score {b}"
+        );
+    }
+    for (k, rk) in [("idsw", "IDSW"), ("fp", "FP"), ("fn", "FN"), ("gt", "GT")] {
+        assert_eq!(ours[k], r[rk], "{what} {k}");
+    }
+    assert_eq!(ours["gt"], counts["gt_rows"], "{what} gt rows");
+}
+
+fn metrics(out: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn kitti_segments_slice_scored_by_kitti_agnostic() {
+    let Some(data) = crate::common::data_file("kitti_segments", "kitti-tracking/velodyne/0000")
+    else {
+        return;
+    };
+    let data = data.parent().unwrap().parent().unwrap().to_path_buf();
+    let Some(py) = crate::common::python("kitti_segments") else {
+        return;
+    };
+    let tools = data.join("../../tools/kitti-score");
+    let dir = tempfile::tempdir().unwrap();
+    let kitti = sliced_kitti(&data, dir.path());
+    let out = dir.path().join("segments");
+    run_command(&data, &out, &["--detector", "segments"]);
+
+    // The rows: every frame of the slice, moving rows a subset of all rows.
+    let all = std::fs::read_to_string(out.join("data/0000.txt")).unwrap();
+    let moving = std::fs::read_to_string(out.join("moving/0000.txt")).unwrap();
+    let frames: std::collections::BTreeSet<i64> = all
+        .lines()
+        .map(|l| l.split_whitespace().next().unwrap().parse().unwrap())
+        .collect();
+    assert!(frames.iter().all(|f| (FRAMES.0..FRAMES.1).contains(f)));
+    assert!(frames.len() as i64 >= FRAMES.1 - FRAMES.0 - 2, "{frames:?}");
+    let all_rows: std::collections::HashSet<&str> = all.lines().collect();
+    assert!(!moving.is_empty() && moving.lines().all(|l| all_rows.contains(l)));
+    // 18 fields: KITTI's 17 and the score, in (0, 1].
+    for l in all.lines() {
+        let f: Vec<&str> = l.split_whitespace().collect();
+        assert_eq!(f.len(), 18, "{l}");
+        let s: f64 = f[17].parse().unwrap();
+        assert!(s > 0.0 && s <= 1.0, "{l}");
+    }
+
+    let ours = metrics(&out);
+    for (group, moving) in [
+        ("people", false),
+        ("people", true),
+        ("vehicles", false),
+        ("vehicles", true),
+    ] {
+        let key = format!("{group}{}", if moving { "_moving" } else { "" });
+        let results = out
+            .join(if moving { "moving" } else { "data" })
+            .join("0000.txt");
+        check_against_scripts(
+            &py,
+            &tools,
+            &kitti,
+            &results,
+            group,
+            moving,
+            &ours[&key],
+            dir.path(),
+        );
+    }
+    // Pinned at commit time (frames 0..30, the paper's parameters, enhanced association;
+    // `[idsw, fp, fn, gt]`): the van's one switch is frame 24, where its segment goes to the
+    // track of a piece of it split off in frame 22 (docs/evaluation.md, KITTI segments). FP
+    // are mostly unlabelled segments in view (walls, poles, trees), which the rule counts.
+    let m = |k: &str, f: &str| ours[k][f].as_u64().unwrap();
+    for (key, expected) in [
+        ("people", [0, 401, 4, 36]),
+        ("people_moving", [0, 39, 8, 36]),
+        ("vehicles", [7, 423, 6, 55]),
+        ("vehicles_moving", [1, 59, 3, 31]),
+    ] {
+        assert_eq!(
+            [m(key, "idsw"), m(key, "fp"), m(key, "fn"), m(key, "gt")],
+            expected,
+            "{key}: {}",
+            ours[key]
+        );
+    }
+}
+
+#[test]
+fn kitti_pointrcnn_merged_slice_scored_by_kitti_agnostic() {
+    let Some(data) = crate::common::data_file("kitti_pointrcnn_merged", "kitti-tracking") else {
+        return;
+    };
+    let Some(py) = crate::common::python("kitti_pointrcnn_merged") else {
+        return;
+    };
+    let tools = data.join("../../tools/kitti-score");
+    let dir = tempfile::tempdir().unwrap();
+    let kitti = sliced_kitti(&data, dir.path());
+    let out = dir.path().join("pointrcnn");
+    run_command(&data, &out, &["--detector", "pointrcnn-merged"]);
+    let ours = metrics(&out);
+    // People are scored on the run with the Pedestrian preset (data/), vehicles on the run
+    // with the Car preset (data_vehicles/).
+    for (group, moving, folder) in [
+        ("people", false, "data"),
+        ("people", true, "moving"),
+        ("vehicles", false, "data_vehicles"),
+        ("vehicles", true, "moving_vehicles"),
+    ] {
+        let key = format!("{group}{}", if moving { "_moving" } else { "" });
+        check_against_scripts(
+            &py,
+            &tools,
+            &kitti,
+            &out.join(folder).join("0000.txt"),
+            group,
+            moving,
+            &ours[&key],
+            dir.path(),
+        );
+    }
+}
+
+/// A sequence without raw scans fails at once, naming the folder that is missing.
+#[test]
+fn kitti_segments_without_scans_names_what_is_missing() {
+    let Some(data) = crate::common::data_file("kitti_segments_missing", "kitti-tracking") else {
+        return;
+    };
+    assert!(!data.join("velodyne/0002").exists());
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
+        .args(["kitti", "--seq", "0002", "--detector", "segments", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("velodyne/0002") && err.contains("no raw scans for sequence 0002"),
+        "{err}"
+    );
+}
