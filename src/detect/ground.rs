@@ -451,6 +451,38 @@ mod tests {
     }
 
     #[test]
+    fn a_reflection_under_the_road_drags_the_reference_down_only_without_bounded_descent() {
+        // One return 4 m under a flat road in the sector of azimuth 30°, ring 1, just beyond
+        // that ring's road return (KITTI 0000 frame 40 has such returns 13 m ahead).
+        let (mut pts, _) = scene(|_| 0.0);
+        let az = 30.5f32.to_radians();
+        let mut p = Point::from_xyz(4.3 * az.cos(), 4.3 * az.sin(), -5.8, 0.0);
+        p.ring = 1;
+        pts.push(p);
+        let in_sector: Vec<usize> = (0..pts.len() - 1)
+            .filter(|&i| pts[i].azimuth_rad.to_degrees().floor() as i32 == 30)
+            .collect();
+        assert!(in_sector.len() >= 10);
+        let mut flag = vec![];
+        for (bounded, road_kept_as_ground) in [(false, false), (true, true)] {
+            let mut g = GroundFilter::new();
+            g.set_bounded_descent(bounded);
+            g.classify(&pts, &params(), &mut flag);
+            // The reflection itself is ground either way (below the reference).
+            assert!(flag[pts.len() - 1]);
+            let ground = in_sector.iter().filter(|&&i| flag[i]).count();
+            assert_eq!(
+                ground == in_sector.len(),
+                road_kept_as_ground,
+                "bounded {bounded}: {ground} of {} road returns ground",
+                in_sector.len()
+            );
+        }
+        assert!(bounded_descent_for(SensorModel::Hdl64e));
+        assert!(!bounded_descent_for(SensorModel::Hdl32e));
+    }
+
+    #[test]
     fn pole_above_ground_is_kept() {
         let (mut pts, _) = scene(|_| 0.0);
         // A pole at 6 m in the sector of azimuth 30°, hit by each beam that reaches 6 m above the
