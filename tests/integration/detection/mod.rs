@@ -3,5 +3,6 @@
 mod cli;
 mod ground;
 mod ground_reference;
+mod kitti_hdl64e;
 mod python;
 mod rbnn;
