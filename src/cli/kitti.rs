@@ -81,7 +81,7 @@ pub struct KittiArgs {
     /// What is tracked: PointRCNN's boxes of `--class` (kitti-score's per-class rule), the seed
     /// method on the raw scans (`segments`: velodyne/SSSS/*.bin), or PointRCNN's boxes of all
     /// three classes merged (`pointrcnn-merged`); the last two scored with the class-agnostic
-    /// rule (docs/kitti-segments.md).
+    /// rule (docs/evaluation.md).
     #[arg(long, value_enum, default_value = "pointrcnn")]
     detector: DetectorArg,
     /// With `--detector segments`: print (and write OUT/detection.txt) the detection quality

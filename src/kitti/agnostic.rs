@@ -23,7 +23,7 @@
 //!   DontCare box (edges included). Every other row is scored.
 //!
 //! Rows are kept at full precision (the script writes 4 decimals; a difference only at a
-//! gate's edge, checked in `tests/kitti_segments.rs`).
+//! gate's edge, checked in `tests/integration/kitti/segments.rs`).
 
 use nalgebra::{Matrix4, Vector4};
 

@@ -33,7 +33,7 @@
 //!      so it left ring 0 empty and gave 4 % of the points their laser; the measured table gives
 //!      96 % of the lower block's points their laser but only 9 % of the upper block's, whose
 //!      returns spread over about 1° per laser (vertical offsets and motion compensation) while
-//!      the beams are 1/3° apart (figures: `docs/kitti-segments.md`).
+//!      the beams are 1/3° apart (figures: `docs/evaluation.md, "KITTI tracking 0000: the seed method on raw scans"`).
 //!    - **VLP-16**: −15° … +15° in 2° steps. **VLP-32C**: the manual's 32 uneven angles.
 //!    - **Unknown**: rings are left as they are.
 

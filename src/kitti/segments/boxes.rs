@@ -7,7 +7,7 @@
 //! Its length is the longer horizontal side and its heading that side's direction, turned to
 //! within 90° of the track's velocity when the track moves (a rectangle has no front). The
 //! box covers the points the sensor saw: a car seen from behind is a shallow box on its rear
-//! face, not KITTI's whole-car box (the limit is measured in `docs/kitti-segments.md`).
+//! face, not KITTI's whole-car box (the limit is measured in `docs/evaluation.md, "KITTI tracking 0000: the seed method on raw scans"`).
 
 use crate::kitti::dataset::{self as kt, Calib, KittiObject};
 use crate::kitti::results::NO_BOX;

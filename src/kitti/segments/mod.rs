@@ -11,7 +11,7 @@
 //!   merged, the learned detector to compare with;
 //! - [`pictures`]: top view of the drive, per-frame views.
 //!
-//! What it measures and what limits it: `docs/kitti-segments.md`.
+//! What it measures and what limits it: `docs/evaluation.md, "KITTI tracking 0000: the seed method on raw scans"`.
 
 pub mod boxes;
 pub mod pictures;
@@ -21,7 +21,7 @@ pub mod source;
 
 pub use report::DetectionReport;
 pub use run::{
-    kitti_config, run_segments, DetectorKind, ObjectFollow, ScoreRow, SegmentsOptions,
-    SegmentsReport,
+    equivalent_min_layers, kitti_config, kitti_hdl64e_profile, run_segments, DetectorKind,
+    ObjectFollow, ScoreRow, SegmentsOptions, SegmentsReport,
 };
 pub use source::KittiScans;

@@ -87,6 +87,34 @@ pub fn kitti_config() -> Config {
     c
 }
 
+/// The fewest rings a segment must span on `model` to cover the vertical angle that the
+/// paper's `paper_min_layers` rings span on the paper's HDL-32E (`paper_min_layers − 1` beam
+/// steps of 1.33°), from the mean beam step of each sensor's table
+/// ([`crate::sensor::rings::beam_elevations_deg`]); `None` for a sensor without a table.
+/// For KITTI's HDL-64E (mean step 0.42°) the paper's 3 become 8: a 3-ring segment there is
+/// 0.8° tall (0.25 m at 18 m), a strip of a car's body or a kerb, where on the HDL-32E it is
+/// 2.7° (0.84 m).
+pub fn equivalent_min_layers(model: SensorModel, paper_min_layers: usize) -> Option<usize> {
+    let step = |m: SensorModel| -> Option<f64> {
+        let t = crate::sensor::rings::beam_elevations_deg(m)?;
+        let (lo, hi) = (t.first()?, t.last()?);
+        (t.len() >= 2).then(|| (hi - lo) / (t.len() - 1) as f64)
+    };
+    let span_deg = paper_min_layers.saturating_sub(1) as f64 * step(SensorModel::Hdl32e)?;
+    Some((span_deg / step(model)?).ceil() as usize + 1)
+}
+
+/// The HDL-64E profile (`docs/kitti-hdl64e.toml`): [`kitti_config`] with the minimum layer
+/// count of [`equivalent_min_layers`], the only change. Chosen from the beam tables, before
+/// any score; reported beside the paper's parameters, not instead of them.
+pub fn kitti_hdl64e_profile() -> Config {
+    let mut c = kitti_config();
+    if let Some(n) = equivalent_min_layers(SensorModel::Hdl64e, c.detection.min_layers) {
+        c.detection.min_layers = n;
+    }
+    c
+}
+
 /// One line of the score table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScoreRow {
@@ -661,5 +689,22 @@ impl SegmentsReport {
             }
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_hdl64e_profile_spans_the_papers_vertical_angle() {
+        assert_eq!(equivalent_min_layers(SensorModel::Hdl32e, 3), Some(3));
+        assert_eq!(equivalent_min_layers(SensorModel::Hdl64e, 3), Some(8));
+        assert_eq!(equivalent_min_layers(SensorModel::Unknown, 3), None);
+        // The shipped file is this profile.
+        let shipped = Config::from_toml_str(include_str!("../../../docs/kitti-hdl64e.toml"))
+            .expect("docs/kitti-hdl64e.toml");
+        assert_eq!(shipped, kitti_hdl64e_profile());
+        assert_ne!(shipped, kitti_config());
     }
 }
