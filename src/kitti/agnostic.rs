@@ -292,8 +292,8 @@ pub fn agnostic_rows(
             y_m: o.loc_cam[2],
         })
         .collect();
-    gt.sort_by(|a, b| (a.frame, a.id).cmp(&(b.frame, b.id)));
-    hyp.sort_by(|a, b| (a.frame, a.id).cmp(&(b.frame, b.id)));
+    gt.sort_by_key(|a| (a.frame, a.id));
+    hyp.sort_by_key(|a| (a.frame, a.id));
     Ok(AgnosticRows { gt, hyp, counts })
 }
 

@@ -128,15 +128,15 @@ impl FrameViewSink {
 
     /// Writes `frame_NNNNNN.svg` into `dir` for each kept frame.
     pub fn write(&self, dir: &Path) -> Result<()> {
+        #[cfg(feature = "plots")]
         for (frame, view) in &self.views {
             let path = dir.join(format!("frame_{frame:06}.svg"));
-            #[cfg(feature = "plots")]
             crate::output::kitti_plots::frame_view_svg(&path, view, (0.0, 50.0), (-25.0, 25.0))?;
-            #[cfg(not(feature = "plots"))]
-            {
-                let _ = (path, view);
-                return Err(no_plots());
-            }
+        }
+        #[cfg(not(feature = "plots"))]
+        if !self.views.is_empty() {
+            let _ = dir;
+            return Err(no_plots());
         }
         Ok(())
     }

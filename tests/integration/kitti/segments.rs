@@ -61,17 +61,29 @@ fn run_command(data: &Path, out: &Path, extra: &[&str]) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// Where the scripts are and what they read: the Python, kitti-score's folder, the sliced
+/// KITTI folder, and a folder for their CSVs.
+struct Scripts<'a> {
+    py: &'a Path,
+    tools: &'a Path,
+    kitti: &'a Path,
+    dir: &'a Path,
+}
+
 /// Scores `results` with the scripts and checks them against `ours` (one metrics.json entry).
 fn check_against_scripts(
-    py: &Path,
-    tools: &Path,
-    kitti: &Path,
+    s: &Scripts,
     results: &Path,
     group: &str,
     moving: bool,
     ours: &serde_json::Value,
-    dir: &Path,
 ) {
+    let Scripts {
+        py,
+        tools,
+        kitti,
+        dir,
+    } = *s;
     let prefix = dir.join(format!("{group}{}", if moving { "_moving" } else { "" }));
     let script = tools.join("kitti_agnostic.py");
     let mut args: Vec<&OsStr> = vec![
@@ -139,6 +151,12 @@ fn kitti_segments_slice_scored_by_kitti_agnostic() {
     let tools = data.join("../../tools/kitti-score");
     let dir = tempfile::tempdir().unwrap();
     let kitti = sliced_kitti(&data, dir.path());
+    let scripts = Scripts {
+        py: &py,
+        tools: &tools,
+        kitti: &kitti,
+        dir: dir.path(),
+    };
     let out = dir.path().join("segments");
     run_command(&data, &out, &["--detector", "segments"]);
 
@@ -172,16 +190,7 @@ fn kitti_segments_slice_scored_by_kitti_agnostic() {
         let results = out
             .join(if moving { "moving" } else { "data" })
             .join("0000.txt");
-        check_against_scripts(
-            &py,
-            &tools,
-            &kitti,
-            &results,
-            group,
-            moving,
-            &ours[&key],
-            dir.path(),
-        );
+        check_against_scripts(&scripts, &results, group, moving, &ours[&key]);
     }
     // Pinned at commit time (frames 0..30, the paper's parameters, enhanced association;
     // `[idsw, fp, fn, gt]`): the van's one switch is frame 24, where its segment goes to the
@@ -214,6 +223,12 @@ fn kitti_pointrcnn_merged_slice_scored_by_kitti_agnostic() {
     let tools = data.join("../../tools/kitti-score");
     let dir = tempfile::tempdir().unwrap();
     let kitti = sliced_kitti(&data, dir.path());
+    let scripts = Scripts {
+        py: &py,
+        tools: &tools,
+        kitti: &kitti,
+        dir: dir.path(),
+    };
     let out = dir.path().join("pointrcnn");
     run_command(&data, &out, &["--detector", "pointrcnn-merged"]);
     let ours = metrics(&out);
@@ -226,16 +241,8 @@ fn kitti_pointrcnn_merged_slice_scored_by_kitti_agnostic() {
         ("vehicles", true, "moving_vehicles"),
     ] {
         let key = format!("{group}{}", if moving { "_moving" } else { "" });
-        check_against_scripts(
-            &py,
-            &tools,
-            &kitti,
-            &out.join(folder).join("0000.txt"),
-            group,
-            moving,
-            &ours[&key],
-            dir.path(),
-        );
+        let results = out.join(folder).join("0000.txt");
+        check_against_scripts(&scripts, &results, group, moving, &ours[&key]);
     }
 }
 
