@@ -1,5 +1,5 @@
 //! The raw scans of one KITTI tracking sequence as a [`ScanSource`]: `velodyne/SSSS/NNNNNN.bin`
-//! for the frames asked for, frame `k` at `k / 10` s (the clock of [`Sequence::poses`]), tagged
+//! for the frames asked for, frame `k` at `k / 10` s (the clock of [`crate::kitti::Sequence::poses`]), tagged
 //! HDL-64E so that perception infers their rings ([`crate::sensor::rings`]).
 //!
 //! Unlike [`crate::dataset::folder::FolderSource`], which skips unreadable files and numbers
