@@ -1,6 +1,7 @@
 //! The raw scans of one KITTI tracking sequence as a [`ScanSource`]: `velodyne/SSSS/NNNNNN.bin`
-//! for the frames asked for, frame `k` at `k / 10` s (the clock of [`crate::kitti::Sequence::poses`]), tagged
-//! HDL-64E so that perception infers their rings ([`crate::sensor::rings`]).
+//! for the frames asked for, frame `k` at `k / 10` s (the clock of
+//! [`crate::kitti::Sequence::poses`]), tagged HDL-64E so that perception infers their rings
+//! ([`crate::sensor::rings`]).
 //!
 //! Unlike [`crate::dataset::folder::FolderSource`], which skips unreadable files and numbers
 //! frames by position, a frame here is its file name: every scan of the range must be there and
