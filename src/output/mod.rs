@@ -5,11 +5,13 @@
 //! - [`foxglove`]: an MCAP file for Foxglove's 3D panel (point clouds, track boxes, transforms);
 //! - [`plots`]: SVG pictures of a run (the paper's figures);
 //! - [`window_plots`]: SVG pictures of an experiment over many windows (paired differences).
+//! - [`kitti_plots`]: SVG pictures of a KITTI drive (tracks over the drive, per-frame views).
 //!
 //! PCD files are written by [`crate::formats::pcd`], KITTI results by [`crate::kitti::results`].
 
 #[cfg(feature = "foxglove")]
 pub mod foxglove;
+pub mod kitti_plots;
 #[cfg(feature = "plots")]
 pub mod plots;
 pub mod tracks;
