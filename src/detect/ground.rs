@@ -11,8 +11,10 @@
 //! 2. A reference ground point `g = (ρ_g, z_g)` starts under the sensor at `(0, z₀)`, `z₀` the
 //!    median height of the lowest ring's returns at 1–30 m (the ground under the sensor,
 //!    estimated per scan so the mounting height need not be known; a tilted or sloped vehicle
-//!    shifts all sectors alike). A ring counts as the lowest only with at least
-//!    [`Z0_MIN_RETURNS`] returns: a few strays below the lowest beam that sees the ground (a
+//!    shifts all sectors alike). When the lowest ring sees objects beside the vehicle as much as
+//!    the ground (its median more than [`Z0_SPLIT_M`] above its lower quartile: cars and walls
+//!    closer than where the beam meets the road), the lower quartile stands in for the median.
+//!    A ring counts as the lowest only with at least [`Z0_MIN_RETURNS`] returns: a few strays below the lowest beam that sees the ground (a
 //!    ditch, a kerb drop, a stray reflection), to which a nominal beam table gives a ring of
 //!    their own, would otherwise set the ground a metre too low and leave nearly every point
 //!    standing.
@@ -21,7 +23,10 @@
 //!    points below `g` are ground too (dips, kerb drops, lower terrain). A ground point becomes
 //!    the new `g`, so the reference follows slopes and uneven terrain while a face that climbs
 //!    faster than `max_slope_deg` (a leg, a pole, a car's side) is left standing. The run cap
-//!    stops a long gap behind an occluder from excusing a tall rise.
+//!    stops a long gap behind an occluder from excusing a tall rise. With a *bounded descent*
+//!    ([`GroundFilter::set_bounded_descent`], the HDL-64E's, [`bounded_descent_for`]) a ground
+//!    point further below `g` than the same allowance does not become the new `g`: a reflection
+//!    seen under the road must not pull the reference down and leave the road standing.
 //!
 //! What this keeps: a person's or pole's points from about `height_tolerance_m` plus one beam
 //! step up; the lowest return on the object's foot, which lies within the tolerance of the ground
@@ -29,7 +34,7 @@
 //! per bin (branch-free for the usual bins of up to four returns), O(n log(n/bins)); buffers are
 //! reused across frames.
 
-use crate::types::Point;
+use crate::types::{Point, SensorModel};
 
 /// Parameters of [`GroundFilter::classify`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,12 +69,19 @@ pub struct GroundFilter {
     cursor: Vec<u32>,
     zbuf: Vec<f32>,
     ground_z0_m: f64,
+    bounded_descent: bool,
 }
 
 impl GroundFilter {
     /// An empty filter.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Whether the reference may drop only within the slope band ([`bounded_descent_for`]);
+    /// off by default.
+    pub fn set_bounded_descent(&mut self, on: bool) {
+        self.bounded_descent = on;
     }
 
     /// Height of the ground under the sensor estimated for the last scan, metres (sensor frame).
@@ -192,28 +204,70 @@ impl GroundFilter {
             let (mut g_rho, mut g_z) = (0.0f32, z0);
             for e in &self.sorted[a..b] {
                 let run = (e.rho - g_rho).clamp(0.0, cap);
-                if e.z - g_z <= tol + tan_slope * run {
+                let band = tol + tan_slope * run;
+                let dz = e.z - g_z;
+                if dz <= band {
                     is_ground[e.idx as usize] = true;
-                    g_rho = e.rho;
-                    g_z = e.z;
+                    // With a bounded descent the reference follows the terrain down as it
+                    // does up, within the slope band; a return further below (a reflection
+                    // seen under the road) is ground but does not drag the reference down.
+                    if !self.bounded_descent || dz >= -band {
+                        g_rho = e.rho;
+                        g_z = e.z;
+                    }
                 }
             }
         }
     }
 
     /// The ground under the sensor from the heights in `zbuf`: the median of the returns of the
-    /// ring under the sensor (see the module docs) at 1–30 m horizontal range; without rings, a
-    /// low quantile of all returns there stands in for the ground; with none there, the lowest
+    /// ring under the sensor (see the module docs) at 1–30 m horizontal range, or their lower
+    /// quartile when the median lies more than [`Z0_SPLIT_M`] above it; without rings, a low
+    /// quantile of all returns there stands in for the ground; with none there, the lowest
     /// height `min_z`.
     fn z0(&mut self, has_rings: bool, min_z: f32) -> f32 {
         if self.zbuf.is_empty() {
             return min_z;
         }
         let q = if has_rings { 0.5 } else { 0.1 };
-        let k = ((self.zbuf.len() - 1) as f32 * q) as usize;
-        let (_, m, _) = self.zbuf.select_nth_unstable_by(k, f32::total_cmp);
-        *m
+        let n = self.zbuf.len();
+        let k = ((n - 1) as f32 * q) as usize;
+        let (below, m, _) = self.zbuf.select_nth_unstable_by(k, f32::total_cmp);
+        let m = *m;
+        if !has_rings {
+            return m;
+        }
+        // The lower quartile of all the heights is the one of those below the median.
+        let k25 = ((n - 1) as f32 * 0.25) as usize;
+        if k25 >= below.len() {
+            return m;
+        }
+        let (_, q25, _) = below.select_nth_unstable_by(k25, f32::total_cmp);
+        if m - *q25 > Z0_SPLIT_M {
+            *q25
+        } else {
+            m
+        }
     }
+}
+
+/// Height between the median and the lower quartile of the lowest ring's returns beyond which
+/// the ring is taken to see objects beside the vehicle as much as the ground, metres; the
+/// lower quartile then gives the ground. On the road the two lie within 0.24 m (the two real
+/// HDL-32E scans: 0.20 and 0.24 m; 174 of the 176 KITTI scans at most 0.23 m); in the KITTI
+/// drive's scans 7 and 8, where cars and walls stand 2 m beside the vehicle, closer than the
+/// 3.9 m at which the HDL-64E's lowest beam meets the road, 0.59 and 0.75 m.
+pub const Z0_SPLIT_M: f32 = 0.4;
+
+/// Whether the ground reference of `model`'s scans drops only within the slope band, as it
+/// rises (see the module docs): for the HDL-64E. KITTI's lowest beams see reflections under
+/// the road (sequence 0000, frame 40: returns of rings 0–3 4 m below the road 13 m ahead,
+/// which left the road of their sectors standing and merged it with the cyclist there). On
+/// the HDL-32E the rule would move 613 of a real scan's 69,088 points to the ground
+/// (`pcd/hdl32e/251370668.pcd`, 21,161 → 21,774); it is left off there so that the paper's
+/// sensor gives what it gave.
+pub fn bounded_descent_for(model: SensorModel) -> bool {
+    model == SensorModel::Hdl64e
 }
 
 /// How many of the lowest rings may give the ground under the sensor.
@@ -394,6 +448,38 @@ mod tests {
         pts.extend((5..Z0_MIN_RETURNS).map(stray));
         g.classify(&pts, &params(), &mut flag);
         assert!((g.ground_z0_m() + 2.9).abs() < 1e-3, "{}", g.ground_z0_m());
+    }
+
+    #[test]
+    fn a_reflection_under_the_road_drags_the_reference_down_only_without_bounded_descent() {
+        // One return 4 m under a flat road in the sector of azimuth 30°, ring 1, just beyond
+        // that ring's road return (KITTI 0000 frame 40 has such returns 13 m ahead).
+        let (mut pts, _) = scene(|_| 0.0);
+        let az = 30.5f32.to_radians();
+        let mut p = Point::from_xyz(4.3 * az.cos(), 4.3 * az.sin(), -5.8, 0.0);
+        p.ring = 1;
+        pts.push(p);
+        let in_sector: Vec<usize> = (0..pts.len() - 1)
+            .filter(|&i| pts[i].azimuth_rad.to_degrees().floor() as i32 == 30)
+            .collect();
+        assert!(in_sector.len() >= 10);
+        let mut flag = vec![];
+        for (bounded, road_kept_as_ground) in [(false, false), (true, true)] {
+            let mut g = GroundFilter::new();
+            g.set_bounded_descent(bounded);
+            g.classify(&pts, &params(), &mut flag);
+            // The reflection itself is ground either way (below the reference).
+            assert!(flag[pts.len() - 1]);
+            let ground = in_sector.iter().filter(|&&i| flag[i]).count();
+            assert_eq!(
+                ground == in_sector.len(),
+                road_kept_as_ground,
+                "bounded {bounded}: {ground} of {} road returns ground",
+                in_sector.len()
+            );
+        }
+        assert!(bounded_descent_for(SensorModel::Hdl64e));
+        assert!(!bounded_descent_for(SensorModel::Hdl32e));
     }
 
     #[test]
