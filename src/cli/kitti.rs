@@ -5,22 +5,28 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use lidartrack::config::Config;
-use lidartrack::kitti::{self, ConfidenceRule, DetectionClass, KittiOptions};
+use lidartrack::eval::Metrics;
+use lidartrack::kitti::{self, ConfidenceRule, CvOptions, DetectionClass, KittiOptions, Latency};
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 #[value(rename_all = "PascalCase")]
 enum Class {
     Pedestrian,
     Car,
+    Cyclist,
 }
 
 #[derive(Debug, Args)]
 #[command(
     after_help = "Examples:\n  lidartrack kitti --data ../shared/data/kitti-tracking --seq 0017 --class Pedestrian --out out/kitti-ped\n  \
-                        lidartrack kitti --data ../shared/data/kitti-tracking --seq all --class Car --out out/kitti-car\n\n\
+                        lidartrack kitti --data ../shared/data/kitti-tracking --seq all --class Car --out out/kitti-car\n  \
+                        lidartrack kitti --cv --data ../shared/data/kitti-tracking --seq all --class Car --out out/cv-car\n\n\
 Writes OUT/data/SSSS.txt (KITTI tracking results, camera frame), OUT/tracks_SSSS.csv (frame,id,x,y\n\
 world frame) and OUT/metrics.json ({\"SSSS\": {...}, \"all\": {...}}, kitti-score's rule:\n\
-Pedestrian 1 m, Car 2 m, camera ground plane). See docs/evaluation.md."
+Pedestrian and Cyclist 1 m, Car 2 m, camera ground plane). The default output has a fixed lag of\n\
+10 frames (1 s); --online makes every row final at once, --offline post-processes whole tracks.\n\
+With --cv: leave-one-sequence-out cross-validation of the class's grid (OUT/cv.json and the\n\
+held-out rows in OUT/data/). See docs/evaluation.md."
 )]
 pub struct KittiArgs {
     /// A folder laid out like shared/data/kitti-tracking (calib/, oxts/, label_02/, detection/).
@@ -29,7 +35,7 @@ pub struct KittiArgs {
     /// Sequence number (e.g. 0017); repeat for several, or `all` for every calib/*.txt.
     #[arg(long, value_name = "SSSS", required = true)]
     seq: Vec<String>,
-    /// Object class to track and score (Pedestrian or Car; case-insensitive).
+    /// Object class to track and score (Pedestrian, Car or Cyclist; case-insensitive).
     #[arg(long, value_enum, ignore_case = true)]
     class: Class,
     /// Output folder.
@@ -50,11 +56,41 @@ pub struct KittiArgs {
     /// 0 = only frames in which it was updated [default: the preset's].
     #[arg(long, value_name = "FRAMES")]
     output_coasting_frames: Option<u64>,
-    /// Use the class's online preset: every row is final as soon as its frame is tracked (for
-    /// streaming use), instead of the offline preset (whole-track confidence, backfill, gap
-    /// interpolation; rows written after the sequence).
-    #[arg(long)]
+    /// Use the class's online preset: every row is final as soon as its frame is tracked,
+    /// instead of the default's fixed lag of 10 frames (1 s).
+    #[arg(long, conflicts_with = "offline")]
     online: bool,
+    /// Use the class's offline preset: whole-track confidence (AB3DMOT's post-processing),
+    /// backfill and gap interpolation, rows written after the whole sequence.
+    #[arg(long)]
+    offline: bool,
+    /// A track is written only while `Σ (score − min_confidence)` over its rows is at least
+    /// this (0: the mean rule) [default: the preset's].
+    #[arg(long, value_name = "SCORE")]
+    min_evidence: Option<f64>,
+    /// Tracks whose mean detected box height is above this are not written, metres (a van is
+    /// not a `Car`); `none` for off [default: the preset's].
+    #[arg(long, value_name = "M")]
+    max_mean_height: Option<String>,
+    /// Drop a detection whose bird's-eye-view box overlaps a higher-scoring detection of
+    /// another class [default: the preset's].
+    #[arg(long, value_name = "BOOL")]
+    cross_class_nms: Option<bool>,
+    /// Cross-validate instead of running one setting: each sequence is tracked with the grid
+    /// candidate chosen on the other sequences (MOTA + IDF1 + HOTA pooled), and the held-out
+    /// rows are pooled and scored. Flags that set single values fix them in every candidate.
+    #[arg(long)]
+    cv: bool,
+    /// With --cv: folds of whole sequences (round-robin) [default: one per sequence].
+    #[arg(long, value_name = "K")]
+    folds: Option<usize>,
+    /// With --cv: replace (or add) a knob of the grid, e.g. `min_confidence=3,3.5,4` or
+    /// `birth_min_score=none,3`; repeat for several. `--cv-knob list` names them.
+    #[arg(long, value_name = "NAME=V1,V2")]
+    cv_knob: Vec<String>,
+    /// With --cv: worker threads.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    threads: usize,
     /// How the confidence threshold applies: `online` (running mean, nothing rewritten) or
     /// `track` (AB3DMOT's post-processing: mean over the whole track) [default: the preset's].
     #[arg(long, value_enum)]
@@ -68,7 +104,8 @@ pub struct KittiArgs {
     #[arg(long, value_name = "FRAMES")]
     interpolate_frames: Option<u64>,
     /// With `--confidence track`: decide each frame's rows with what is known this many frames
-    /// later (fixed-lag output, latency = lag / 10 Hz) instead of after the whole sequence.
+    /// later (fixed-lag output, latency = lag / 10 Hz) [default: the preset's: 10, or the whole
+    /// sequence with --offline].
     #[arg(long, value_name = "FRAMES")]
     lag_frames: Option<u64>,
     /// Configuration file; its [tracking] section replaces the class preset's tracking values.
@@ -90,25 +127,53 @@ enum ConfidenceArg {
     Track,
 }
 
+fn parse_value(s: &str) -> anyhow::Result<f64> {
+    if s.eq_ignore_ascii_case("none") {
+        return Ok(f64::NAN);
+    }
+    s.parse::<f64>()
+        .with_context(|| format!("`{s}`: not a number (or `none`)"))
+}
+
 pub fn run(args: KittiArgs) -> anyhow::Result<()> {
     let class = match args.class {
         Class::Pedestrian => DetectionClass::Pedestrian,
         Class::Car => DetectionClass::Car,
+        Class::Cyclist => DetectionClass::Cyclist,
     };
-    let preset = kitti::preset(class, args.online);
-    let mut tracking = match &args.config {
-        Some(p) => Config::from_file(p)?.tracking,
-        None => preset.tracking.clone(),
+    let latency = if args.online {
+        Latency::Online
+    } else if args.offline {
+        Latency::Offline
+    } else {
+        Latency::DEFAULT
     };
+    let mut preset = kitti::preset(class, latency);
+    let mut grid = kitti::grid(class, latency);
+    if args.cv {
+        // Single-value flags below fix the value in every candidate of the grid.
+        preset = grid.base.clone();
+    }
+    if let Some(p) = &args.config {
+        preset.tracking = Config::from_file(p)?.tracking;
+    }
+    let tracking = &mut preset.tracking;
     if let Some(s) = args.birth_min_score {
         tracking.birth_min_score = Some(s);
     }
     if let Some(m) = args.mode {
         tracking.association = m.into();
     }
-    let mut rule = preset.rule;
+    let rule = &mut preset.rule;
     if let Some(v) = args.min_confidence {
         rule.min_confidence = v;
+    }
+    if let Some(v) = args.min_evidence {
+        rule.min_evidence = v;
+    }
+    if let Some(v) = &args.max_mean_height {
+        let v = parse_value(v).context("--max-mean-height")?;
+        rule.max_mean_height_m = (!v.is_nan()).then_some(v);
     }
     if let Some(v) = args.confidence {
         rule.confidence = match v {
@@ -125,7 +190,15 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
     if let Some(v) = args.interpolate_frames {
         rule.interpolate_frames = v;
     }
-    rule.lag_frames = args.lag_frames;
+    if let Some(v) = args.lag_frames {
+        rule.lag_frames = Some(v);
+    }
+    if let Some(v) = args.min_score {
+        preset.min_score = v;
+    }
+    if let Some(v) = args.cross_class_nms {
+        preset.cross_class_nms = v;
+    }
     let sequences = if args.seq.iter().any(|s| s == "all") {
         kitti::list_sequences(&args.data)?
     } else {
@@ -137,34 +210,45 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
             })
             .collect::<anyhow::Result<_>>()?
     };
+    if args.cv {
+        grid.base = preset;
+        for k in &args.cv_knob {
+            if k == "list" {
+                for (name, what) in kitti::presets::KNOBS {
+                    println!("{name:<20} {what}");
+                }
+                return Ok(());
+            }
+            let (name, values) = k
+                .split_once('=')
+                .with_context(|| format!("--cv-knob {k}: expected NAME=V1,V2,..."))?;
+            let values = values
+                .split(',')
+                .map(parse_value)
+                .collect::<anyhow::Result<Vec<f64>>>()
+                .with_context(|| format!("--cv-knob {k}"))?;
+            grid.set(kitti::knob(name, &values)?);
+        }
+        return run_cv(CvOptions {
+            data: args.data,
+            sequences,
+            class,
+            grid,
+            folds: args.folds,
+            threads: args.threads,
+            out_dir: Some(args.out),
+        });
+    }
     let report = kitti::run_kitti(&KittiOptions {
         data: args.data,
         sequences,
         class,
-        tracking,
-        min_score: args.min_score.unwrap_or(preset.min_score),
-        rule,
+        preset,
         out_dir: args.out,
     })?;
-    println!(
-        "{:<5} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6} {:>6} {:>7} {:>7} {:>7}",
-        "seq", "MOTA", "MOTP m", "IDF1", "IDSW", "Frag", "FP", "FN", "HOTA", "DetA", "AssA"
-    );
+    print_header();
     for (name, m) in &report.table {
-        println!(
-            "{:<5} {:>7.2} {:>7.3} {:>7.2} {:>5} {:>5} {:>6} {:>6} {:>7.2} {:>7.2} {:>7.2}",
-            name,
-            100.0 * m.mota,
-            m.motp,
-            100.0 * m.idf1,
-            m.idsw,
-            m.frag,
-            m.fp,
-            m.fn_,
-            100.0 * m.hota,
-            100.0 * m.deta,
-            100.0 * m.assa
-        );
+        print_row(name, m);
     }
     let f = report.frames as f64;
     println!(
@@ -178,5 +262,88 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         class.name(),
         report.gate_m
     );
+    Ok(())
+}
+
+fn print_header() {
+    println!(
+        "{:<5} {:>7} {:>7} {:>7} {:>5} {:>5} {:>6} {:>6} {:>7} {:>7} {:>7}",
+        "seq", "MOTA", "MOTP m", "IDF1", "IDSW", "Frag", "FP", "FN", "HOTA", "DetA", "AssA"
+    );
+}
+
+fn print_row(name: &str, m: &Metrics) {
+    println!(
+        "{:<5} {:>7.2} {:>7.3} {:>7.2} {:>5} {:>5} {:>6} {:>6} {:>7.2} {:>7.2} {:>7.2}",
+        name,
+        100.0 * m.mota,
+        m.motp,
+        100.0 * m.idf1,
+        m.idsw,
+        m.frag,
+        m.fp,
+        m.fn_,
+        100.0 * m.hota,
+        100.0 * m.deta,
+        100.0 * m.assa
+    );
+}
+
+fn run_cv(opts: CvOptions) -> anyhow::Result<()> {
+    let class = opts.class;
+    let r = kitti::run_cv(&opts)?;
+    let n = r.candidates.len();
+    println!(
+        "cross-validation, class {}: {} candidates, {} folds, criterion MOTA + IDF1 + HOTA \
+         (%) of the training sequences pooled",
+        class.name(),
+        n,
+        r.folds.len()
+    );
+    let pct = |v: f64| 100.0 * v;
+    for f in &r.folds {
+        let held: Vec<String> = f.held_out.iter().map(|s| format!("{s:04}")).collect();
+        let train = |k: usize| {
+            f.ranking.get(k - 1).map_or("-".to_string(), |&c| {
+                format!("{:.2}", pct(f.train_scores[c]))
+            })
+        };
+        println!(
+            "fold held out {}: chose {} (train {}; #2 {}, #10 {})",
+            held.join(" "),
+            r.candidates[f.chosen()].label,
+            train(1),
+            train(2),
+            train(10)
+        );
+    }
+    println!("held-out rows, each sequence with its fold's choice:");
+    print_header();
+    for (s, m) in &r.per_sequence {
+        print_row(&format!("{s:04}"), m);
+    }
+    print_row("all", &r.pooled);
+    for (k, m) in &r.by_rank {
+        println!(
+            "every fold's #{k}: MOTA {:.2} IDF1 {:.2} HOTA {:.2} IDSW {} FP {} FN {} (sum {:.2})",
+            pct(m.mota),
+            pct(m.idf1),
+            pct(m.hota),
+            m.idsw,
+            m.fp,
+            m.fn_,
+            pct(kitti::cv::criterion(m))
+        );
+    }
+    let best = r.all_ranking[0];
+    println!(
+        "chosen on all sequences (the preset): {} (score {:.2}; #2 {:.2})",
+        r.candidates[best].label,
+        pct(r.all_scores[best]),
+        r.all_ranking
+            .get(1)
+            .map_or(f64::NAN, |&c| pct(r.all_scores[c]))
+    );
+    println!("{:.1} s", r.elapsed_s);
     Ok(())
 }

@@ -2,15 +2,22 @@
 //! tracks and KITTI-format results out, scored with kitti-score's rule.
 //!
 //! - [`dataset`]: the readers and the frames (camera, Velodyne, IMU, world);
-//! - [`presets`]: per-class tracker settings and output rules;
+//! - [`presets`]: per-class tracker settings and output rules, and the grids of candidates
+//!   cross-validation chooses them from;
+//! - [`filter`]: which detections are fed to the tracker (score threshold, cross-class
+//!   suppression);
 //! - [`tracking`]: one sequence's detections through the tracker into candidate rows;
 //! - [`rows`] and `interpolate`: which rows are written (online, fixed lag, or AB3DMOT's
 //!   whole-track post-processing with gap interpolation);
 //! - [`results`]: KITTI tracking results rows from world-frame boxes;
 //! - [`score`]: kitti-score's rule (ground-plane rows per class, the match gates);
-//! - [`run`]: the whole command over many sequences ([`run_kitti`]).
+//! - [`run`]: the whole command over many sequences ([`run_kitti`]);
+//! - [`cv`]: cross-validation across sequences ([`run_cv`]): each sequence scored with the
+//!   setting chosen without it.
 
+pub mod cv;
 pub mod dataset;
+pub mod filter;
 mod interpolate;
 pub mod presets;
 pub mod results;
@@ -19,8 +26,9 @@ pub mod run;
 pub mod score;
 pub mod tracking;
 
+pub use cv::{run_cv, CvOptions, CvReport};
 pub use dataset::{DetectionClass, Sequence};
-pub use presets::{preset, Preset};
+pub use presets::{grid, knob, preset, Grid, Knob, Latency, Preset};
 pub use rows::{ConfidenceRule, OutputRule};
-pub use run::{list_sequences, run_kitti, KittiOptions, KittiReport};
+pub use run::{list_sequences, run_kitti, KittiOptions, KittiReport, SequenceInput};
 pub use tracking::{track_sequence, SequenceRun};

@@ -24,8 +24,18 @@ pub enum ConfidenceRule {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OutputRule {
     /// A track is written only while (online) or if (track rule) the mean PointRCNN score of
-    /// its rows is at least this.
+    /// its rows is at least this (with `min_evidence` > 0: see there).
     pub min_confidence: f64,
+    /// Score-driven confidence: with `n` scoring rows of scores `s_i` so far, a track passes when
+    /// its evidence `Σ (s_i − min_confidence)` is at least this. 0 is the plain mean rule
+    /// (mean ≥ `min_confidence`); a positive value makes a short track of weak detections wait
+    /// for more of them while one strong detection passes at once (the score-based life cycle
+    /// of SimpleTrack and CasTrack, in place of a fixed count of hits).
+    pub min_evidence: f64,
+    /// Rows of a track whose mean detected height `h` (its size model, metres) exceeds this are
+    /// not written (unset: off). KITTI's `Car` excludes vans and trucks, which PointRCNN's car
+    /// detector also fires on; they are taller.
+    pub max_mean_height_m: Option<f64>,
     /// How `min_confidence` applies.
     pub confidence: ConfidenceRule,
     /// Frames a coasting confirmed track is still written (predicted box); 0 = only frames in
@@ -87,8 +97,20 @@ impl TrackHistory {
         let confirmed_in_time =
             confirmed || (rule.backfill && self.first_confirmed.is_some_and(|f| f <= horizon));
         let n = self.frames.partition_point(|&f| f <= horizon);
-        confirmed_in_time && n > 0 && self.score_prefix[n - 1] / n as f64 >= rule.min_confidence
+        confirmed_in_time && n > 0 && passes_confidence(self.score_prefix[n - 1], n, rule)
     }
+}
+
+/// Whether a track whose `n` scoring rows sum to `score_sum` clears the confidence rule: mean ≥
+/// `min_confidence`, and with `min_evidence` > 0 also `Σ (s_i − min_confidence) ≥ min_evidence`.
+pub(crate) fn passes_confidence(score_sum: f64, n: usize, rule: OutputRule) -> bool {
+    if n == 0 {
+        return false;
+    }
+    let n = n as f64;
+    // The mean test is kept in its own form so that `min_evidence` = 0 is exactly the mean rule.
+    score_sum / n >= rule.min_confidence
+        && (rule.min_evidence <= 0.0 || score_sum - n * rule.min_confidence >= rule.min_evidence)
 }
 
 /// The frame up to which the track rule may look when deciding a row of `frame`.
@@ -153,6 +175,8 @@ mod tests {
     fn rule(confidence: ConfidenceRule, backfill: bool) -> OutputRule {
         OutputRule {
             min_confidence: 3.0,
+            min_evidence: 0.0,
+            max_mean_height_m: None,
             confidence,
             coasting_frames: 0,
             backfill,

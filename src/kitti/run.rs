@@ -7,12 +7,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::dataset::{Detection, DetectionClass, Sequence};
-use super::rows::OutputRule;
-use super::tracking::track_sequence;
+use super::filter::{load_detections, select_detections};
+use super::presets::Preset;
+use super::tracking::{track_sequence, SequenceRun};
 use super::{results, score};
 use crate::error::{Error, Result};
-use crate::eval::{self, Metrics};
-use crate::track::TrackingConfig;
+use crate::eval::{self, Metrics, Row};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -23,14 +23,63 @@ pub struct KittiOptions {
     pub sequences: Vec<u32>,
     /// The class tracked and scored.
     pub class: DetectionClass,
-    /// The tracker's configuration.
-    pub tracking: TrackingConfig,
-    /// Detections below this score are dropped before tracking.
-    pub min_score: f64,
-    /// What is written of the tracks.
-    pub rule: OutputRule,
+    /// The tracker's configuration, the detections fed to it and the output rule.
+    pub preset: Preset,
     /// Output folder (created).
     pub out_dir: PathBuf,
+}
+
+/// One sequence as the KITTI commands use it: its files, the tracked class's detections and the
+/// other classes' (for cross-class suppression).
+#[derive(Debug, Clone)]
+pub struct SequenceInput {
+    /// Calibration, poses and labels.
+    pub seq: Sequence,
+    /// The tracked class.
+    pub class: DetectionClass,
+    /// Detections of the tracked class, all scores.
+    pub own: Vec<Detection>,
+    /// Detections of the other classes whose files exist.
+    pub others: Vec<Detection>,
+}
+
+impl SequenceInput {
+    /// Reads sequence `s` of `data` for `class`.
+    pub fn load(data: &Path, s: u32, class: DetectionClass) -> Result<Self> {
+        let seq = Sequence::load(data, s)?;
+        let (own, others) = load_detections(data, &seq, class)?;
+        Ok(Self {
+            seq,
+            class,
+            own,
+            others,
+        })
+    }
+
+    /// Tracks the sequence with `preset` (detections selected by its score threshold and
+    /// suppression, tracked, rows chosen by its output rule).
+    pub fn run(&self, preset: &Preset) -> Result<SequenceRun> {
+        let dets = select_detections(
+            &self.own,
+            &self.others,
+            preset.min_score,
+            preset.cross_class_nms,
+        );
+        track_sequence(&self.seq, &dets, self.class, &preset.tracking, preset.rule)
+    }
+
+    /// The ground truth of the class under kitti-score's rule, with the sequence offsets of a
+    /// concatenation (`pooled`) or without. An error when the sequence has no labels.
+    pub fn gt_rows(&self, pooled: bool) -> Result<Vec<Row>> {
+        let s = self.seq.seq;
+        let labels = self.seq.labels.as_ref().ok_or_else(|| {
+            Error::invalid(
+                format!("sequence {s:04}"),
+                format!("no label_02/{s:04}.txt to score against"),
+            )
+        })?;
+        Ok(score::bev_rows(labels, self.class, pooled.then_some(s)))
+    }
 }
 
 /// What a run gave.
@@ -82,14 +131,9 @@ pub fn run_kitti(opts: &KittiOptions) -> Result<KittiReport> {
     let (mut frames, mut tracking_s, mut with_output_s) = (0usize, 0.0f64, 0.0f64);
     let mut table = Vec::new();
     for &s in &opts.sequences {
-        let seq = Sequence::load(&opts.data, s)?;
-        let dets: Vec<Detection> = seq
-            .detections(&opts.data, opts.class)?
-            .into_iter()
-            .filter(|d| d.score >= opts.min_score)
-            .collect();
+        let input = SequenceInput::load(&opts.data, s, opts.class)?;
         let t0 = Instant::now();
-        let r = track_sequence(&seq, &dets, opts.class, &opts.tracking, opts.rule)?;
+        let r = input.run(&opts.preset)?;
         with_output_s += t0.elapsed().as_secs_f64();
         frames += r.frames;
         tracking_s += r.tracking_s;
@@ -98,18 +142,12 @@ pub fn run_kitti(opts: &KittiOptions) -> Result<KittiReport> {
             &opts.out_dir.join(format!("tracks_{s:04}.csv")),
             &r.tracks_world,
         )?;
-        let labels = seq.labels.as_ref().ok_or_else(|| {
-            Error::invalid(
-                format!("sequence {s:04}"),
-                format!("no label_02/{s:04}.txt to score against"),
-            )
-        })?;
-        let gt = score::bev_rows(labels, opts.class, None);
+        let gt = input.gt_rows(false)?;
         let hyp = score::bev_rows(&r.results, opts.class, None);
         let m = eval::evaluate(&gt, &hyp, &gate)?;
         table.push((format!("{s:04}"), m));
         json.insert(format!("{s:04}"), to_json(&m)?);
-        all_gt.extend(score::bev_rows(labels, opts.class, Some(s)));
+        all_gt.extend(input.gt_rows(true)?);
         all_hyp.extend(score::bev_rows(&r.results, opts.class, Some(s)));
     }
     let m: Metrics = eval::evaluate(&all_gt, &all_hyp, &gate)?;
@@ -128,6 +166,6 @@ pub fn run_kitti(opts: &KittiOptions) -> Result<KittiReport> {
     })
 }
 
-fn to_json(m: &Metrics) -> Result<serde_json::Value> {
+pub(crate) fn to_json(m: &Metrics) -> Result<serde_json::Value> {
     serde_json::to_value(m).map_err(|e| Error::invalid("metrics", e.to_string()))
 }

@@ -7,11 +7,13 @@ use std::collections::HashMap;
 use super::dataset::{self as kt, Detection, DetectionClass, KittiObject, Sequence};
 use super::interpolate::interpolate_gaps;
 use super::results::{object_from_world, WorldBox};
-use super::rows::{select_rows, Candidate, ConfidenceRule, OutputRule, TrackHistory};
+use super::rows::{
+    passes_confidence, select_rows, Candidate, ConfidenceRule, OutputRule, TrackHistory,
+};
 use crate::error::Result;
 use crate::eval::Row;
 use crate::pipeline::Pipeline;
-use crate::track::{Observation, TrackingConfig};
+use crate::track::{GeometricKind, Observation, TrackingConfig};
 
 /// What was tracked in one sequence.
 #[derive(Debug, Clone)]
@@ -78,10 +80,17 @@ pub fn track_sequence(
             let id = t.id as i64;
             let confirmed = t.is_confirmed();
             if rule.confidence == ConfidenceRule::Online {
-                let confidence = scores
-                    .get(&t.id)
-                    .map_or(f64::NEG_INFINITY, |(s, n)| s / *n as f64);
-                if !confirmed || confidence < rule.min_confidence {
+                let (sum, n) = scores.get(&t.id).copied().unwrap_or((0.0, 0));
+                if !confirmed || !passes_confidence(sum, n as usize, rule) {
+                    continue;
+                }
+            }
+            // A track of a taller object than the class holds (a van for `Car`) writes nothing
+            // while its mean detected height says so.
+            if let (Some(max_h), Some(GeometricKind::Size)) =
+                (rule.max_mean_height_m, t.geometric().kind())
+            {
+                if t.geometric().mean().get(2).is_some_and(|&h| h > max_h) {
                     continue;
                 }
             }

@@ -17,6 +17,7 @@
 //! `docs/tracking.md`.
 
 pub mod assignment;
+pub mod boxes;
 pub mod gating;
 pub mod geometric;
 pub mod kalman;
