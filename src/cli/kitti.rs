@@ -78,7 +78,8 @@ pub struct KittiArgs {
     cross_class_nms: Option<bool>,
     /// Cross-validate instead of running one setting: each sequence is tracked with the grid
     /// candidate chosen on the other sequences (MOTA + IDF1 + HOTA pooled), and the held-out
-    /// rows are pooled and scored. Flags that set single values fix them in every candidate.
+    /// rows are pooled and scored. A flag that sets a single value fixes it in every candidate
+    /// (its knob is dropped from the grid).
     #[arg(long)]
     cv: bool,
     /// With --cv: folds of whole sequences (round-robin) [default: one per sequence].
@@ -212,6 +213,21 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
     };
     if args.cv {
         grid.base = preset;
+        // A value set by a flag is fixed in every candidate: its knob goes.
+        let fixed = [
+            ("birth_min_score", args.birth_min_score.is_some()),
+            ("conventional", args.mode.is_some()),
+            ("min_confidence", args.min_confidence.is_some()),
+            ("min_evidence", args.min_evidence.is_some()),
+            ("max_mean_height_m", args.max_mean_height.is_some()),
+            ("coasting_frames", args.output_coasting_frames.is_some()),
+            ("interpolate_frames", args.interpolate_frames.is_some()),
+            ("lag_frames", args.lag_frames.is_some()),
+            ("min_score", args.min_score.is_some()),
+            ("cross_class_nms", args.cross_class_nms.is_some()),
+        ];
+        grid.knobs
+            .retain(|k| !fixed.iter().any(|(name, set)| *set && *name == k.name));
         for k in &args.cv_knob {
             if k == "list" {
                 for (name, what) in kitti::presets::KNOBS {

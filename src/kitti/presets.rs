@@ -102,18 +102,30 @@ pub fn preset(class: DetectionClass, latency: Latency) -> Preset {
 /// The values chosen on all ten training sequences, per class and latency (see [`preset`]).
 fn chosen_values(class: DetectionClass, latency: Latency) -> Vec<(&'static str, f64)> {
     use DetectionClass::*;
+    let none = f64::NAN;
+    let v = |b: f64, c: f64, e: f64| {
+        vec![
+            ("birth_min_score", b),
+            ("min_confidence", c),
+            ("min_evidence", e),
+        ]
+    };
+    let mut out = match (class, latency) {
+        (Pedestrian, Latency::Online) => v(2.0, 2.0, 3.0),
+        (Pedestrian, Latency::Offline) => v(2.0, 2.0, 6.0),
+        (Pedestrian, _) => v(none, 2.0, 6.0),
+        (Car, Latency::Online) => v(3.0, 2.0, 5.0),
+        (Car, Latency::Offline) => v(2.0, 4.0, 0.0),
+        (Car, _) => v(none, 3.0, 5.0),
+        (Cyclist, Latency::Offline) => v(3.0, 3.0, 10.0),
+        (Cyclist, _) => v(3.0, 1.5, 0.0),
+    };
     match (class, latency) {
-        (Pedestrian, Latency::Online) => vec![
-            ("min_score", 1.5),
-            ("birth_min_score", 2.5),
-            ("min_confidence", 2.5),
-        ],
-        (Pedestrian, _) => vec![("min_confidence", 3.0)],
-        (Car, Latency::Online) => vec![("birth_min_score", 4.0), ("min_confidence", 3.0)],
-        (Car, _) => vec![("birth_min_score", 3.0), ("min_confidence", 4.0)],
-        (Cyclist, Latency::Online) => vec![("birth_min_score", 3.0), ("min_confidence", 3.0)],
-        (Cyclist, _) => vec![("min_confidence", 3.0)],
+        (Car, _) => out.push(("max_mean_height_m", 1.8)),
+        (_, Latency::Online) => out.push(("confirm_hits", 3.0)),
+        _ => {}
     }
+    out
 }
 
 /// The base preset of a class and latency: the kinematics of the class, everything else at
@@ -164,7 +176,7 @@ fn base(class: DetectionClass, latency: Latency) -> Preset {
     Preset {
         tracking,
         min_score: 0.0,
-        cross_class_nms: false,
+        cross_class_nms: true,
         rule,
     }
 }
@@ -202,6 +214,15 @@ pub const KNOBS: &[(&str, &str)] = &[
         "1: tracking.association = conventional, 0: enhanced",
     ),
     ("birth_min_score", "tracking.birth_min_score (none: off)"),
+    (
+        "second_stage_below_score",
+        "tracking.second_stage_below_score (none: off)",
+    ),
+    (
+        "confirm_min_score",
+        "tracking.confirm_min_score (none: off)",
+    ),
+    ("box_cost_weight", "tracking.box_cost_weight (none: off)"),
     ("min_score", "detections below this score are dropped"),
     (
         "cross_class_nms",
@@ -243,6 +264,9 @@ pub fn knob(name: &str, values: &[f64]) -> Result<Knob> {
             }
         },
         "birth_min_score" => |p, v| p.tracking.birth_min_score = opt(v),
+        "second_stage_below_score" => |p, v| p.tracking.second_stage_below_score = opt(v),
+        "confirm_min_score" => |p, v| p.tracking.confirm_min_score = opt(v),
+        "box_cost_weight" => |p, v| p.tracking.box_cost_weight = opt(v),
         "min_score" => |p, v| p.min_score = v,
         "cross_class_nms" => |p, v| p.cross_class_nms = v != 0.0,
         "min_confidence" => |p, v| p.rule.min_confidence = v,
@@ -365,25 +389,29 @@ pub fn grid(class: DetectionClass, latency: Latency) -> Grid {
         })
     };
     let none = f64::NAN;
-    let knobs = match (class, latency) {
-        (DetectionClass::Car, Latency::Online) => vec![
-            k("birth_min_score", &[3.0, 4.0, 5.0]),
-            k("min_confidence", &[2.0, 3.0, 4.0, 5.0]),
-        ],
-        (DetectionClass::Car, _) => vec![
-            k("birth_min_score", &[none, 2.0, 3.0, 4.0]),
-            k("min_confidence", &[3.0, 4.0, 5.0, 6.0]),
-        ],
-        (_, Latency::Online) => vec![
-            k("min_score", &[0.0, 1.0, 1.5, 2.0]),
-            k("birth_min_score", &[none, 2.5, 3.5]),
-            k("min_confidence", &[2.0, 2.5, 3.0, 3.5]),
-        ],
-        (_, _) => vec![
+    // The same three score knobs for every class and latency, on each class's score scale
+    // (PointRCNN's logits run to about 7 for people, 16 for cars): which detections may start
+    // a track, the mean score a written track needs, and the evidence beyond that mean.
+    let mut knobs = match class {
+        DetectionClass::Car => vec![
             k("birth_min_score", &[none, 2.0, 3.0]),
-            k("min_confidence", &[2.0, 2.5, 3.0, 3.5, 4.0]),
+            k("min_confidence", &[2.0, 3.0, 4.0, 5.0]),
+            k("min_evidence", &[0.0, 5.0, 10.0]),
+        ],
+        _ => vec![
+            k("birth_min_score", &[none, 2.0, 3.0]),
+            k("min_confidence", &[1.5, 2.0, 2.5, 3.0, 3.5]),
+            k("min_evidence", &[0.0, 3.0, 6.0, 10.0]),
         ],
     };
+    match class {
+        // KITTI's Car holds no vans; PointRCNN's car detector fires on them, and they are taller.
+        DetectionClass::Car => knobs.push(k("max_mean_height_m", &[none, 1.8, 1.9, 2.0])),
+        // Online, the confirmation delay costs rows no later frame gives back (cars confirm at
+        // once in the base).
+        _ if latency == Latency::Online => knobs.push(k("confirm_hits", &[1.0, 2.0, 3.0])),
+        _ => {}
+    }
     Grid { base, knobs }
 }
 

@@ -105,6 +105,21 @@ pub struct TrackingConfig {
     /// (default: off, every unassigned observation starts a tentative track).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub birth_min_score: Option<f64>,
+    /// Two-stage association (ByteTrack, SimpleTrack): observations with a detector score below
+    /// this are offered only to the tracks the other observations left unassigned (default: off,
+    /// one assignment for all).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub second_stage_below_score: Option<f64>,
+    /// Score-driven confirmation: a tentative track updated with (or started by) an observation
+    /// whose detector score is at least this is confirmed at once, whatever its M of N
+    /// (default: off).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub confirm_min_score: Option<f64>,
+    /// Weight of the box term `1 − GIoU` (bird's-eye view, oriented boxes; in [0, 2]) added to
+    /// the kinematic cost of a pair whose observation and track both carry a box (external
+    /// detections with size and heading); default: off, centres only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub box_cost_weight: Option<f64>,
 }
 
 impl Default for TrackingConfig {
@@ -132,6 +147,9 @@ impl Default for TrackingConfig {
             moving_confidence_sigmas: 2.0,
             grid_cell_m: 2.0,
             birth_min_score: None,
+            second_stage_below_score: None,
+            confirm_min_score: None,
+            box_cost_weight: None,
         }
     }
 }
@@ -197,11 +215,25 @@ impl TrackingConfig {
                 format!("at most 32 scans, got {}", self.confirm_window),
             ));
         }
-        if let Some(s) = self.birth_min_score {
-            if !s.is_finite() {
+        for (name, v) in [
+            ("birth_min_score", self.birth_min_score),
+            ("second_stage_below_score", self.second_stage_below_score),
+            ("confirm_min_score", self.confirm_min_score),
+        ] {
+            if let Some(s) = v {
+                if !s.is_finite() {
+                    return Err(Error::invalid(
+                        format!("tracking.{name}"),
+                        format!("must be a finite number, got {s}"),
+                    ));
+                }
+            }
+        }
+        if let Some(w) = self.box_cost_weight {
+            if !(w.is_finite() && w >= 0.0) {
                 return Err(Error::invalid(
-                    "tracking.birth_min_score",
-                    format!("must be a finite number, got {s}"),
+                    "tracking.box_cost_weight",
+                    format!("must be a non-negative finite number, got {w}"),
                 ));
             }
         }
@@ -319,6 +351,18 @@ impl Documented for TrackingConfig {
         (
             "birth_min_score",
             "Detections scoring below this update tracks but start none (unset: off).",
+        ),
+        (
+            "second_stage_below_score",
+            "Detections scoring below this go only to tracks the others left unassigned (unset: off).",
+        ),
+        (
+            "confirm_min_score",
+            "A detection scoring at least this confirms its tentative track at once (unset: off).",
+        ),
+        (
+            "box_cost_weight",
+            "Weight of 1 − GIoU of the bird's-eye-view boxes in the pair cost (unset: centres only).",
         ),
     ];
 }

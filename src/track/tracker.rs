@@ -11,8 +11,9 @@
 use nalgebra::Matrix2;
 
 use super::assignment::{AssociationStats, Associator, Edge};
+use super::boxes::{giou, OrientedBox};
 use super::gating::{gate_pairs, GatedPair, Grid};
-use super::geometric::{GeometricModel, GeometricParams};
+use super::geometric::{GeometricKind, GeometricModel, GeometricParams};
 use super::kalman::{self, Covariance, Innovation, State};
 use super::lifecycle::{self, OcclusionIndex};
 use super::{Observation, TrackingConfig};
@@ -63,6 +64,8 @@ pub struct Track {
     /// Occluded at some point since the last observation: keeps the longer coasting limit while
     /// the track drifts out of the shadow on an imperfect velocity estimate.
     occluded_this_coast: bool,
+    /// Heading of the last observed box in the world frame, radians (external detections).
+    box_heading_rad: Option<f64>,
 }
 
 impl Track {
@@ -85,6 +88,40 @@ impl Track {
     pub fn is_confirmed(&self) -> bool {
         self.status != TrackStatus::Tentative
     }
+
+    /// The track's box in the ground plane: its (predicted) position, the mean length and width
+    /// of its size model, the heading of its last observed box. `None` without a size model or
+    /// a heading.
+    pub fn ground_box(&self) -> Option<OrientedBox> {
+        let heading_rad = self.box_heading_rad?;
+        if self.geometric.kind() != Some(GeometricKind::Size) {
+            return None;
+        }
+        let m = self.geometric.mean();
+        Some(OrientedBox {
+            centre_m: self.position_m(),
+            length_m: m[0],
+            width_m: m[1],
+            heading_rad,
+        })
+    }
+}
+
+/// The ground-plane box of an observation at world position `z` seen from `ego`, when it has a
+/// size and a heading.
+fn observation_box(o: &Observation, z: [f64; 2], ego: &Pose) -> Option<OrientedBox> {
+    let s = o.size_m?;
+    Some(OrientedBox {
+        centre_m: z,
+        length_m: s[0],
+        width_m: s[1],
+        heading_rad: o.yaw_rad? + ego.yaw_rad,
+    })
+}
+
+/// Whether an observation's detector score reaches `min` (never without a threshold or a score).
+fn scores_at_least(o: &Observation, min: Option<f64>) -> bool {
+    matches!((min, o.score), (Some(m), Some(s)) if s >= m)
 }
 
 /// Kalman-filter GNN tracker with the paper's enhanced association.
@@ -101,6 +138,8 @@ pub struct Tracker {
     innovations: Vec<Option<Innovation>>,
     pairs: Vec<GatedPair>,
     edges: Vec<Edge>,
+    stage_edges: Vec<Edge>,
+    stage_track_to_obs: Vec<Option<usize>>,
     grid: Grid,
     assoc: Associator,
     track_to_obs: Vec<Option<usize>>,
@@ -133,6 +172,8 @@ impl Tracker {
             innovations: Vec::new(),
             pairs: Vec::new(),
             edges: Vec::new(),
+            stage_edges: Vec::new(),
+            stage_track_to_obs: Vec::new(),
             grid: Grid::default(),
             assoc: Associator::default(),
             track_to_obs: Vec::new(),
@@ -216,31 +257,88 @@ impl Tracker {
         self.obs_gates.resize(observations.len(), 0);
         for p in &self.pairs {
             let ln_det = self.innovations[p.track].map_or(0.0, |i| i.ln_det_s);
+            let mut kinematic = p.mahalanobis2 + ln_det;
+            // The boxes' overlap sees what the centres do not: a box of another size or heading
+            // (a parked car beside the tracked one) costs up to 2·w more.
+            if let Some(w) = cfg.box_cost_weight {
+                let tb = self.tracks[p.track].ground_box();
+                let ob = observation_box(&observations[p.obs], self.obs_world[p.obs], ego);
+                if let (Some(tb), Some(ob)) = (tb, ob) {
+                    kinematic += w * (1.0 - giou(&tb, &ob));
+                }
+            }
             self.edges.push(Edge {
                 track: p.track,
                 obs: p.obs,
-                kinematic: p.mahalanobis2 + ln_det,
+                kinematic,
             });
             self.obs_gates[p.obs] += 1;
         }
         let tracks = &self.tracks;
         let geo = self.geo;
+        // An observation or model without comparable geometry scores the expected value of a
+        // matching one (1), so kinematics (the weighted term) decides those pairs.
+        let geometric = |t: usize, o: usize| {
+            tracks[t]
+                .geometric
+                .score(&observations[o], &geo)
+                .unwrap_or(1.0)
+        };
+        let low = |o: usize| {
+            cfg.second_stage_below_score
+                .is_some_and(|min| observations[o].score.is_some_and(|s| s < min))
+        };
+        let two_stage = cfg.second_stage_below_score.is_some();
+        self.stage_edges.clear();
+        if two_stage {
+            // First stage: the confident observations alone.
+            self.stage_edges
+                .extend(self.edges.iter().filter(|e| !low(e.obs)).copied());
+        }
         self.stats = self.assoc.solve(
             self.tracks.len(),
             observations.len(),
-            &self.edges,
+            if two_stage {
+                &self.stage_edges
+            } else {
+                &self.edges
+            },
             cfg.association,
             cfg.enhanced_kinematic_weight,
-            |t, o| {
-                // An observation or model without comparable geometry scores the expected value
-                // of a matching one (1), so kinematics (the weighted term) decides those pairs.
-                tracks[t]
-                    .geometric
-                    .score(&observations[o], &geo)
-                    .unwrap_or(1.0)
-            },
+            &geometric,
             &mut self.track_to_obs,
         )?;
+        if two_stage {
+            // Second stage: the weak observations, offered to the tracks still without one.
+            let track_to_obs = &self.track_to_obs;
+            self.stage_edges.clear();
+            self.stage_edges.extend(
+                self.edges
+                    .iter()
+                    .filter(|e| low(e.obs) && track_to_obs[e.track].is_none())
+                    .copied(),
+            );
+            let second = self.assoc.solve(
+                self.tracks.len(),
+                observations.len(),
+                &self.stage_edges,
+                cfg.association,
+                cfg.enhanced_kinematic_weight,
+                &geometric,
+                &mut self.stage_track_to_obs,
+            )?;
+            for (t, o) in self.track_to_obs.iter_mut().zip(&self.stage_track_to_obs) {
+                if t.is_none() {
+                    *t = *o;
+                }
+            }
+            self.stats.groups += second.groups;
+            self.stats.ambiguous_groups += second.ambiguous_groups;
+            self.stats.largest_group_pairs = self
+                .stats
+                .largest_group_pairs
+                .max(second.largest_group_pairs);
+        }
 
         // An observation that lay in several gates while one of those tracks went without one may
         // be a merged segment of two objects: it updates the winner's position but not its shape
@@ -275,10 +373,12 @@ impl Tracker {
                     t.time_since_update_s = 0.0;
                     t.occluded_this_coast = false;
                     t.last_observation = Some(observations[o].source_index);
+                    t.box_heading_rad = observations[o].yaw_rad.map(|y| y + ego.yaw_rad);
                     t.history = lifecycle::record_scan(t.history, true);
                     if t.status != TrackStatus::Tentative
                         || lifecycle::hits_in_window(t.history, cfg.confirm_window)
                             >= cfg.confirm_hits
+                        || scores_at_least(&observations[o], cfg.confirm_min_score)
                     {
                         t.status = TrackStatus::Confirmed;
                     }
@@ -339,7 +439,7 @@ impl Tracker {
             cov[(3, 3)] = cfg.initial_velocity_variance_m2_s2;
             let mut geometric = GeometricModel::new(cfg.geometric_window);
             geometric.push(obs);
-            let status = if cfg.confirm_hits <= 1 {
+            let status = if cfg.confirm_hits <= 1 || scores_at_least(obs, cfg.confirm_min_score) {
                 TrackStatus::Confirmed
             } else {
                 TrackStatus::Tentative
@@ -359,6 +459,7 @@ impl Tracker {
                 geometric,
                 history: 1,
                 occluded_this_coast: false,
+                box_heading_rad: obs.yaw_rad.map(|y| y + ego.yaw_rad),
             });
             self.next_id += 1;
             self.keep.push(true);
@@ -609,5 +710,139 @@ mod tests {
                 .len(),
             2
         );
+    }
+
+    fn scored(x: f64, y: f64, score: f64, i: usize) -> Observation {
+        Observation {
+            score: Some(score),
+            ..Observation::at(x, y, i)
+        }
+    }
+
+    /// One stage: the weak detection next to the track takes it and the strong one 0.3 m away
+    /// starts a track of its own. Two stages: the strong one is assigned first.
+    #[test]
+    fn second_stage_offers_weak_detections_only_to_tracks_left_over() {
+        let ego = Pose::default();
+        for (two_stage, want) in [(None, 0), (Some(2.0), 1)] {
+            let cfg = TrackingConfig {
+                association: crate::track::AssociationMode::Conventional,
+                second_stage_below_score: two_stage,
+                ..TrackingConfig::default()
+            };
+            let mut tr = Tracker::new(cfg).unwrap();
+            for k in 0..4 {
+                tr.update(0.1 * k as f64, &ego, &[scored(10.0, 0.0, 5.0, 0)])
+                    .unwrap();
+            }
+            let id = tr.tracks()[0].id;
+            let frame = [scored(10.05, 0.0, 1.0, 0), scored(10.3, 0.0, 5.0, 1)];
+            let t = tr.update(0.4, &ego, &frame).unwrap();
+            let old = t.iter().find(|t| t.id == id).unwrap();
+            assert_eq!(old.last_observation, Some(want), "{two_stage:?}");
+            // The other detection started a tentative track in both cases.
+            assert_eq!(t.len(), 2);
+        }
+        // A weak detection still goes to a track the strong ones left without one.
+        let cfg = TrackingConfig {
+            second_stage_below_score: Some(2.0),
+            ..TrackingConfig::default()
+        };
+        let mut tr = Tracker::new(cfg).unwrap();
+        for k in 0..3 {
+            let f = [scored(10.0, 0.0, 5.0, 0), scored(-10.0, 0.0, 5.0, 1)];
+            tr.update(0.1 * k as f64, &ego, &f).unwrap();
+        }
+        let t = tr
+            .update(
+                0.3,
+                &ego,
+                &[scored(10.0, 0.0, 5.0, 0), scored(-10.0, 0.0, 1.0, 1)],
+            )
+            .unwrap();
+        assert_eq!(t.len(), 2);
+        assert!(t.iter().all(|t| t.last_observation.is_some()));
+    }
+
+    #[test]
+    fn a_strong_detection_confirms_at_once() {
+        let cfg = TrackingConfig {
+            confirm_hits: 3,
+            confirm_window: 3,
+            confirm_min_score: Some(4.0),
+            ..TrackingConfig::default()
+        };
+        let mut tr = Tracker::new(cfg).unwrap();
+        let ego = Pose::default();
+        // A strong detection starts a confirmed track; a weak one a tentative track.
+        let t = tr
+            .update(
+                0.0,
+                &ego,
+                &[scored(5.0, 0.0, 5.0, 0), scored(-5.0, 0.0, 1.0, 1)],
+            )
+            .unwrap();
+        let status = |t: &[Track], x: f64| {
+            t.iter()
+                .find(|t| (t.position_m()[0] - x).abs() < 0.5)
+                .map(|t| t.status)
+        };
+        assert_eq!(status(t, 5.0), Some(TrackStatus::Confirmed));
+        assert_eq!(status(t, -5.0), Some(TrackStatus::Tentative));
+        // Two weak hits of 3 needed: still tentative; a strong second hit confirms.
+        let t = tr
+            .update(
+                0.1,
+                &ego,
+                &[scored(5.0, 0.0, 5.0, 0), scored(-5.0, 0.0, 1.0, 1)],
+            )
+            .unwrap();
+        assert_eq!(status(t, -5.0), Some(TrackStatus::Tentative));
+        let t = tr
+            .update(
+                0.2,
+                &ego,
+                &[scored(5.0, 0.0, 5.0, 0), scored(-5.0, 0.0, 4.5, 1)],
+            )
+            .unwrap();
+        assert_eq!(status(t, -5.0), Some(TrackStatus::Confirmed));
+    }
+
+    /// A car box tracked at heading 0; two detections: one 0.5 m ahead along its length, the
+    /// same box; one 0.45 m to its side, turned by 90°. The centres prefer the turned one
+    /// (d² 0.2025 against 0.25); the box term (1 − GIoU: 0.22 for the shifted box, 0.8 or more
+    /// for the turned one) prefers the same box.
+    #[test]
+    fn box_cost_prefers_the_box_that_overlaps() {
+        let ego = Pose::default();
+        let car = |x: f64, y: f64, yaw: f64, i: usize| Observation {
+            size_m: Some([4.0, 1.8, 1.5]),
+            yaw_rad: Some(yaw),
+            ..Observation::at(x, y, i)
+        };
+        for (w, want) in [(None, 1), (Some(2.0), 0)] {
+            let cfg = TrackingConfig {
+                association: crate::track::AssociationMode::Conventional,
+                measurement_noise_m2: 0.1,
+                gate_chi2: 40.0,
+                box_cost_weight: w,
+                ..TrackingConfig::default()
+            };
+            let mut tr = Tracker::new(cfg).unwrap();
+            for k in 0..5 {
+                tr.update(0.1 * k as f64, &ego, &[car(10.0, 0.0, 0.0, 0)])
+                    .unwrap();
+            }
+            let id = tr.tracks()[0].id;
+            let b = tr.tracks()[0].ground_box().unwrap();
+            assert!((b.length_m - 4.0).abs() < 1e-9 && (b.width_m - 1.8).abs() < 1e-9);
+            let frame = [
+                car(10.5, 0.0, 0.0, 0),
+                car(10.0, -0.45, std::f64::consts::FRAC_PI_2, 1),
+            ];
+            let t = tr.update(0.5, &ego, &frame).unwrap();
+            let old = t.iter().find(|t| t.id == id).unwrap();
+            assert_eq!(old.last_observation, Some(want), "{w:?}");
+        }
     }
 }
