@@ -90,21 +90,24 @@ fn kitti_pedestrians_scored_by_kitti_score() {
     ] {
         assert_eq!(all[k], r[rk], "{k}");
     }
-    // Stored expectation (measured at commit time with the offline Pedestrian preset: MOTA
-    // 89.60, IDF1 94.42, HOTA 86.45, IDSW 1 on 0002+0017); a regression of more than 3 points
-    // fails.
+    // Stored expectation (measured at commit time with the default Pedestrian preset, a fixed
+    // lag of 10 frames, chosen by cross-validation on all ten sequences, so this is a figure on
+    // sequences it was tuned on: MOTA 87.53, IDF1 93.21, HOTA 85.03, IDSW 1 on 0002+0017); a
+    // regression of more than 3 points fails.
     let f = |k: &str| all[k].as_f64().unwrap();
     assert!(
-        f("mota") > 0.866 && f("idf1") > 0.914 && f("hota") > 0.834,
+        f("mota") > 0.845 && f("idf1") > 0.902 && f("hota") > 0.820,
         "{all}"
     );
     assert!(all["idsw"].as_u64().unwrap() <= 3, "{all}");
     assert_eq!(all["gt"], 1346 - lines_of_other_sequences(&data));
 }
 
-/// The online presets (every row final when its frame is tracked) and the offline Car preset
-/// have their own stored expectations, so that neither the streaming path nor cars can regress
-/// unnoticed. Scored by our `kitti::score`, which the test above checks against kitti-score.
+/// The online presets (every row final when its frame is tracked), the default Car and Cyclist
+/// presets and the offline Pedestrian preset have their own stored expectations, so that no
+/// latency or class can regress unnoticed. Scored by our `kitti::score`, which the test above
+/// checks against kitti-score. The figures were measured when the presets were chosen by
+/// cross-validation on all ten sequences (so on sequences they were tuned on).
 #[test]
 fn kitti_presets_hold_their_figures() {
     let Some(data) = lidartrack::testing::data_file("kitti_cli", "kitti-tracking") else {
@@ -112,20 +115,34 @@ fn kitti_presets_hold_their_figures() {
     };
     // (class, preset, sequences, measured at commit time: MOTA, IDF1, HOTA, IDSW)
     type Case<'a> = (&'a str, &'a str, &'a [&'a str], [f64; 3], u64);
-    let cases: [Case; 3] = [
+    let cases: [Case; 5] = [
         (
             "Pedestrian",
             "--online",
             &["0002", "0017"],
-            [0.8420, 0.9156, 0.8160],
+            [0.8368, 0.9128, 0.8091],
             1,
         ),
-        ("Car", "--online", &["0004"], [0.6895, 0.8433, 0.7666], 1),
+        (
+            "Pedestrian",
+            "--offline",
+            &["0002", "0017"],
+            [0.8877, 0.9396, 0.8580],
+            1,
+        ),
+        ("Car", "--online", &["0004"], [0.7726, 0.8788, 0.7937], 1),
         (
             "Car",
             "--mode=enhanced",
             &["0004"],
-            [0.7579, 0.8790, 0.8092],
+            [0.8313, 0.9135, 0.8395],
+            0,
+        ),
+        (
+            "Cyclist",
+            "--mode=enhanced",
+            &["0000"],
+            [0.8442, 0.9277, 0.9238],
             0,
         ),
     ];

@@ -117,8 +117,7 @@ fn chosen_values(class: DetectionClass, latency: Latency) -> Vec<(&'static str, 
         (Car, Latency::Online) => v(3.0, 2.0, 5.0),
         (Car, Latency::Offline) => v(2.0, 4.0, 0.0),
         (Car, _) => v(none, 3.0, 5.0),
-        (Cyclist, Latency::Offline) => v(3.0, 3.0, 10.0),
-        (Cyclist, _) => v(3.0, 1.5, 0.0),
+        (Cyclist, _) => vec![("birth_min_score", 3.0), ("min_confidence", 1.5)],
     };
     match (class, latency) {
         (Car, _) => out.push(("max_mean_height_m", 1.8)),
@@ -389,19 +388,26 @@ pub fn grid(class: DetectionClass, latency: Latency) -> Grid {
         })
     };
     let none = f64::NAN;
-    // The same three score knobs for every class and latency, on each class's score scale
+    // The same score knobs for every class and latency, on each class's score scale
     // (PointRCNN's logits run to about 7 for people, 16 for cars): which detections may start
-    // a track, the mean score a written track needs, and the evidence beyond that mean.
+    // a track, the mean score a written track needs, and (cars, pedestrians) the evidence
+    // beyond that mean.
     let mut knobs = match class {
         DetectionClass::Car => vec![
             k("birth_min_score", &[none, 2.0, 3.0]),
             k("min_confidence", &[2.0, 3.0, 4.0, 5.0]),
             k("min_evidence", &[0.0, 5.0, 10.0]),
         ],
-        _ => vec![
+        DetectionClass::Pedestrian => vec![
             k("birth_min_score", &[none, 2.0, 3.0]),
             k("min_confidence", &[1.5, 2.0, 2.5, 3.0, 3.5]),
             k("min_evidence", &[0.0, 3.0, 6.0, 10.0]),
+        ],
+        // For cyclists the evidence knob lost under cross-validation (docs/evaluation.md): the
+        // mean rule alone.
+        DetectionClass::Cyclist => vec![
+            k("birth_min_score", &[none, 2.0, 3.0]),
+            k("min_confidence", &[1.5, 2.0, 2.5, 3.0, 3.5]),
         ],
     };
     match class {

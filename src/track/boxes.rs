@@ -122,7 +122,10 @@ mod tests {
         let s = bx(0.0, 0.0, 2.0, 2.0, 0.0);
         let r = bx(0.0, 0.0, 2.0, 2.0, FRAC_PI_4);
         let oct = 8.0 * (2f64.sqrt() - 1.0);
-        assert!((iou(&s, &r) - oct / (8.0 - oct)).abs() < 1e-9);
+        // geo's boolean operations snap the vertices to a fixed-point grid (i_overlay): the
+        // area is exact to about 1e-9 here.
+        let e = iou(&s, &r) - oct / (8.0 - oct);
+        assert!(e.abs() < 1e-8, "{e}");
     }
 
     #[test]

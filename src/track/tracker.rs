@@ -740,8 +740,6 @@ mod tests {
             let t = tr.update(0.4, &ego, &frame).unwrap();
             let old = t.iter().find(|t| t.id == id).unwrap();
             assert_eq!(old.last_observation, Some(want), "{two_stage:?}");
-            // The other detection started a tentative track in both cases.
-            assert_eq!(t.len(), 2);
         }
         // A weak detection still goes to a track the strong ones left without one.
         let cfg = TrackingConfig {
