@@ -73,7 +73,4 @@ pub(crate) mod text;
 pub mod track;
 pub mod types;
 
-#[doc(hidden)]
-pub mod testing;
-
 pub use error::{Error, Result};

@@ -1,0 +1,6 @@
+//! KITTI tracking: the `kitti` command, the results writer and the scoring rule against kitti-score, the dataset readers.
+
+mod cli;
+mod cv;
+mod results;
+mod tracking;
