@@ -38,9 +38,9 @@ kitti_score() {
   local seqs
   seqs=$(cd "$dir/data" && ls *.txt)
   "$py" "$tools/kitti_to_bev.py" gt --class "$class" --concat \
-    $(for s in $seqs; do echo "$data/kitti-tracking/label_02/$s"; done) -o "$dir/gt.csv" >/dev/null
+    $(for s in $seqs; do echo "$data/kitti-tracking/label_02/$s"; done) -o "$dir/gt.csv" >"$dir/kitti_to_bev.log" 2>&1
   "$py" "$tools/kitti_to_bev.py" trk --class "$class" --concat \
-    $(for s in $seqs; do echo "$dir/data/$s"; done) -o "$dir/hyp.csv" >/dev/null
+    $(for s in $seqs; do echo "$dir/data/$s"; done) -o "$dir/hyp.csv" >>"$dir/kitti_to_bev.log" 2>&1
   "$py" "$tools/mot_oracle.py" "$dir/gt.csv" "$dir/hyp.csv" --max-dist $gate | "$py" -c '
 import json, sys
 r = json.load(sys.stdin)
