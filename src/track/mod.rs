@@ -16,13 +16,13 @@
 //! [`Tracker`] puts them together; it owns no I/O. The method and every default are argued in
 //! `docs/tracking.md`.
 
-pub mod assignment;
-pub mod boxes;
+pub(crate) mod assignment;
+pub(crate) mod boxes;
 mod config;
-pub mod gating;
+pub(crate) mod gating;
 pub mod geometric;
 pub mod kalman;
-pub mod lifecycle;
+pub(crate) mod lifecycle;
 mod tracker;
 
 pub use config::{AssociationMode, TrackingConfig};
