@@ -66,7 +66,9 @@ pub fn intersection_m2(a: &OrientedBox, b: &OrientedBox) -> f64 {
     a.polygon().intersection(&b.polygon()).unsigned_area()
 }
 
-/// Intersection over union in [0, 1] (0 when either box has no area).
+/// Intersection over union in [0, 1] (0 when either box has no area). The tracker scores pairs
+/// by [`giou`]; plain IoU is kept for the tests, whose hand-computed cases are stated in it.
+#[cfg(test)]
 pub fn iou(a: &OrientedBox, b: &OrientedBox) -> f64 {
     let inter = intersection_m2(a, b);
     let union = a.area_m2() + b.area_m2() - inter;
