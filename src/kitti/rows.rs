@@ -185,6 +185,25 @@ mod tests {
         }
     }
 
+    #[test]
+    fn evidence_rule_lets_one_strong_row_pass_and_makes_weak_runs_wait() {
+        // Threshold 3, evidence 5: a track passes once Σ (s − 3) ≥ 5 (and its mean ≥ 3).
+        let mut r = rule(ConfidenceRule::Track, false);
+        r.min_evidence = 5.0;
+        // One detection scoring 9: evidence 6 → passes at once.
+        assert!(passes_confidence(9.0, 1, r));
+        // Scores 4, 4, 4: evidence 1, 2, 3 → not yet; five of them: 5 → passes.
+        assert!(!passes_confidence(12.0, 3, r));
+        assert!(passes_confidence(20.0, 5, r));
+        // A mean below the threshold never passes, whatever the count.
+        assert!(!passes_confidence(2.9 * 100.0, 100, r));
+        // Evidence 0 is exactly the mean rule: 4, 4, 4 passes at once.
+        r.min_evidence = 0.0;
+        assert!(passes_confidence(12.0, 3, r));
+        assert!(passes_confidence(3.0, 1, r));
+        assert!(!passes_confidence(0.0, 0, r));
+    }
+
     fn select(c: &[Candidate], rule: OutputRule) -> Vec<bool> {
         select_rows(c, &TrackHistory::build(c, rule.backfill), rule)
     }
