@@ -11,10 +11,13 @@
 //!   whole-track post-processing with gap interpolation);
 //! - [`results`]: KITTI tracking results rows from world-frame boxes;
 //! - [`score`]: kitti-score's rule (ground-plane rows per class, the match gates);
+//! - [`agnostic`]: kitti-score's class-agnostic rule (people and vehicles, all or moving);
+//! - [`segments`]: the seed method on the raw scans (segments, not boxes), scored with it;
 //! - [`run`]: the whole command over many sequences ([`run_kitti`]);
 //! - [`cv`]: cross-validation across sequences ([`run_cv`]): each sequence scored with the
 //!   setting chosen without it.
 
+pub mod agnostic;
 pub mod cv;
 pub mod dataset;
 pub mod filter;
@@ -24,6 +27,7 @@ pub mod results;
 pub mod rows;
 pub mod run;
 pub mod score;
+pub mod segments;
 pub mod tracking;
 
 pub use cv::{run_cv, CvOptions, CvReport};

@@ -24,6 +24,7 @@ pub mod geometric;
 pub mod kalman;
 pub(crate) mod lifecycle;
 mod tracker;
+pub mod variants;
 
 pub use config::{AssociationMode, TrackingConfig};
 pub use geometric::{GeometricKind, GeometricModel};

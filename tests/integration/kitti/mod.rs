@@ -3,4 +3,5 @@
 mod cli;
 mod cv;
 mod results;
+mod segments;
 mod tracking;
