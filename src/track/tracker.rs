@@ -295,6 +295,7 @@ impl Tracker {
             self.stage_edges
                 .extend(self.edges.iter().filter(|e| !low(e.obs)).copied());
         }
+        self.assoc.kinematic_margin = cfg.enhanced_kinematic_margin;
         self.stats = self.assoc.solve(
             self.tracks.len(),
             observations.len(),
