@@ -17,6 +17,7 @@
 //! `docs/tracking.md`.
 
 pub(crate) mod assignment;
+pub(crate) mod boxes;
 mod config;
 pub(crate) mod gating;
 pub mod geometric;

@@ -25,7 +25,7 @@ use crate::error::{Error, Result};
 use crate::eval::{self, Metrics, Row};
 use crate::kitti::agnostic::{self, AgnosticCounts, Group};
 use crate::kitti::dataset::{self as kt, Calib, Detection, DetectionClass, KittiObject, Sequence};
-use crate::kitti::presets::preset;
+use crate::kitti::presets::{preset, Latency};
 use crate::kitti::results;
 use crate::pipeline::{run_source, Frame, FrameSink, Pipeline, RunOptions};
 use crate::track::{Observation, Track};
@@ -498,7 +498,7 @@ fn track_pointrcnn(
     class: DetectionClass,
     range: &Range<i64>,
 ) -> Result<(TrackRows, usize)> {
-    let p = preset(class, true);
+    let p = preset(class, Latency::Online);
     let mut cfg = p.tracking.clone();
     cfg.association = opts.config.tracking.association;
     let mut by_frame: HashMap<i64, Vec<Detection>> = HashMap::new();

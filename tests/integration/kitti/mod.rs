@@ -1,6 +1,7 @@
 //! KITTI tracking: the `kitti` command, the results writer and the scoring rule against kitti-score, the dataset readers.
 
 mod cli;
+mod cv;
 mod results;
 mod segments;
 mod tracking;
