@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Grid sweep of `lidartrack kitti` tracking parameters on the KITTI tracking training split
 # (the only split there is here). One line per setting: the setting and the "all" row
-# (MOTA MOTP IDF1 IDSW Frag FP FN HOTA DetA AssA). Used to choose the presets in
-# src/cli/kitti_presets.rs; results in docs/evaluation.md.
+# (MOTA MOTP IDF1 IDSW Frag FP FN HOTA DetA AssA). It scores the sequences it tunes on, so its
+# figures are training-split figures: it chose the superseded presets (docs/evaluation.md).
+# Presets are now chosen by cross-validation: `lidartrack kitti --cv` (scripts/kitti_cv.sh).
 #
 #   scripts/kitti_sweep.sh CLASS [DATA]        # e.g. scripts/kitti_sweep.sh Car
 #

@@ -43,7 +43,7 @@ impl Latency {
 /// Per-class KITTI settings: the tracker's configuration plus what is fed to it and written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Preset {
-    /// The [tracking] section for this class.
+    /// The `[tracking]` section for this class.
     pub tracking: TrackingConfig,
     /// Detections below this PointRCNN score are dropped.
     pub min_score: f64,

@@ -6,11 +6,11 @@
 //! As in Autoware's `multi_object_tracker`, three concerns are kept apart:
 //! - **motion model** ([`kalman`]): constant-velocity Kalman filter on `[x, y, ẋ, ẏ]` in the world
 //!   frame, white-acceleration process noise, Joseph-form update;
-//! - **association** ([`gating`], [`assignment`], [`geometric`]): χ² gate on the squared
+//! - **association** (`gating`, `assignment`, [`geometric`]): χ² gate on the squared
 //!   Mahalanobis distance, a spatial grid for candidate pairs, independent gated groups
 //!   (connected components), optimal one-to-one assignment per group with `lsap`, and in
 //!   `enhanced` mode the paper's geometric model deciding inside ambiguous groups;
-//! - **life cycle** ([`lifecycle`]): tentative → confirmed (M of N), coasting, occluded,
+//! - **life cycle** (`lifecycle`): tentative → confirmed (M of N), coasting, occluded,
 //!   deletion, duplicate merge, moving/stationary with hysteresis.
 //!
 //! [`Tracker`] puts them together; it owns no I/O. The method and every default are argued in
