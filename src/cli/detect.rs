@@ -110,8 +110,10 @@ fn write_segments(path: &Path, segs: &[Segment]) -> anyhow::Result<()> {
         "segment,num_points,num_layers,centroid_x_m,centroid_y_m,centroid_z_m,\
          min_x_m,min_y_m,min_z_m,max_x_m,max_y_m,max_z_m,extent_x_m,extent_y_m,extent_z_m"
     )?;
-    for name in FEATURE_NAMES {
-        write!(f, ",{name}")?;
+    // The features by their method.md numbers: f1 is the point count again (as a feature
+    // value), and a bare "num_points" would name two columns.
+    for (k, name) in FEATURE_NAMES.iter().enumerate() {
+        write!(f, ",f{}_{name}", k + 1)?;
     }
     writeln!(f)?;
     for (i, s) in segs.iter().enumerate() {

@@ -44,6 +44,14 @@ fn detect_writes_segments_and_labels_in_record_order() {
     let l = read_i32(&labels);
     assert_eq!(l.len(), 69088);
     let csv = std::fs::read_to_string(out.join("segments.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let unique: std::collections::HashSet<&str> = header.iter().copied().collect();
+    assert_eq!(
+        unique.len(),
+        header.len(),
+        "a column name twice: {header:?}"
+    );
+    assert_eq!(header[1], "num_points");
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     let nseg = rows.len() as i32;
     assert!(nseg > 5);
