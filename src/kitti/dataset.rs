@@ -271,9 +271,49 @@ fn read_text(path: &Path) -> Result<String> {
     crate::error::read_regular_text(path)
 }
 
+/// A finite number: KITTI's files have none that is not (their placeholders are -1, -10, -1000),
+/// so a NaN or inf is damage, not data.
 fn parse_f64(s: &str, loc: &dyn Fn() -> String, what: &str) -> Result<f64> {
-    s.parse::<f64>()
-        .map_err(|_| Error::format(loc(), format!("{what}: `{s}` is not a number")))
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(Error::format(loc(), format!("{what}: `{s}` is not finite"))),
+        Err(_) => Err(Error::format(
+            loc(),
+            format!("{what}: `{s}` is not a number"),
+        )),
+    }
+}
+
+/// Frames per KITTI sequence are at most a few thousand; a frame outside [0, 10⁶) is a corrupt
+/// row, and would otherwise become a (frame, id) key far from the rest.
+const MAX_FRAME: i64 = 1_000_000;
+
+fn parse_frame(s: &str, loc: &dyn Fn() -> String) -> Result<i64> {
+    let frame = parse_int(s, loc, "frame")?;
+    if (0..MAX_FRAME).contains(&frame) {
+        Ok(frame)
+    } else {
+        Err(Error::format(
+            loc(),
+            format!("frame {frame} is outside [0, {MAX_FRAME})"),
+        ))
+    }
+}
+
+/// Errors unless the 3×3 `m` is a rotation (orthonormal within 1e-3, determinant +1): an
+/// all-zero or scaled matrix in a calibration file would project every box to one point.
+fn check_rotation(m: &Matrix3<f64>, path: &Path, key: &str) -> Result<()> {
+    let off = (m * m.transpose() - Matrix3::identity()).abs().max();
+    if off > 1e-3 || m.determinant() < 0.0 {
+        return Err(Error::format(
+            path.display().to_string(),
+            format!(
+                "{key}: the rotation part is not a rotation (|R·Rᵀ − I| = {off:.3e}, det = {:.3})",
+                m.determinant()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn parse_int(s: &str, loc: &dyn Fn() -> String, what: &str) -> Result<i64> {
@@ -297,7 +337,7 @@ pub fn parse_object_line(
     }
     let n = |i: usize, what: &str| parse_f64(f[i], loc, what);
     Ok(KittiObject {
-        frame: parse_int(f[0], loc, "frame")?,
+        frame: parse_frame(f[0], loc)?,
         track_id: parse_int(f[1], loc, "track id")?,
         class: f[2].to_string(),
         truncated: n(3, "truncated")?,
@@ -373,7 +413,7 @@ pub fn read_detections(path: &Path) -> Result<Vec<Detection>> {
             }
         };
         out.push(Detection {
-            frame: parse_int(f[0], &loc, "frame")?,
+            frame: parse_frame(f[0], &loc)?,
             class,
             bbox: [n(2, "x1")?, n(3, "y1")?, n(4, "x2")?, n(5, "y2")?],
             score: n(6, "score")?,
@@ -402,6 +442,16 @@ pub fn read_oxts(path: &Path) -> Result<Vec<OxtsRow>> {
         let mut values = [0.0; 30];
         for (v, s) in values.iter_mut().zip(&f) {
             *v = parse_f64(s, &loc, "oxts value")?;
+        }
+        // lat, lon (degrees): the pose is built from them, a latitude of 999 is no place.
+        if !(-90.0..=90.0).contains(&values[0]) || !(-180.0..=180.0).contains(&values[1]) {
+            return Err(Error::format(
+                loc(),
+                format!(
+                    "latitude {} / longitude {} outside [-90, 90] / [-180, 180] degrees",
+                    values[0], values[1]
+                ),
+            ));
         }
         out.push(OxtsRow { values });
     }
@@ -457,6 +507,23 @@ pub fn read_calib(path: &Path) -> Result<Calib> {
     }
     let missing =
         |what: &str| Error::format(path.display().to_string(), format!("no {what} entry"));
+    if let Some(r) = &r_rect {
+        check_rotation(r, path, "R_rect")?;
+    }
+    if let Some(t) = &velo_cam {
+        check_rotation(
+            &t.fixed_view::<3, 3>(0, 0).into_owned(),
+            path,
+            "Tr_velo_cam",
+        )?;
+    }
+    if let Some(t) = &imu_velo {
+        check_rotation(
+            &t.fixed_view::<3, 3>(0, 0).into_owned(),
+            path,
+            "Tr_imu_velo",
+        )?;
+    }
     Ok(Calib {
         p: [
             p[0].ok_or_else(|| missing("P0"))?,
@@ -566,7 +633,21 @@ impl Sequence {
         let oxts = read_oxts(&dir.join("oxts").join(&name))?;
         let label_path = dir.join("label_02").join(&name);
         let labels = if label_path.exists() {
-            Some(read_labels(&label_path)?)
+            let labels = read_labels(&label_path)?;
+            // Frames without a pose would be scored but never tracked.
+            if let Some(last) = labels.iter().map(|o| o.frame).max() {
+                if last as usize >= oxts.len() {
+                    return Err(Error::format(
+                        dir.join("oxts").join(&name).display().to_string(),
+                        format!(
+                            "{} rows, but the labels ({}) reach frame {last}",
+                            oxts.len(),
+                            label_path.display()
+                        ),
+                    ));
+                }
+            }
+            Some(labels)
         } else {
             None
         };
@@ -685,5 +766,155 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("z"), "{e}");
+    }
+
+    fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn non_finite_values_and_frames_out_of_range_are_errors() {
+        let loc = || "f.txt: line 2".to_string();
+        let good = "0 1 Car 0 0 0 1 2 3 4 1.5 1.6 4 1 2 3 0";
+        assert!(parse_object_line(good, false, &loc).is_ok());
+        for (bad, what) in [
+            (good.replacen("0 1 Car", "-1 1 Car", 1), "frame -1"),
+            (
+                good.replacen("0 1 Car", "2000000000 1 Car", 1),
+                "frame 2000000000",
+            ),
+            (good.replace(" 1.5 ", " NaN "), "not finite"),
+            (good.replace(" 1.5 ", " inf "), "not finite"),
+        ] {
+            let e = parse_object_line(&bad, false, &loc)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("f.txt: line 2") && e.contains(what),
+                "{bad}: {e}"
+            );
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let det = write(dir.path(), "d.txt", "0,2,1,2,3,4,NaN,1.5,1.6,4,1,2,3,0,0\n");
+        let e = read_detections(&det).unwrap_err().to_string();
+        assert!(e.contains("d.txt: line 1") && e.contains("score"), "{e}");
+    }
+
+    #[test]
+    fn calibration_rotations_must_be_rotations() {
+        let dir = tempfile::tempdir().unwrap();
+        let row = |m: &[f64]| {
+            m.iter()
+                .map(|v| format!("{v}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let p = row(&[
+            721.5, 0.0, 609.6, 44.9, 0.0, 721.5, 172.9, 0.2, 0.0, 0.0, 1.0, 0.003,
+        ]);
+        let eye = row(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+        let tr = row(&[
+            0.0, -1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 0.0, -0.3,
+        ]);
+        let file = |r_rect: &str, tr: &str| {
+            format!(
+                "P0: {p}\nP1: {p}\nP2: {p}\nP3: {p}\nR_rect {r_rect}\nTr_velo_cam {tr}\nTr_imu_velo {tr}\n"
+            )
+        };
+        assert!(read_calib(&write(dir.path(), "ok.txt", &file(&eye, &tr))).is_ok());
+        let zeros = row(&[0.0; 9]);
+        let e = read_calib(&write(dir.path(), "z.txt", &file(&zeros, &tr)))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("z.txt") && e.contains("R_rect") && e.contains("not a rotation"),
+            "{e}"
+        );
+        let nan = tr.replacen("-0.3", "NaN", 1);
+        let e = read_calib(&write(dir.path(), "n.txt", &file(&eye, &nan)))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("n.txt: line 6") && e.contains("not finite"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn oxts_must_be_a_place_and_cover_the_labelled_frames() {
+        let dir = tempfile::tempdir().unwrap();
+        let oxts_row = |lat: f64| {
+            let mut v = vec![0.0; 30];
+            v[0] = lat;
+            v[1] = 8.4;
+            row_text(&v)
+        };
+        fn row_text(v: &[f64]) -> String {
+            v.iter()
+                .map(|x| format!("{x}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        }
+        let e = read_oxts(&write(
+            dir.path(),
+            "o.txt",
+            &format!("{}\n{}\n", oxts_row(49.0), oxts_row(999.0)),
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("o.txt: line 2") && e.contains("latitude 999"),
+            "{e}"
+        );
+        // A sequence folder whose oxts has 2 rows but labels reach frame 5.
+        for sub in ["calib", "oxts", "label_02"] {
+            std::fs::create_dir(dir.path().join(sub)).unwrap();
+        }
+        let c = calib();
+        let m34 = |m: &Matrix3x4<f64>| {
+            row_text(
+                &(0..3)
+                    .flat_map(|r| (0..4).map(move |k| m[(r, k)]))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        let m33 = |m: &Matrix3<f64>| {
+            row_text(
+                &(0..3)
+                    .flat_map(|r| (0..3).map(move |k| m[(r, k)]))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        let calib_text = format!(
+            "P0: {p}\nP1: {p}\nP2: {p}\nP3: {p}\nR_rect {}\nTr_velo_cam {}\nTr_imu_velo {}\n",
+            m33(&c.r_rect),
+            m34(&c.tr_velo_cam),
+            m34(&c.tr_imu_velo),
+            p = m34(&c.p[0])
+        );
+        write(&dir.path().join("calib"), "0003.txt", &calib_text);
+        write(
+            &dir.path().join("oxts"),
+            "0003.txt",
+            &format!("{}\n{}\n", oxts_row(49.0), oxts_row(49.0)),
+        );
+        write(
+            &dir.path().join("label_02"),
+            "0003.txt",
+            "5 1 Car 0 0 0 1 2 3 4 1.5 1.6 4 1 2 3 0\n",
+        );
+        let e = Sequence::load(dir.path(), 3).unwrap_err().to_string();
+        assert!(
+            e.contains("oxts") && e.contains("2 rows") && e.contains("frame 5"),
+            "{e}"
+        );
+        write(
+            &dir.path().join("label_02"),
+            "0003.txt",
+            "1 1 Car 0 0 0 1 2 3 4 1.5 1.6 4 1 2 3 0\n",
+        );
+        assert!(Sequence::load(dir.path(), 3).is_ok());
     }
 }
