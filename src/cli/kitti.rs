@@ -43,15 +43,15 @@ pub struct KittiArgs {
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
     /// Drop detections whose PointRCNN score is below this [default: the class preset's].
-    #[arg(long, value_name = "SCORE", allow_hyphen_values = true)]
+    #[arg(long, value_name = "SCORE", allow_hyphen_values = true, value_parser = finite_score)]
     min_score: Option<f64>,
     /// Detections below this score may update tracks but start none [default: the preset's].
-    #[arg(long, value_name = "SCORE", allow_hyphen_values = true)]
+    #[arg(long, value_name = "SCORE", allow_hyphen_values = true, value_parser = finite_score)]
     birth_min_score: Option<f64>,
     /// Confidence threshold: a track is written only if the mean PointRCNN score of its rows
     /// (so far, or over the whole track: see `--confidence`) is at least this [default: the
     /// preset's].
-    #[arg(long, value_name = "SCORE", allow_hyphen_values = true)]
+    #[arg(long, value_name = "SCORE", allow_hyphen_values = true, value_parser = finite_score)]
     min_confidence: Option<f64>,
     /// Write a confirmed track for at most this many frames while it coasts (predicted box);
     /// 0 = only frames in which it was updated [default: the preset's].
@@ -461,4 +461,14 @@ fn run_agnostic(args: KittiArgs) -> anyhow::Result<()> {
         report.frames as f64 / report.loop_s.max(1e-9)
     );
     Ok(())
+}
+
+/// A score threshold: any finite number (PointRCNN scores are logits, negative ones included);
+/// NaN would compare false with every score and silently drop or keep everything.
+fn finite_score(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) => Err(format!("{v} is not a finite score")),
+        Err(_) => Err(format!("'{s}' is not a number")),
+    }
 }

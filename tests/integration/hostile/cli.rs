@@ -196,3 +196,45 @@ fn inputs_of_which_nothing_is_usable_exit_1_with_the_counts() {
     );
     assert!(e.contains("1 unreadable scan file"), "{e}");
 }
+
+#[test]
+fn non_finite_thresholds_and_units_are_usage_errors() {
+    for flag in ["--min-score", "--birth-min-score", "--min-confidence"] {
+        for v in ["NaN", "inf", "-inf"] {
+            let arg = format!("{flag}={v}");
+            let e = fails(&["kitti", "--data", "d", "--out", "o", &arg], 2);
+            assert!(e.contains(flag) && e.contains("finite"), "{arg}: {e}");
+        }
+    }
+    // A negative score stays a valid threshold (PointRCNN scores are logits).
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    let out = out.to_str().unwrap();
+    let e = fails(
+        &[
+            "kitti",
+            "--data",
+            "/nonexistent-kitti",
+            "--seq",
+            "all",
+            "--class",
+            "Car",
+            "--out",
+            out,
+            "--min-score=-1",
+        ],
+        1,
+    );
+    assert!(e.contains("/nonexistent-kitti"), "{e}");
+    for cmd in ["learn", "separation"] {
+        for v in ["0", "-1", "NaN", "inf"] {
+            let arg = format!("--unit-m={v}");
+            let mut args = vec!["features", cmd, "--segments", "s", &arg];
+            if cmd == "learn" {
+                args.extend(["--out", "o.toml"]);
+            }
+            let e = fails(&args, 2);
+            assert!(e.contains("--unit-m"), "{cmd} {arg}: {e}");
+        }
+    }
+}
