@@ -25,6 +25,14 @@ pub struct ReplayArgs {
     /// Speed factor: 1.0 = as recorded, 2.0 = twice as fast.
     #[arg(long, default_value_t = 1.0)]
     rate: f64,
+    /// Longest pause between two records, recorded seconds; longer gaps (a paused or joined
+    /// capture, a broken timestamp) are shortened to it, with a warning.
+    #[arg(long, default_value_t = lidartrack::sensor::udp::DEFAULT_MAX_GAP_S, value_name = "SECONDS",
+          value_parser = parse_max_gap, conflicts_with = "honour_gaps")]
+    max_gap: f64,
+    /// Wait for every gap as recorded, however long.
+    #[arg(long)]
+    honour_gaps: bool,
     /// Configuration file ([velodyne] data_port and source_address select the packets).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -36,8 +44,25 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
         None => Config::default(),
     };
     let filter = CaptureFilter::from_config(&config.velodyne)?;
-    let stats =
-        lidartrack::sensor::udp::replay(&args.capture, args.to, args.gps_to, args.rate, &filter)?;
+    let max_gap_s = (!args.honour_gaps).then_some(args.max_gap);
+    let stats = lidartrack::sensor::udp::replay(
+        &args.capture,
+        args.to,
+        args.gps_to,
+        args.rate,
+        max_gap_s,
+        &filter,
+    )?;
+    if stats.capped_gaps > 0 {
+        eprintln!(
+            "warning: {}: {} gap(s) between records longer than {} s shortened to it \
+             ({:.3} s of recorded time skipped; --honour-gaps waits for them)",
+            args.capture.display(),
+            stats.capped_gaps,
+            args.max_gap,
+            stats.capped_s
+        );
+    }
     let positions = match args.gps_to {
         Some(p) => format!(" and {} position packets to {p}", stats.sent_positions),
         None => String::new(),
@@ -47,4 +72,12 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
         stats.sent, args.to, stats.duration_s, stats.skipped
     );
     Ok(())
+}
+
+fn parse_max_gap(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        Ok(v) => Err(format!("{v} is not a finite number of seconds ≥ 0")),
+        Err(_) => Err(format!("'{s}' is not a number")),
+    }
 }

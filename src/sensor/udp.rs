@@ -285,17 +285,29 @@ pub struct ReplayStats {
     pub skipped: SkipCounts,
     /// Wall-clock duration of the replay, seconds.
     pub duration_s: f64,
+    /// Gaps between consecutive records longer than the cap, which were shortened to it.
+    pub capped_gaps: u64,
+    /// Recorded time skipped by shortening those gaps, seconds (before the rate).
+    pub capped_s: f64,
 }
+
+/// The longest pause `replay` makes between two records by default, seconds (recorded time):
+/// a sensor never pauses for longer while running, so a longer gap is a capture that was
+/// paused, cut and joined, or a record with a broken timestamp (one record stamped 10⁶ s later
+/// would otherwise stall the replay for days).
+pub const DEFAULT_MAX_GAP_S: f64 = 1.0;
 
 /// Sends the data packets (destination port `filter.data_port`, optional source filter) of the
 /// capture at `path` to `to`, spaced as recorded divided by `rate` (2.0 = twice as fast); with
 /// `positions_to`, also its position packets (port `filter.position_port`) to that address,
-/// interleaved in their recorded order.
+/// interleaved in their recorded order. A gap between records longer than `max_gap_s`
+/// (recorded seconds; `None` = honour every gap) is shortened to it and counted in the stats.
 pub fn replay(
     path: &Path,
     to: SocketAddr,
     positions_to: Option<SocketAddr>,
     rate: f64,
+    max_gap_s: Option<f64>,
     filter: &CaptureFilter,
 ) -> Result<ReplayStats> {
     if !(rate > 0.0 && rate.is_finite()) {
@@ -303,6 +315,14 @@ pub fn replay(
             "replay rate",
             format!("{rate} must be a positive number"),
         ));
+    }
+    if let Some(g) = max_gap_s {
+        if !(g >= 0.0 && g.is_finite()) {
+            return Err(Error::invalid(
+                "replay gap cap",
+                format!("{g} s must be a finite number ≥ 0"),
+            ));
+        }
     }
     let mut reader = PcapReader::open(path)?;
     let bind: SocketAddr = if to.is_ipv4() {
@@ -314,6 +334,9 @@ pub fn replay(
     let mut stats = ReplayStats::default();
     let start = Instant::now();
     let mut first: Option<f64> = None;
+    let mut prev: Option<f64> = None;
+    // Recorded time taken out of the schedule by capped gaps.
+    let mut skipped_s = 0.0;
     while let Some(d) = reader.next_datagram() {
         let from_source = filter.source.is_none_or(|s| s == *d.src.ip());
         let dest = match positions_to {
@@ -325,7 +348,24 @@ pub fn replay(
             }
         };
         let t0 = *first.get_or_insert(d.time_s);
-        let due = Duration::from_secs_f64(((d.time_s - t0) / rate).max(0.0));
+        if let (Some(p), Some(cap)) = (prev, max_gap_s) {
+            let gap = d.time_s - p;
+            if gap > cap {
+                skipped_s += gap - cap;
+                stats.capped_gaps += 1;
+            }
+        }
+        prev = Some(d.time_s);
+        let due_s = ((d.time_s - t0 - skipped_s) / rate).max(0.0);
+        let due = Duration::try_from_secs_f64(due_s).map_err(|_| {
+            Error::invalid(
+                path.display().to_string(),
+                format!(
+                    "a record is due {due_s:.3e} s after the first: too far to wait for \
+                     (cap the gaps)"
+                ),
+            )
+        })?;
         let now = start.elapsed();
         if due > now {
             std::thread::sleep(due - now);
@@ -340,6 +380,7 @@ pub fn replay(
         }
     }
     stats.skipped.merge(reader.skipped());
+    stats.capped_s = skipped_s;
     stats.duration_s = start.elapsed().as_secs_f64();
     Ok(stats)
 }

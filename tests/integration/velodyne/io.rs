@@ -340,7 +340,9 @@ fn live_replay_on_loopback_equals_the_file() {
     let to = live.local_addr().unwrap();
     let sender = {
         let path = path.clone();
-        std::thread::spawn(move || replay(&path, to, None, 1.0, &CaptureFilter::default()).unwrap())
+        std::thread::spawn(move || {
+            replay(&path, to, None, 1.0, None, &CaptureFilter::default()).unwrap()
+        })
     };
     let mut got = Vec::new();
     while let Some(s) = live.next_scan() {
@@ -488,4 +490,47 @@ fn live_position_packets_on_a_second_socket() {
         Some(1),
         "{skipped}"
     );
+}
+
+/// A record stamped 10⁶ s after the one before it (a broken timestamp) must not stall the
+/// replay for days: the gap is capped at the given maximum, counted and reported; with no cap
+/// the wait would be honoured (not run here: it would take 11 days).
+#[test]
+fn replay_caps_long_gaps_between_records() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("gap.pcap");
+    let src = SocketAddrV4::new(Ipv4Addr::new(192, 168, 1, 201), 2368);
+    let dst = SocketAddrV4::new(Ipv4Addr::new(127, 0, 0, 1), 2368);
+    let mut w = PcapWriter::create(&path).unwrap();
+    for t in [0.0, 0.1, 1.0e6, 1.0e6 + 0.1] {
+        w.write_udp(t, src, dst, &[0u8; 1206]).unwrap();
+    }
+    w.finish().unwrap();
+    // A socket that receives and never reads: the sends go somewhere real.
+    let sink = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let to = sink.local_addr().unwrap();
+    let stats = replay(&path, to, None, 1.0, Some(0.2), &CaptureFilter::default()).unwrap();
+    assert_eq!(stats.sent, 4);
+    assert_eq!(stats.capped_gaps, 1);
+    assert!(
+        (stats.capped_s - (1.0e6 - 0.1 - 0.2)).abs() < 1e-3, // the gap 0.1 s → 10⁶ s, less 0.2 s kept
+        "{}",
+        stats.capped_s
+    );
+    // 0.1 + 0.2 + 0.1 s of schedule.
+    assert!(
+        stats.duration_s > 0.35 && stats.duration_s < 5.0,
+        "{}",
+        stats.duration_s
+    );
+    let e = replay(
+        &path,
+        to,
+        None,
+        1.0,
+        Some(f64::NAN),
+        &CaptureFilter::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("gap"), "{e}");
 }
