@@ -27,6 +27,10 @@ pub struct SimulateArgs {
     /// Number of frames (default: the scenario's whole duration).
     #[arg(long)]
     frames: Option<usize>,
+    /// Refuse runs of more frames than this (a scenario's duration_s of 10^12 would write until
+    /// the disk is full); the default is one hour at 10 Hz, about 40 GB of scans.
+    #[arg(long, default_value_t = 36_000, value_name = "FRAMES")]
+    max_frames: usize,
     /// Output folder (created if missing).
     #[arg(long, value_name = "DIR", required_unless_present_any = ["list", "print"])]
     out: Option<PathBuf>,
@@ -60,6 +64,22 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     }
     let out = args.out.context("--out DIR is required")?;
     let mut run = sim::run(&scenario, args.seed)?;
+    let frames = args.frames.unwrap_or_else(|| run.simulator().num_frames());
+    if frames > args.max_frames {
+        anyhow::bail!(
+            "scenario '{}': {frames} frames (duration_s = {} s at {} Hz{}) is more than \
+             --max-frames {}; pass --frames N, or a larger --max-frames if you mean it",
+            args.scenario,
+            scenario.duration_s,
+            scenario.sensor.rotation_hz,
+            if args.frames.is_some() {
+                ", --frames"
+            } else {
+                ""
+            },
+            args.max_frames
+        );
+    }
     if let Some(n) = args.frames {
         run = run.with_frames(n);
     }

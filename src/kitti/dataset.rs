@@ -634,6 +634,14 @@ impl Sequence {
         let label_path = dir.join("label_02").join(&name);
         let labels = if label_path.exists() {
             let labels = read_labels(&label_path)?;
+            // Every KITTI tracking sequence has labelled objects (DontCare at least); an empty
+            // file is a truncated one, and would be scored as MOTA = −∞.
+            if labels.is_empty() {
+                return Err(Error::format(
+                    label_path.display().to_string(),
+                    "no labelled objects (empty label file)",
+                ));
+            }
             // Frames without a pose would be scored but never tracked.
             if let Some(last) = labels.iter().map(|o| o.frame).max() {
                 if last as usize >= oxts.len() {
@@ -908,6 +916,12 @@ mod tests {
         let e = Sequence::load(dir.path(), 3).unwrap_err().to_string();
         assert!(
             e.contains("oxts") && e.contains("2 rows") && e.contains("frame 5"),
+            "{e}"
+        );
+        write(&dir.path().join("label_02"), "0003.txt", "");
+        let e = Sequence::load(dir.path(), 3).unwrap_err().to_string();
+        assert!(
+            e.contains("label_02") && e.contains("empty label file"),
             "{e}"
         );
         write(

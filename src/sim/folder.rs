@@ -11,7 +11,7 @@
 //!                      ring u8, laser u8, class u8 (0 ground, 1 static, 2 person), 0 u8,
 //!                      object id u32 (0 for ground), time_offset_s f32
 //! poses.csv            time_s,x_m,y_m,z_m,yaw_rad   true vehicle pose, one row per frame
-//! poses_gps.csv        time_s,x_m,y_m,z_m,yaw_rad   GPS/INS samples
+//! poses_gps.csv        time_s,x_m,y_m,z_m,yaw_rad   GPS/INS samples (absent when gps.rate_hz = 0)
 //! ground_truth.csv     frame,time_s,id,class,x_m,y_m,z_m,visible_points
 //! ```
 //!
@@ -152,11 +152,19 @@ pub fn write_folder(
     let truth_path = dir.join("ground_truth.csv");
     let mut frames_csv = create(&frames_path)?;
     let mut poses = create(&poses_path)?;
-    let mut gps = create(&gps_path)?;
+    // GPS off (rate 0): no poses_gps.csv at all, rather than a header-only file that every
+    // reader of poses must reject.
+    let mut gps = if scenario.gps.rate_hz > 0.0 {
+        Some(create(&gps_path)?)
+    } else {
+        None
+    };
     let mut truth = create(&truth_path)?;
     writeln!(frames_csv, "frame,time_s,points").map_err(io(&frames_path))?;
     writeln!(poses, "time_s,x_m,y_m,z_m,yaw_rad").map_err(io(&poses_path))?;
-    writeln!(gps, "time_s,x_m,y_m,z_m,yaw_rad").map_err(io(&gps_path))?;
+    if let Some(gps) = gps.as_mut() {
+        writeln!(gps, "time_s,x_m,y_m,z_m,yaw_rad").map_err(io(&gps_path))?;
+    }
     writeln!(truth, "frame,time_s,id,class,x_m,y_m,z_m,visible_points").map_err(io(&truth_path))?;
     let mut summary = WriteSummary {
         frames: 0,
@@ -179,8 +187,10 @@ pub fn write_folder(
         )
         .map_err(io(&frames_path))?;
         pose_row(&mut poses, &f.true_pose).map_err(io(&poses_path))?;
-        for g in &f.gps_samples {
-            pose_row(&mut gps, g).map_err(io(&gps_path))?;
+        if let Some(gps) = gps.as_mut() {
+            for g in &f.gps_samples {
+                pose_row(gps, g).map_err(io(&gps_path))?;
+            }
         }
         for g in &f.ground_truth {
             writeln!(
@@ -204,10 +214,12 @@ pub fn write_folder(
     for (w, p) in [
         (&mut frames_csv, &frames_path),
         (&mut poses, &poses_path),
-        (&mut gps, &gps_path),
         (&mut truth, &truth_path),
     ] {
         w.flush().map_err(io(p))?;
+    }
+    if let Some(gps) = gps.as_mut() {
+        gps.flush().map_err(io(&gps_path))?;
     }
     let toml_path = dir.join("scenario.toml");
     let text = format!(
@@ -320,7 +332,12 @@ pub fn read_folder(dir: &Path) -> Result<SimFolder> {
         f[1].parse::<f64>().ok()
     })?;
     let true_poses = read_poses(&dir.join("poses.csv"), None)?;
-    let gps_poses = read_poses(&dir.join("poses_gps.csv"), None)?;
+    let gps_path = dir.join("poses_gps.csv");
+    let gps_poses = if scenario.gps.rate_hz == 0.0 && !gps_path.exists() {
+        Vec::new() // GPS was off
+    } else {
+        read_poses(&gps_path, None)?
+    };
     let ground_truth = parse_csv(
         &dir.join("ground_truth.csv"),
         "frame,time_s,id,class,x_m,y_m,z_m,visible_points",

@@ -238,3 +238,87 @@ fn non_finite_thresholds_and_units_are_usage_errors() {
         }
     }
 }
+
+/// `simulate --print` of a built-in with one line changed, written to `dir/name`.
+fn scenario_with(dir: &std::path::Path, name: &str, from: &str, to: &str) -> String {
+    let out = lidartrack(&["simulate", "--scenario", "behind-pole", "--print"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains(from), "{from} not in the printed scenario");
+    let path = dir.join(name);
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+#[test]
+fn simulate_refuses_endless_runs_and_writes_no_empty_gps_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sim");
+    let out = out.to_str().unwrap();
+    // duration_s = 1e12 would write until the disk is full.
+    let long = scenario_with(
+        tmp.path(),
+        "long.toml",
+        "duration_s = 11.0",
+        "duration_s = 1e12",
+    );
+    let e = fails(&["simulate", "--scenario", &long, "--out", out], 1);
+    assert!(e.contains("long.toml") && e.contains("--max-frames"), "{e}");
+    assert!(!std::path::Path::new(out).join("velodyne").exists());
+    let e = fails(
+        &[
+            "simulate",
+            "--scenario",
+            "behind-pole",
+            "--frames",
+            "50",
+            "--max-frames",
+            "10",
+            "--out",
+            out,
+        ],
+        1,
+    );
+    assert!(
+        e.contains("50 frames") && e.contains("--max-frames 10"),
+        "{e}"
+    );
+    // A negative GPS rate is refused naming the file and the field.
+    let neg = scenario_with(tmp.path(), "neg.toml", "rate_hz = 20.0", "rate_hz = -1.0");
+    let e = fails(
+        &[
+            "simulate",
+            "--scenario",
+            &neg,
+            "--frames",
+            "2",
+            "--out",
+            out,
+        ],
+        1,
+    );
+    assert!(
+        e.contains("neg.toml") && e.contains("gps") && e.contains("rate"),
+        "{e}"
+    );
+    // GPS off: no poses_gps.csv, and the folder reads back with no GPS poses.
+    let off = scenario_with(tmp.path(), "off.toml", "rate_hz = 20.0", "rate_hz = 0.0");
+    let st = lidartrack(&[
+        "simulate",
+        "--scenario",
+        &off,
+        "--frames",
+        "3",
+        "--out",
+        out,
+    ]);
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    assert!(!std::path::Path::new(out).join("poses_gps.csv").exists());
+    let folder = lidartrack::sim::read_folder(std::path::Path::new(out)).unwrap();
+    assert!(folder.gps_poses.is_empty());
+    assert_eq!(folder.true_poses.len(), 3);
+}
