@@ -52,14 +52,11 @@ struct BenchDetectArgs {
 const MAX_SCALE: f64 = 64.0;
 
 fn parse_scale(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{s}' is not a number"))?;
-    if !(v > 0.0 && v <= MAX_SCALE) {
-        return Err(format!("{v} is not in (0, {MAX_SCALE}]"));
-    }
-    Ok(v)
+    super::number(
+        s,
+        |v| v > 0.0 && v <= MAX_SCALE,
+        &format!("in (0, {MAX_SCALE}]"),
+    )
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {

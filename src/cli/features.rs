@@ -36,7 +36,7 @@ struct LearnArgs {
     #[arg(long, value_name = "DIR")]
     segments: PathBuf,
     /// Metres per coordinate unit of the CSVs (LiDARNet: about 0.2).
-    #[arg(long, default_value_t = 1.0, value_parser = positive_unit)]
+    #[arg(long, default_value_t = 1.0, value_parser = super::positive)]
     unit_m: f64,
     /// Config file to write the normaliser into.
     #[arg(long, value_name = "FILE")]
@@ -52,7 +52,7 @@ struct SeparationArgs {
     #[arg(long, value_name = "DIR")]
     segments: PathBuf,
     /// Metres per coordinate unit of the CSVs.
-    #[arg(long, default_value_t = 1.0, value_parser = positive_unit)]
+    #[arg(long, default_value_t = 1.0, value_parser = super::positive)]
     unit_m: f64,
     /// The positive class (folder name).
     #[arg(long, default_value = "Pedestrian")]
@@ -161,15 +161,5 @@ fn fmt(v: f64) -> String {
         format!("{v:.3e}")
     } else {
         format!("{v:.3}")
-    }
-}
-
-/// Metres per CSV unit: finite and positive (0 collapses every segment to a point, a negative
-/// one mirrors it).
-fn positive_unit(s: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        Ok(v) => Err(format!("{v} is not a positive, finite number of metres")),
-        Err(_) => Err(format!("'{s}' is not a number")),
     }
 }

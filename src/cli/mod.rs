@@ -11,6 +11,7 @@ mod eval;
 mod features;
 mod info;
 mod kitti;
+mod kitti_args;
 mod replay;
 mod run;
 mod simulate;
@@ -90,5 +91,51 @@ impl From<ModeArg> for AssociationMode {
             ModeArg::Conventional => AssociationMode::Conventional,
             ModeArg::Enhanced => AssociationMode::Enhanced,
         }
+    }
+}
+
+/// A number flag that must satisfy `ok` (`expected` says how, for the error). Every numeric
+/// flag whose bad values used to be accepted silently (NaN compares false with everything; a
+/// negative or zero value inverts or collapses what it scales) goes through here.
+fn number(s: &str, ok: impl Fn(f64) -> bool, expected: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number"))?;
+    if ok(v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not {expected}"))
+    }
+}
+
+/// Any finite number (e.g. a PointRCNN score: a logit, negative ones included).
+fn finite(s: &str) -> Result<f64, String> {
+    number(s, f64::is_finite, "a finite number")
+}
+
+/// A positive, finite number (a scale or a unit).
+fn positive(s: &str) -> Result<f64, String> {
+    number(s, |v| v.is_finite() && v > 0.0, "a positive, finite number")
+}
+
+/// A finite number ≥ 0 (a duration).
+fn non_negative(s: &str) -> Result<f64, String> {
+    number(s, |v| v.is_finite() && v >= 0.0, "a finite number ≥ 0")
+}
+
+#[cfg(test)]
+mod number_tests {
+    use super::*;
+
+    #[test]
+    fn numeric_flags_reject_nan_infinity_and_values_out_of_range() {
+        assert_eq!(finite("-2.5"), Ok(-2.5));
+        assert!(finite("NaN").is_err() && finite("inf").is_err() && finite("x").is_err());
+        assert_eq!(positive(" 0.01 "), Ok(0.01));
+        assert!(positive("0").is_err() && positive("-1").is_err());
+        assert_eq!(non_negative("0"), Ok(0.0));
+        assert!(non_negative("-0.1").is_err() && non_negative("inf").is_err());
+        assert_eq!(positive("nope"), Err("'nope' is not a number".to_string()));
     }
 }

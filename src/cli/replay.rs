@@ -28,7 +28,7 @@ pub struct ReplayArgs {
     /// Longest pause between two records, recorded seconds; longer gaps (a paused or joined
     /// capture, a broken timestamp) are shortened to it, with a warning.
     #[arg(long, default_value_t = lidartrack::sensor::udp::DEFAULT_MAX_GAP_S, value_name = "SECONDS",
-          value_parser = parse_max_gap, conflicts_with = "honour_gaps")]
+          value_parser = super::non_negative, conflicts_with = "honour_gaps")]
     max_gap: f64,
     /// Wait for every gap as recorded, however long.
     #[arg(long)]
@@ -72,12 +72,4 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
         stats.sent, args.to, stats.duration_s, stats.skipped
     );
     Ok(())
-}
-
-fn parse_max_gap(s: &str) -> Result<f64, String> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        Ok(v) => Err(format!("{v} is not a finite number of seconds ≥ 0")),
-        Err(_) => Err(format!("'{s}' is not a number")),
-    }
 }

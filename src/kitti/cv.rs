@@ -83,6 +83,8 @@ pub struct CvReport {
     pub all_scores: Vec<f64>,
     /// Wall time of the whole run, seconds.
     pub elapsed_s: f64,
+    /// The class tracked and scored.
+    pub class: DetectionClass,
 }
 
 /// The ranks whose held-out figures show how flat the optimum is.
@@ -279,6 +281,7 @@ pub fn run_cv(opts: &CvOptions) -> Result<CvReport> {
         per_sequence,
         by_rank,
         elapsed_s: t0.elapsed().as_secs_f64(),
+        class: opts.class,
     };
     if let Some(dir) = &opts.out_dir {
         write_json(&dir.join("cv.json"), &report)?;

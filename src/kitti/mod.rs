@@ -15,23 +15,29 @@
 //! - [`segments`]: the seed method on the raw scans (segments, not boxes), scored with it;
 //! - [`run`]: the whole command over many sequences ([`run_kitti`]);
 //! - [`cv`]: cross-validation across sequences ([`run_cv`]): each sequence scored with the
-//!   setting chosen without it.
+//!   setting chosen without it;
+//! - [`overrides`]: a user's values on top of a preset or grid, and the command's list
+//!   arguments (sequences, knobs, frame ranges) parsed;
+//! - `table`: the reports rendered as the command prints them (`Display`).
 
 pub mod agnostic;
 pub mod cv;
 pub mod dataset;
 pub mod filter;
 mod interpolate;
+pub mod overrides;
 pub mod presets;
 pub mod results;
 pub mod rows;
 pub mod run;
 pub mod score;
 pub mod segments;
+mod table;
 pub mod tracking;
 
 pub use cv::{run_cv, CvOptions, CvReport};
 pub use dataset::{DetectionClass, Sequence};
+pub use overrides::PresetOverrides;
 pub use presets::{grid, knob, preset, Grid, Knob, Latency, Preset};
 pub use rows::{ConfidenceRule, OutputRule};
 pub use run::{list_sequences, run_kitti, KittiOptions, KittiReport, SequenceInput};

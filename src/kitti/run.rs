@@ -95,6 +95,8 @@ pub struct KittiReport {
     pub with_output_s: f64,
     /// The match gate of the class, metres.
     pub gate_m: f64,
+    /// The class tracked and scored.
+    pub class: DetectionClass,
 }
 
 /// The sequence numbers of a KITTI tracking folder: every `calib/SSSS.txt`, ascending.
@@ -163,6 +165,7 @@ pub fn run_kitti(opts: &KittiOptions) -> Result<KittiReport> {
         tracking_s,
         with_output_s,
         gate_m: gate.max_dist_m,
+        class: opts.class,
     })
 }
 

@@ -162,6 +162,8 @@ pub struct SegmentsReport {
     pub detections: usize,
     /// Wall time of the frame loop, seconds.
     pub loop_s: f64,
+    /// What was tracked.
+    pub detector: DetectorKind,
 }
 
 /// Result rows of one tracker: every confirmed, observed track's row and those flagged moving;
@@ -443,6 +445,7 @@ pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
         frames,
         detections,
         loop_s,
+        detector: opts.detector,
     })
 }
 
@@ -642,54 +645,6 @@ fn write_metrics_json(path: &Path, scores: &[ScoreRow]) -> Result<()> {
     let text = serde_json::to_string_pretty(&json)
         .map_err(|e| Error::invalid("metrics", e.to_string()))?;
     std::fs::write(path, text + "\n").map_err(|e| Error::io(path, e))
-}
-
-impl SegmentsReport {
-    /// The scores as a text table (what `lidartrack kitti --detector segments` prints):
-    /// per group, all objects and moving ones, MOTA, IDF1, HOTA (percent), IDSW, FP, FN and
-    /// the scored rows; then how each moving labelled object was followed.
-    pub fn table(&self) -> String {
-        use std::fmt::Write;
-        let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "{:<9} {:<6} {:>7} {:>7} {:>7} {:>5} {:>5} {:>5} {:>6} {:>6} {:>7}",
-            "group", "scored", "MOTA", "IDF1", "HOTA", "IDSW", "FP", "FN", "GT", "hyp", "MOTP m"
-        );
-        for r in &self.scores {
-            let m = &r.metrics;
-            let _ = writeln!(
-                s,
-                "{:<9} {:<6} {:>7.2} {:>7.2} {:>7.2} {:>5} {:>5} {:>5} {:>6} {:>6} {:>7.3}",
-                r.group.name(),
-                if r.moving { "moving" } else { "all" },
-                100.0 * m.mota,
-                100.0 * m.idf1,
-                100.0 * m.hota,
-                m.idsw,
-                m.fp,
-                m.fn_,
-                m.gt,
-                m.hyp,
-                m.motp
-            );
-        }
-        if !self.moving_objects.is_empty() {
-            let _ = writeln!(
-                s,
-                "moving labelled objects, each scored alone against the moving rows:"
-            );
-            for o in &self.moving_objects {
-                let _ = writeln!(
-                    s,
-                    "  {} {}: {} labelled frames while moving, {} matched, {} identity \
-                     switches, {} track ids",
-                    o.class, o.id, o.rows, o.matched, o.idsw, o.identities
-                );
-            }
-        }
-        s
-    }
 }
 
 #[cfg(test)]
