@@ -75,10 +75,24 @@ fn features_by_class(
 ) -> anyhow::Result<Vec<(String, FeatureVector)>> {
     let files = read_segment_folder(root, unit_m)?;
     let mut ex = FeatureExtractor::new();
-    Ok(files
+    files
         .into_iter()
-        .map(|f| (f.class, ex.compute(f.points.iter().copied()).features))
-        .collect())
+        .map(|f| {
+            let v = ex.compute(f.points.iter().copied()).features;
+            // A degenerate segment (too few or collinear points) gives a NaN feature, which
+            // would turn the normaliser's mean into NaN.
+            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                anyhow::bail!(
+                    "{}: feature f{} is {} ({} points: too few or degenerate for the features)",
+                    f.path.display(),
+                    k + 1,
+                    v[k],
+                    f.points.len()
+                );
+            }
+            Ok((f.class, v))
+        })
+        .collect()
 }
 
 fn learn(args: LearnArgs) -> anyhow::Result<()> {

@@ -46,6 +46,14 @@ pub fn read_segment_csv(path: &Path, unit_m: f64) -> Result<Vec<[f64; 3]>> {
             continue;
         }
         let f: Vec<&str> = line.split(',').collect();
+        if f.len() != cols.len() {
+            // A short or long row is a cut or merged line: its origin columns may belong to
+            // another point.
+            return Err(Error::format(
+                format!("{}: line {}", path.display(), ln + 1),
+                format!("{} fields, the header has {}", f.len(), cols.len()),
+            ));
+        }
         let get = |i: usize| -> Result<f64> {
             let s = f.get(i).map(|s| s.trim()).unwrap_or("");
             s.parse::<f64>()
@@ -59,6 +67,13 @@ pub fn read_segment_csv(path: &Path, unit_m: f64) -> Result<Vec<[f64; 3]>> {
                 })
         };
         pts.push([get(ix)? * unit_m, get(iy)? * unit_m, get(iz)? * unit_m]);
+    }
+    if pts.is_empty() {
+        // Counted, an empty file would be a segment of zero points in every statistic.
+        return Err(Error::format(
+            format!("{}: line 2", path.display()),
+            "no points (a header only)",
+        ));
     }
     Ok(pts)
 }
@@ -99,4 +114,44 @@ pub fn read_segment_folder(root: &Path, unit_m: f64) -> Result<Vec<SegmentFile>>
         ));
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const HEADER: &str =
+        "origin_x,origin_y,origin_z,relative_x,relative_y,relative_z,object,complexity\n";
+
+    fn read(body: &str) -> Result<Vec<[f64; 3]>> {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("seg.csv");
+        std::fs::write(&path, format!("{HEADER}{body}")).expect("write");
+        read_segment_csv(&path, 0.5)
+    }
+
+    #[test]
+    fn origins_are_scaled_to_metres() {
+        let pts = read("2,4,-6,0,0,0,pedestrian,1\n\n1,1,1,0,0,0,pedestrian,1\n").unwrap();
+        assert_eq!(pts, vec![[1.0, 2.0, -3.0], [0.5, 0.5, 0.5]]);
+    }
+
+    #[test]
+    fn corrupt_files_are_errors_naming_the_line() {
+        let e = read("1,2,3,0,0,0,pedestrian,1\n1,2,3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 3") && e.contains("3 fields, the header has 8"),
+            "{e}"
+        );
+        let e = read("1,x,3,0,0,0,pedestrian,1\n").unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("('x')"), "{e}");
+        let e = read("1,NaN,3,0,0,0,pedestrian,1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a finite number"), "{e}");
+        let e = read("").unwrap_err().to_string();
+        assert!(e.contains("no points"), "{e}");
+    }
 }

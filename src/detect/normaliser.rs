@@ -25,6 +25,14 @@ impl Normaliser {
                 format!("needs at least 2 segments, got {}", features.len()),
             ));
         }
+        for (i, f) in features.iter().enumerate() {
+            if let Some(k) = f.iter().position(|x| !x.is_finite()) {
+                return Err(Error::invalid(
+                    "normaliser training set",
+                    format!("segment {i}: feature f{} is {}", k + 1, f[k]),
+                ));
+            }
+        }
         let n = features.len() as f64;
         let mut mean = [0.0; 8];
         let mut std = [0.0; 8];
@@ -153,6 +161,17 @@ mod tests {
         let z = n.apply(&a);
         assert!((z[0] + 5.0 / 50f64.sqrt()).abs() < 1e-12);
         assert!(Normaliser::learn(&[a]).is_err());
+    }
+
+    #[test]
+    fn a_non_finite_feature_is_refused_not_averaged() {
+        let a = [1.0; 8];
+        let mut b = [2.0; 8];
+        b[6] = f64::NAN;
+        let e = Normaliser::learn(&[a, b]).unwrap_err().to_string();
+        assert!(e.contains("segment 1") && e.contains("f7 is NaN"), "{e}");
+        b[6] = f64::INFINITY;
+        assert!(Normaliser::learn(&[a, b]).is_err());
     }
 
     #[test]

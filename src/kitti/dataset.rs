@@ -363,12 +363,27 @@ pub fn parse_object_line(
 fn read_objects(path: &Path, allow_score: bool) -> Result<Vec<KittiObject>> {
     let text = read_text(path)?;
     let mut out = Vec::new();
+    // An object is one row per frame; found here, a second row names its line, not an index
+    // into rows the scorer built. DontCare regions share id −1 and may repeat.
+    let mut first_line = std::collections::HashMap::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
         let loc = || format!("{}: line {}", path.display(), i + 1);
-        out.push(parse_object_line(line, allow_score, &loc)?);
+        let o = parse_object_line(line, allow_score, &loc)?;
+        if o.track_id >= 0 {
+            if let Some(first) = first_line.insert((o.frame, o.track_id), i + 1) {
+                return Err(Error::format(
+                    loc(),
+                    format!(
+                        "frame {} track {} occurs twice (first on line {first})",
+                        o.frame, o.track_id
+                    ),
+                ));
+            }
+        }
+        out.push(o);
     }
     Ok(out)
 }
@@ -780,6 +795,28 @@ mod tests {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
         p
+    }
+
+    #[test]
+    fn an_object_twice_in_a_frame_is_an_error_naming_both_lines() {
+        let dir = tempfile::tempdir().unwrap();
+        let car = "0 1 Car 0 0 0 1 2 3 4 1.5 1.6 4 1 2 3 0";
+        let dont_care = "0 -1 DontCare -1 -1 -10 1 2 3 4 -1000 -1000 -1000 -10 -1 -1 -1";
+        let ok = format!("{dont_care}\n{dont_care}\n{car}\n");
+        let p = write(dir.path(), "ok.txt", &ok);
+        assert_eq!(
+            read_labels(&p).unwrap().len(),
+            3,
+            "DontCare regions share id -1"
+        );
+        let p = write(dir.path(), "dup.txt", &format!("{ok}\n{car}\n"));
+        let e = read_labels(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("dup.txt: line 5")
+                && e.contains("frame 0 track 1 occurs twice")
+                && e.contains("first on line 3"),
+            "{e}"
+        );
     }
 
     #[test]

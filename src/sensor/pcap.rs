@@ -68,6 +68,24 @@ enum Frame {
     Other,
 }
 
+/// Bytes of the smallest pcapng section header block (a legacy pcap header is 24).
+const PCAPNG_MIN_HEADER: usize = 28;
+
+/// The header length of the capture format whose magic number `head` starts with, if any.
+fn header_len(head: &[u8]) -> Option<usize> {
+    let magic: [u8; 4] = head.get(..4)?.try_into().ok()?;
+    match magic {
+        // Legacy pcap, µs or ns timestamps, either byte order.
+        [0xd4, 0xc3, 0xb2, 0xa1]
+        | [0xa1, 0xb2, 0xc3, 0xd4]
+        | [0x4d, 0x3c, 0xb2, 0xa1]
+        | [0xa1, 0xb2, 0x3c, 0x4d] => Some(24),
+        // pcapng section header block type.
+        [0x0a, 0x0d, 0x0d, 0x0a] => Some(PCAPNG_MIN_HEADER),
+        _ => None,
+    }
+}
+
 /// Longest parser detail kept in a warning: the pcapng parser's errors can carry the raw bytes
 /// of the block (kilobytes), which tell a user nothing the byte offset does not.
 const MAX_DETAIL_CHARS: usize = 120;
@@ -87,7 +105,29 @@ impl PcapReader {
     }
 
     /// Reads a capture from any byte stream; `name` is used in messages.
-    pub fn from_reader<R: Read + Send + 'static>(name: &str, r: R) -> Result<Self> {
+    pub fn from_reader<R: Read + Send + 'static>(name: &str, mut r: R) -> Result<Self> {
+        // The parser calls a cut header an unknown magic number; the first bytes say which it is.
+        let mut head = [0u8; PCAPNG_MIN_HEADER];
+        let mut got = 0;
+        while got < head.len() {
+            match r.read(&mut head[got..]) {
+                Ok(0) => break,
+                Ok(n) => got += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(Error::io(name, e)),
+            }
+        }
+        if let Some(needed) = header_len(&head[..got]) {
+            if got < needed {
+                return Err(Error::format(
+                    format!("{name}: byte 0"),
+                    format!(
+                        "capture header cut short (truncated file: {got} of its {needed} bytes)"
+                    ),
+                ));
+            }
+        }
+        let r = std::io::Cursor::new(head[..got].to_vec()).chain(r);
         let reader = pcap_parser::create_reader(BUFFER, r).map_err(|e| {
             let what = match e {
                 PcapError::Eof => "empty file, no capture header".to_string(),
@@ -679,6 +719,37 @@ mod tests {
         assert!(r.next_datagram().is_none());
         assert_eq!(r.skipped().total(), 1, "{}", r.skipped());
         assert!(r.skipped().to_string().contains("fraction of a second"));
+    }
+
+    #[test]
+    fn a_cut_header_is_called_cut_and_a_foreign_file_foreign() {
+        let open = |b: &[u8]| {
+            super::PcapReader::from_reader("t.cap", std::io::Cursor::new(b.to_vec()))
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default()
+        };
+        let pcap = super::PcapWriter::new(Vec::new(), "mem")
+            .unwrap()
+            .finish()
+            .unwrap();
+        assert_eq!(pcap.len(), 24);
+        assert_eq!(
+            open(&pcap),
+            "",
+            "a header-only pcap is a capture without records"
+        );
+        let e = open(&pcap[..10]);
+        assert!(
+            e.contains("t.cap: byte 0") && e.contains("10 of its 24 bytes"),
+            "{e}"
+        );
+        // The start of a pcapng section header block: type, length 28, byte-order magic.
+        let ng = [0x0a, 0x0d, 0x0d, 0x0a, 28, 0, 0, 0, 0x4d, 0x3c, 0x2b, 0x1a];
+        let e = open(&ng);
+        assert!(e.contains("12 of its 28 bytes"), "{e}");
+        assert!(open(b"GIF89a and more bytes of a picture").contains("unknown magic number"));
+        assert!(open(b"").contains("empty file"));
     }
 
     #[test]

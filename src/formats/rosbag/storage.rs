@@ -341,10 +341,15 @@ impl SqliteReader {
             self.id_list, SQLITE_PAGE_ROWS
         );
         let loc = self.path.display().to_string();
+        // Before the first message there is no timestamp to name (the query's i64::MIN is not one).
+        let place = match self.last {
+            Some((ts, id)) => format!("after message {id} (timestamp {ts} ns)"),
+            None => "reading its first messages".to_string(),
+        };
         let sql_err = |e: rusqlite::Error| {
             Error::format(
                 loc.clone(),
-                format!("SQLite storage is corrupt or truncated after message timestamp {after_ts} ns: {e}"),
+                format!("SQLite storage is corrupt or truncated {place}: {e}"),
             )
         };
         let mut stmt = self.conn.prepare_cached(&sql).map_err(sql_err)?;

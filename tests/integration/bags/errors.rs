@@ -227,4 +227,6 @@ fn truncated_db3_storage_of_real_bag() {
         e.contains("topic /velodyne_packets") && e.contains("message") && e.contains(".db3"),
         "{e}"
     );
+    // The query's start key is no timestamp to show a user.
+    assert!(!e.contains(&i64::MIN.to_string()), "{e}");
 }
