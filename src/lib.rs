@@ -52,7 +52,7 @@
 //! | pipeline | [`pipeline`] | scan (or external boxes) + ego poses → segments, observations, tracks; the frame loop |
 //! | output | [`output`] | frames → track files, Foxglove MCAP, SVG pictures |
 //! | inputs | [`input`] | whatever the user names (file, folder, bag, socket) → a scan source and its poses |
-//! | applications | [`kitti`], [`job`], [`experiment`] | KITTI tracking; one input → track files; the paper's experiment on the simulator |
+//! | applications | [`kitti`], [`job`], [`experiment`] | KITTI tracking (presets and overrides, output rules, cross-validation, raw scans, scoring, printed reports); one input → track files; the paper's experiment on the simulator |
 //!
 
 pub mod config;
