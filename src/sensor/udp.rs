@@ -8,8 +8,8 @@
 //!   without one it waits for the sensor indefinitely.
 //! - Position packets: with [`UdpSource::with_position_socket`] a second socket (the sensor
 //!   sends them to port 8308) is read between data packets, without blocking; their `$GPRMC`
-//!   fixes become poses as they arrive ([`UdpSource::pose_track`]; the live track with one
-//!   second of dead reckoning is [`ScanSource::live_poses`]), bad ones counted.
+//!   fixes become poses as they arrive ([`UdpSource::pose_track`]; the live track, dead-reckoned
+//!   two seconds past the newest fix, is [`ScanSource::live_poses`]), bad ones counted.
 //! - [`replay`]: sends a capture's data (and optionally position) packets with their original spacing
 //!   (scaled by a rate factor), as a sensor would.
 

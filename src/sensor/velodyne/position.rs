@@ -232,14 +232,16 @@ fn days_from_civil(y: i32, m: u32, d: u32) -> i64 {
 /// equirectangular projection around the first valid fix (x east, y north, metres), heading from
 /// the course (`yaw = π/2 − course`, counter-clockwise from east). The pose time is the fix's
 /// UTC minute and second put on the scans' clock the same way packet timestamps are (so it is
-/// comparable with [`crate::types::Scan::timestamp_s`] of the same capture). `None` without a
-/// valid fix.
+/// comparable with [`crate::types::Scan::timestamp_s`] of the same capture). After the last fix
+/// the track dead-reckons as the live one does ([`PoseBuilder::recent_track`]): the sentences
+/// arrive late, so a capture's last scans lie after its last fix, and holding that fix would
+/// stop a vehicle at 15 m/s for up to 2 s (which is what it did). `None` without a valid fix.
 pub fn pose_track(fixes: &[PositionFix]) -> Option<PoseTrack> {
     let mut b = PoseBuilder::default();
     for fix in fixes {
         b.push(fix);
     }
-    PoseTrack::new(b.poses).ok()
+    b.recent_track(usize::MAX)
 }
 
 /// [`pose_track`]'s rule applied one fix at a time, for a live stream: the poses so far (one
@@ -251,14 +253,19 @@ pub struct PoseBuilder {
     last_fix_time: Option<f64>,
     /// Velocity over ground of the last fix (east, north), m/s.
     last_velocity_mps: [f64; 2],
+    /// Heading rate between the last two fixes, rad/s (0 before the second).
+    last_yaw_rate_rad_s: f64,
 }
 
 /// Metres per second in a knot.
 const KNOT_MPS: f64 = 1852.0 / 3600.0;
 
-/// How far ahead [`PoseBuilder::recent_track`] dead-reckons from the last fix, seconds: one
-/// fix interval of a 1 Hz GPS, after which the track holds its last pose.
-const DEAD_RECKONING_S: f64 = 1.0;
+/// How far ahead [`PoseBuilder::recent_track`] (and so [`pose_track`]) dead-reckons from the last
+/// fix, seconds, after which the track holds the predicted pose: one fix interval of a 1 Hz GPS
+/// plus the sentence's latency. The HDL-32E capture in the shared data shows that latency: the
+/// fix of 22:02:43 first arrives 1.48 s after its time, so scans are up to 2 s past the newest
+/// fix a receiver has.
+const DEAD_RECKONING_S: f64 = 2.0;
 
 impl PoseBuilder {
     /// Adds `fix` if it holds a valid sentence of a new fix time.
@@ -276,7 +283,7 @@ impl PoseBuilder {
         let toh_us = ((g.utc_time_of_day_s % 3600.0) * 1e6).round() as u32 % HOUR_US;
         let (s, c) = g.course_deg.to_radians().sin_cos();
         self.last_velocity_mps = [g.speed_knots * KNOT_MPS * s, g.speed_knots * KNOT_MPS * c];
-        self.poses.push(Pose {
+        let pose = Pose {
             time_s: packet_time_s(toh_us, fix.time_s),
             x_m: x,
             y_m: y,
@@ -284,7 +291,14 @@ impl PoseBuilder {
             yaw_rad: crate::types::wrap_angle(
                 std::f64::consts::FRAC_PI_2 - g.course_deg.to_radians(),
             ),
-        });
+        };
+        self.last_yaw_rate_rad_s = match self.poses.last() {
+            Some(prev) if pose.time_s > prev.time_s => {
+                crate::types::wrap_angle(pose.yaw_rad - prev.yaw_rad) / (pose.time_s - prev.time_s)
+            }
+            _ => 0.0,
+        };
+        self.poses.push(pose);
     }
 
     /// The poses so far, in arrival order.
@@ -293,17 +307,35 @@ impl PoseBuilder {
     }
 
     /// A live track: the last `n` poses (all projected around the same first fix) plus one
-    /// dead-reckoned from the last fix's speed and course 1 s (`DEAD_RECKONING_S`) ahead, so a scan
-    /// after the last fix gets the pose the vehicle has moved on to, not the stale fix (at
-    /// 15 m/s and 1 Hz that is up to 15 m). `None` before the first valid fix.
+    /// dead-reckoned 2 s (`DEAD_RECKONING_S`) ahead from the last fix's speed and course and the
+    /// heading rate of the last two fixes, so a scan after the last fix gets the pose the vehicle
+    /// has moved on to, not the stale fix (at 15 m/s and 1 Hz that is up to 15 m). The heading
+    /// matters as much: held at the last fix's course in a turn of 4°/s, it is 2° off half a
+    /// second later, which moves an object 12 m away by 0.4 m (what the offline track, which
+    /// interpolates to the next fix, does not do). `None` before the first valid fix.
     pub fn recent_track(&self, n: usize) -> Option<PoseTrack> {
         let from = self.poses.len().saturating_sub(n.max(1));
         let mut poses = self.poses[from..].to_vec();
         let last = *poses.last()?;
+        // Constant speed and turn rate: the course turns linearly, the position follows the arc.
+        let (v, w, t) = (
+            self.last_velocity_mps,
+            self.last_yaw_rate_rad_s,
+            DEAD_RECKONING_S,
+        );
+        let (dx, dy) = if (w * t).abs() < 1e-9 {
+            (v[0] * t, v[1] * t)
+        } else {
+            // The velocity vector rotated at rate w, integrated over [0, t].
+            let (s, c) = (w * t).sin_cos();
+            let (a, b) = (s / w, (1.0 - c) / w);
+            (v[0] * a - v[1] * b, v[0] * b + v[1] * a)
+        };
         poses.push(Pose {
-            time_s: last.time_s + DEAD_RECKONING_S,
-            x_m: last.x_m + self.last_velocity_mps[0] * DEAD_RECKONING_S,
-            y_m: last.y_m + self.last_velocity_mps[1] * DEAD_RECKONING_S,
+            time_s: last.time_s + t,
+            x_m: last.x_m + dx,
+            y_m: last.y_m + dy,
+            yaw_rad: crate::types::wrap_angle(last.yaw_rad + w * t),
             ..last
         });
         PoseTrack::new(poses).ok()
@@ -347,18 +379,70 @@ mod tests {
         );
         // yaw is counter-clockwise from east: course 90° is yaw 0
         assert!(p.yaw_rad.abs() < 1e-12);
-        // Beyond the dead-reckoning second the track holds the predicted pose.
-        assert!((t.at(103.0).x_m - v).abs() < 1e-9);
-        // Heading north (course 0°) from a second fix 1 s later: the prediction follows it.
+        // Beyond the dead-reckoning horizon (2 s) the track holds the predicted pose.
+        assert!((t.at(104.0).x_m - 2.0 * v).abs() < 1e-9);
+        // Heading north (course 0°) from a second fix 1 s later: the prediction starts north and
+        // keeps turning at that rate (90°/s, counter-clockwise): 2 s on, it heads south, half a
+        // circle of radius v / (π/2) west of the fix.
         b.push(&fix(101.0, 0.0, 0.0, 10.0, 0.0));
-        let p = b.recent_track(4).unwrap().at(101.25);
+        let t = b.recent_track(4).unwrap();
+        let end = t.at(103.0);
+        let r = v / std::f64::consts::FRAC_PI_2;
         assert!(
-            p.x_m.abs() < 1e-9 && (p.y_m - 0.25 * v).abs() < 1e-9,
-            "{p:?}"
+            (end.x_m + 2.0 * r).abs() < 1e-9 && end.y_m.abs() < 1e-9,
+            "{end:?}"
         );
+        assert!((end.yaw_rad + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         // The window keeps the last n fixes plus the prediction.
         assert_eq!(b.recent_track(1).unwrap().poses().len(), 2);
         assert_eq!(b.recent_track(9).unwrap().poses().len(), 3);
+    }
+
+    #[test]
+    fn live_heading_follows_a_steady_turn_between_fixes() {
+        // A car on a circle: 10 m/s, turning 4°/s counter-clockwise, starting east at the origin.
+        let (v, w) = (10.0, 4f64.to_radians());
+        let r = v / w;
+        let on_circle = |tau: f64| {
+            let (x, y) = (r * (w * tau).sin(), r * (1.0 - (w * tau).cos()));
+            let deg = |m: f64| (m / EARTH_RADIUS_M).to_degrees();
+            let course = 90.0 - (w * tau).to_degrees();
+            fix(100.0 + tau, deg(y), deg(x), v / KNOT_MPS, course)
+        };
+        let mut b = PoseBuilder::default();
+        b.push(&on_circle(0.0));
+        b.push(&on_circle(1.0));
+        let p = b.recent_track(4).unwrap().at(101.5);
+        // The heading half a second after the last fix is the true one; held at the last
+        // course, it would be 2° off.
+        assert!((p.yaw_rad - 1.5 * w).abs() < 1e-6, "{p:?}");
+        // The position lies on the chord to the arc's end point 2 s on, within its sagitta
+        // (R (1 − cos w) ≈ v·w/2) of the circle; the end point itself is on it.
+        let (tx, ty) = (r * (1.5 * w).sin(), r * (1.0 - (1.5 * w).cos()));
+        let err = (p.x_m - tx).hypot(p.y_m - ty);
+        assert!(err < v * w / 2.0, "{err} m");
+        let end = b.recent_track(4).unwrap().at(103.0);
+        let (ex, ey) = (r * (3.0 * w).sin(), r * (1.0 - (3.0 * w).cos()));
+        assert!((end.x_m - ex).hypot(end.y_m - ey) < 1e-3, "{end:?}");
+    }
+
+    #[test]
+    fn the_file_track_dead_reckons_past_its_last_fix() {
+        // Two fixes 1 s apart due east at 10 knots: a scan 0.6 s after the second is 0.6 s of
+        // driving further on, not held at the second fix.
+        let v = 10.0 * KNOT_MPS;
+        let east = (v / EARTH_RADIUS_M).to_degrees();
+        let t = pose_track(&[
+            fix(100.0, 0.0, 0.0, 10.0, 90.0),
+            fix(101.0, 0.0, east, 10.0, 90.0),
+        ])
+        .unwrap();
+        assert!((t.at(100.5).x_m - 0.5 * v).abs() < 1e-6);
+        assert!(
+            (t.at(101.6).x_m - 1.6 * v).abs() < 1e-6,
+            "{:?}",
+            t.at(101.6)
+        );
     }
 
     #[test]
@@ -407,7 +491,8 @@ mod tests {
         };
         let track = pose_track(&[mk(1.0, 50.0), mk(2.0, 50.0 - 1e-4)]).unwrap();
         let p = track.poses();
-        assert_eq!(p.len(), 2);
+        // The two fixes and the pose dead-reckoned after the last.
+        assert_eq!(p.len(), 3);
         // 1e-4° of latitude south = 11.12 m; course 180° (south) = yaw −π/2.
         assert!((p[1].y_m + 11.119).abs() < 0.01, "{}", p[1].y_m);
         assert!((p[1].yaw_rad + std::f64::consts::FRAC_PI_2).abs() < 1e-12);

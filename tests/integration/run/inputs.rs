@@ -325,9 +325,11 @@ fn live_replay_over_loopback_tracks_like_the_file() {
 
 /// The real HDL-32E drive (14.8 m/s) with its GPS: replayed live with its position packets on a
 /// second port (`run --gps-udp`), the ego poses come from the fixes received so far, dead-
-/// reckoned from the last one by its speed and course; reading the file interpolates between
-/// the capture's two fixes (1 s apart). The tracks must agree within 1 m (holding the stale fix
-/// instead would put them about 14 m off).
+/// reckoned from the last one by its speed, course and turn rate; reading the file, every scan
+/// lies after the capture's second (last) fix, dead-reckoned from it. Until the second fix
+/// arrives (1.85 s late) the live run knows only the first fix's course, 2.4° off the file's
+/// heading at those scans, which moves objects 30–36 m away by up to 1.5 m; so the tracks must
+/// agree within 2 m (holding the stale fix instead would put them about 14 m off).
 #[test]
 fn live_gps_poses_track_within_a_metre_of_the_file() {
     let Some(pcap) = crate::common::data_file("live_gps", "velodyne/hdl32e_drive.pcap") else {
@@ -362,13 +364,16 @@ fn live_gps_poses_track_within_a_metre_of_the_file() {
     let live = track_rows(&live_out.join("tracks.csv"));
     assert!(!live.is_empty(), "{stdout}");
     let mut matched = 0;
+    // Track ids are labels: a pose a few decimetres off may number tracks differently, so each
+    // live row is compared with the nearest file row of its frame.
     for b in &live {
-        let a = file
+        let (d, a) = file
             .iter()
-            .find(|a| (a.0, a.1) == (b.0, b.1))
-            .unwrap_or_else(|| panic!("live track row {b:?} has no file row of its frame and id"));
-        let d = (a.2 - b.2).hypot(a.3 - b.3);
-        assert!(d < 1.0, "live {b:?} vs file {a:?}: {d} m");
+            .filter(|a| a.0 == b.0)
+            .map(|a| ((a.2 - b.2).hypot(a.3 - b.3), a))
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .unwrap_or_else(|| panic!("live track row {b:?} has no file row of its frame"));
+        assert!(d < 2.0, "live {b:?} vs file {a:?}: {d} m");
         matched += 1;
     }
     assert!(
