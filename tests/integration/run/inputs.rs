@@ -331,7 +331,7 @@ fn live_replay_over_loopback_tracks_like_the_file() {
 /// heading at those scans, which moves objects 30–36 m away by up to 1.5 m; so the tracks must
 /// agree within 2 m (holding the stale fix instead would put them about 14 m off).
 #[test]
-fn live_gps_poses_track_within_a_metre_of_the_file() {
+fn live_gps_poses_track_within_two_metres_of_the_file() {
     let Some(pcap) = crate::common::data_file("live_gps", "velodyne/hdl32e_drive.pcap") else {
         return;
     };
