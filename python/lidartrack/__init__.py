@@ -161,7 +161,16 @@ class Config:
         cfg._set(json.loads(_rs.config_from_toml_json(text)))
         return cfg
 
+    @classmethod
+    def from_json(cls, text: str) -> "Config":
+        """The inverse of :meth:`to_json` (validated)."""
+        _rs.config_validate(text)
+        cfg = cls.__new__(cls)
+        cfg._set(json.loads(text))
+        return cfg
+
     def to_json(self) -> str:
+        """The configuration as JSON (how it crosses into the library and to batch workers)."""
         return json.dumps({n: s._values for n, s in self._sections.items()})
 
     def validate(self) -> "Config":

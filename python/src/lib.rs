@@ -361,7 +361,7 @@ fn segments_dict<'py>(
     let d = PyDict::new(py);
     let n = segs.len();
     let rows3 = |f: &dyn Fn(&Segment) -> [f64; 3]| -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let flat: Vec<f64> = segs.iter().flat_map(|s| f(s)).collect();
+        let flat: Vec<f64> = segs.iter().flat_map(f).collect();
         flat.into_pyarray(py)
             .reshape([n, 3])
             .map_err(|e| invalid("segments", e.to_string()))
