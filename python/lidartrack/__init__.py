@@ -30,6 +30,7 @@ Pose2 = Tuple[float, float, float]
 __all__ = [
     "Config",
     "Detection",
+    "Detector",
     "Input",
     "LidartrackError",
     "Pipeline",
@@ -252,6 +253,34 @@ class Detection:
         return int(self.centroid_m.shape[0])
 
 
+class Detector:
+    """Detection with one detector whose buffers are reused from scan to scan (as the
+    pipeline's is): for many scans, faster than :func:`detect` per scan."""
+
+    def __init__(self, config: ConfigLike = None):
+        self._rs = _rs.Detector(_config_json(config))
+
+    def detect(
+        self,
+        points: Union[np.ndarray, Scan],
+        rings: Optional[np.ndarray] = None,
+        sensor: Optional[str] = None,
+    ) -> Detection:
+        """See :func:`detect`."""
+        if isinstance(points, Scan):
+            if rings is not None or sensor is not None:
+                raise LidartrackError("detect: a Scan carries its own rings and sensor model")
+            # The library's scan as it is: no conversion, the pipeline's own preparation.
+            return Detection(**self._rs.detect_scan(points))
+        pts = np.ascontiguousarray(points, dtype=np.float32)
+        if pts.ndim != 2:
+            raise LidartrackError(
+                f"points: expected an (N, 3) or (N, 4) array, got shape {pts.shape}"
+            )
+        r = None if rings is None else np.ascontiguousarray(rings, dtype=np.uint16)
+        return Detection(**self._rs.detect(pts, r, sensor))
+
+
 def detect(
     points: Union[np.ndarray, Scan],
     rings: Optional[np.ndarray] = None,
@@ -261,22 +290,13 @@ def detect(
     """Segments of one scan, as ``lidartrack detect --labels``.
 
     ``points``: an (N, 3) or (N, 4) array x, y, z[, intensity] in the sensor frame, metres
-    (float32 is read in place; other dtypes are converted once), or a :class:`Scan` (then
-    labels are per point of the scan, and its own rings and sensor model are used).
-    ``rings``: (N,) uint8/uint16 laser index by elevation; without it rings are inferred from
-    elevation for ``sensor`` (default: the configuration's, hdl32e).
+    (C-contiguous float32 is read in place; anything else is converted once), or a
+    :class:`Scan` (then labels are per point of the scan, and its own rings and sensor model
+    are used). ``rings``: (N,) uint8/uint16 laser index by elevation; without it rings are
+    inferred from elevation for ``sensor`` (default: the configuration's, hdl32e). For many
+    scans, reuse a :class:`Detector`.
     """
-    if isinstance(points, Scan):
-        if rings is not None or sensor is not None:
-            raise LidartrackError("detect: a Scan carries its own rings and sensor model")
-        # The library's scan as it is: no conversion, the pipeline's own preparation.
-        return Detection(**_rs.detect_scan(points, _config_json(config)))
-    pts = np.ascontiguousarray(points, dtype=np.float32)
-    if pts.ndim != 2:
-        raise LidartrackError(f"points: expected an (N, 3) or (N, 4) array, got shape {pts.shape}")
-    r = None if rings is None else np.ascontiguousarray(rings, dtype=np.uint16)
-    d = _rs.detect(pts, r, _config_json(config), sensor)
-    return Detection(**d)
+    return Detector(config).detect(points, rings, sensor)
 
 
 def read_scan(path: PathLike, sensor: Optional[str] = None) -> Scan:

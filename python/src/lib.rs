@@ -250,14 +250,24 @@ fn points_of(a: &PyReadonlyArray2<'_, f32>) -> PyResult<(Vec<Point>, Vec<u32>)> 
     }
     let mut points = Vec::with_capacity(n);
     let mut record = Vec::with_capacity(n);
-    for (i, row) in a.outer_iter().enumerate() {
-        let (x, y, z) = (row[0], row[1], row[2]);
-        if !(x.is_finite() && y.is_finite() && z.is_finite()) {
-            continue;
+    let mut push = |i: usize, x: f32, y: f32, z: f32, intensity: f32| {
+        if x.is_finite() && y.is_finite() && z.is_finite() {
+            points.push(Point::from_xyz(x, y, z, intensity));
+            record.push(i as u32);
         }
-        let intensity = if cols == 4 { row[3] } else { 0.0 };
-        points.push(Point::from_xyz(x, y, z, intensity));
-        record.push(i as u32);
+    };
+    match a.as_slice() {
+        // A C-contiguous array (what the Python wrapper passes): plain rows of 3 or 4 floats.
+        Some(flat) => {
+            for (i, r) in flat.chunks_exact(cols).enumerate() {
+                push(i, r[0], r[1], r[2], if cols == 4 { r[3] } else { 0.0 });
+            }
+        }
+        None => {
+            for (i, r) in a.outer_iter().enumerate() {
+                push(i, r[0], r[1], r[2], if cols == 4 { r[3] } else { 0.0 });
+            }
+        }
     }
     Ok((points, record))
 }
@@ -387,64 +397,91 @@ fn segments_dict<'py>(
     Ok(d)
 }
 
-/// Detection on one scan as `lidartrack detect --labels` does it (see `lidartrack.detect`).
-/// Labels are per input row: -1 for ground, noise, non-finite rows and clusters that are not
-/// segments, else the segment index.
-#[pyfunction]
-#[pyo3(signature = (points, rings=None, config=None, sensor=None))]
-fn detect<'py>(
-    py: Python<'py>,
-    points: PyReadonlyArray2<'py, f32>,
-    rings: Option<PyReadonlyArray1<'py, u16>>,
-    config: Option<&str>,
-    sensor: Option<&str>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = config_of(config)?;
-    let sensor = sensor_of(sensor, &cfg)?;
-    let n_rows = points.as_array().dim().0;
-    let (mut pts, record) = points_of(&points)?;
-    set_rings(&mut pts, &record, rings, n_rows, sensor)?;
-    let scan = RsScan {
-        timestamp_s: 0.0,
-        sensor,
-        points: pts,
-        partial: false,
-    };
-    let result = py.detach(|| -> lidartrack::Result<_> {
-        let mut det = Detector::new(&cfg.detection)?;
-        let segs = det.detect(&scan)?.to_vec();
-        let mut labels = vec![-1i32; n_rows];
-        let mut ground = vec![false; n_rows];
-        for (k, (&l, &g)) in det.labels().iter().zip(det.ground_mask()).enumerate() {
-            labels[record[k] as usize] = l;
-            ground[record[k] as usize] = g;
-        }
-        Ok((segs, labels, ground))
-    });
-    let (segs, labels, ground) = result.map_err(err)?;
-    segments_dict(py, &segs, labels, ground)
+/// Detection with one detector whose buffers are reused from scan to scan (as the pipeline's
+/// is), on arrays or on a `Scan`.
+#[pyclass(module = "lidartrack._lidartrack", name = "Detector")]
+struct PyDetector {
+    cfg: Config,
+    detector: Detector,
 }
 
-/// Detection on a `Scan` as the pipeline sees it (its own rings, azimuths and times; rings
-/// inferred where the scan has none, as `Perception::prepare` does). Labels are per point.
-#[pyfunction]
-#[pyo3(signature = (scan, config=None))]
-fn detect_scan<'py>(
-    py: Python<'py>,
-    scan: &Scan,
-    config: Option<&str>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = config_of(config)?;
-    let mut scan = scan.inner.clone();
-    let result = py.detach(|| -> lidartrack::Result<_> {
-        let perception = lidartrack::pipeline::Perception::new(&cfg)?;
-        perception.prepare(&mut scan)?;
-        let mut det = Detector::new(&cfg.detection)?;
-        let segs = det.detect(&scan)?.to_vec();
-        Ok((segs, det.labels().to_vec(), det.ground_mask().to_vec()))
-    });
-    let (segs, labels, ground) = result.map_err(err)?;
-    segments_dict(py, &segs, labels, ground)
+impl PyDetector {
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        scan: &RsScan,
+        record: Option<(&[u32], usize)>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let det = &mut self.detector;
+        let result = py.detach(|| -> lidartrack::Result<_> {
+            let segs = det.detect(scan)?.to_vec();
+            let (labels, ground) = match record {
+                // Per input row: rows dropped as non-finite stay -1 / not ground.
+                Some((record, n_rows)) => {
+                    let mut labels = vec![-1i32; n_rows];
+                    let mut ground = vec![false; n_rows];
+                    for (k, (&l, &g)) in det.labels().iter().zip(det.ground_mask()).enumerate() {
+                        labels[record[k] as usize] = l;
+                        ground[record[k] as usize] = g;
+                    }
+                    (labels, ground)
+                }
+                None => (det.labels().to_vec(), det.ground_mask().to_vec()),
+            };
+            Ok((segs, labels, ground))
+        });
+        let (segs, labels, ground) = result.map_err(err)?;
+        segments_dict(py, &segs, labels, ground)
+    }
+}
+
+#[pymethods]
+impl PyDetector {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(config: Option<&str>) -> PyResult<Self> {
+        let cfg = config_of(config)?;
+        let detector = Detector::new(&cfg.detection).map_err(err)?;
+        Ok(Self { cfg, detector })
+    }
+
+    /// Detection on one scan as `lidartrack detect --labels` does it (see `lidartrack.detect`).
+    /// Labels are per input row: -1 for ground, noise, non-finite rows and clusters that are
+    /// not segments, else the segment index.
+    #[pyo3(signature = (points, rings=None, sensor=None))]
+    fn detect<'py>(
+        &mut self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f32>,
+        rings: Option<PyReadonlyArray1<'py, u16>>,
+        sensor: Option<&str>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let sensor = sensor_of(sensor, &self.cfg)?;
+        let n_rows = points.as_array().dim().0;
+        let (mut pts, record) = points_of(&points)?;
+        set_rings(&mut pts, &record, rings, n_rows, sensor)?;
+        let scan = RsScan {
+            timestamp_s: 0.0,
+            sensor,
+            points: pts,
+            partial: false,
+        };
+        self.run(py, &scan, Some((&record, n_rows)))
+    }
+
+    /// Detection on a `Scan` as the pipeline sees it (its own rings, azimuths and times; rings
+    /// inferred where the scan has none, as `Perception::prepare` does). Labels are per point.
+    fn detect_scan<'py>(&mut self, py: Python<'py>, scan: &Scan) -> PyResult<Bound<'py, PyDict>> {
+        if scan.inner.sensor != SensorModel::Unknown && !rings::rings_missing(&scan.inner.points) {
+            return self.run(py, &scan.inner, None);
+        }
+        // Only a scan that needs preparing is copied.
+        let mut prepared = scan.inner.clone();
+        lidartrack::pipeline::Perception::new(&self.cfg)
+            .and_then(|p| p.prepare(&mut prepared))
+            .map_err(err)?;
+        self.run(py, &prepared, None)
+    }
 }
 
 /// The eight feature names, in the order of the `features` columns (docs/method.md §5.2).
@@ -1089,6 +1126,7 @@ fn _lidartrack(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("LidartrackError", m.py().get_type::<LidartrackError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<Scan>()?;
+    m.add_class::<PyDetector>()?;
     m.add_class::<Tracker>()?;
     m.add_class::<Pipeline>()?;
     m.add_class::<Input>()?;
@@ -1101,8 +1139,6 @@ fn _lidartrack(m: &Bound<'_, PyModule>) -> PyResult<()> {
         wrap_pyfunction!(config_docs, m)?,
         wrap_pyfunction!(scan_from_numpy, m)?,
         wrap_pyfunction!(read_scan, m)?,
-        wrap_pyfunction!(detect, m)?,
-        wrap_pyfunction!(detect_scan, m)?,
         wrap_pyfunction!(feature_names, m)?,
         wrap_pyfunction!(open, m)?,
         wrap_pyfunction!(run_input, m)?,

@@ -73,3 +73,13 @@ def test_a_sensor_without_a_beam_table_needs_rings():
         lidartrack.detect(pts, sensor="unknown")
     with pytest.raises(lidartrack.LidartrackError, match=r"\(N, 3\) or \(N, 4\)"):
         lidartrack.detect(np.zeros((4, 2), dtype=np.float32))
+
+
+def test_a_reused_detector_gives_what_a_fresh_one_gives(data):
+    # Its buffers are reused from scan to scan: nothing of one scan may leak into the next.
+    scans = [lidartrack.read_scan(data / "pcd" / "hdl32e" / f) for f in ("251370668.pcd", "251371071.pcd")]
+    det = lidartrack.Detector()
+    for scan in scans + scans[::-1]:
+        a, b = det.detect(scan.points), lidartrack.detect(scan.points)
+        assert np.array_equal(a.labels, b.labels) and np.array_equal(a.features, b.features)
+        assert np.array_equal(det.detect(scan).labels, b.labels)
