@@ -162,26 +162,30 @@ class Config:
         cfg._set(json.loads(_rs.config_from_toml_json(text)))
         return cfg
 
-    @classmethod
-    def from_json(cls, text: str) -> "Config":
-        """The inverse of :meth:`to_json` (validated)."""
-        _rs.config_validate(text)
-        cfg = cls.__new__(cls)
-        cfg._set(json.loads(text))
-        return cfg
-
     def to_json(self) -> str:
-        """The configuration as JSON (how it crosses into the library and to batch workers)."""
+        """The configuration as JSON."""
         return json.dumps({n: s._values for n, s in self._sections.items()})
+
+    def _wire(self) -> str:
+        """Plain TOML, how the configuration crosses into the library (which parses and
+        validates it as it does a file): floats as ``repr`` gives them, which the parser reads
+        back bit for bit."""
+        out = []
+        for name, section in self._sections.items():
+            out.append(f"[{name}]")
+            for key, value in section._values.items():
+                if value is not None:
+                    out.append(f"{key} = {_toml_value(value)}")
+        return "\n".join(out) + "\n"
 
     def validate(self) -> "Config":
         """Raises :class:`LidartrackError` naming the field when a value is refused."""
-        _rs.config_validate(self.to_json())
+        _rs.config_validate(self._wire())
         return self
 
     def to_toml(self) -> str:
         """Documented TOML, as ``lidartrack config --print-default`` writes it."""
-        return _rs.config_documented_toml(self.to_json())
+        return _rs.config_documented_toml(self._wire())
 
     def dump(self, path: PathLike) -> None:
         """Writes :meth:`to_toml` to ``path``."""
@@ -219,12 +223,33 @@ def _docs() -> Dict[str, Any]:
 ConfigLike = Union[None, Config, PathLike]
 
 
-def _config_json(config: ConfigLike) -> Optional[str]:
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if v != v:
+            return "nan"
+        if v in (float("inf"), float("-inf")):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        # JSON's escapes are TOML's, except that json.dumps never writes "\/"; ensure_ascii
+        # writes other characters as \uXXXX, which TOML reads too.
+        return json.dumps(v, ensure_ascii=True)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise LidartrackError(f"config: cannot write {v!r} ({type(v).__name__}) as a TOML value")
+
+
+def _config_wire(config: ConfigLike) -> Optional[str]:
+    """The configuration as the library takes it (TOML text), or None for the defaults."""
     if config is None:
         return None
     if isinstance(config, Config):
-        return config.to_json()
-    return Config.load(config).to_json()
+        return config._wire()
+    return Config.load(config)._wire()
 
 
 # ------------------------------------------------------------------------------------------
@@ -258,7 +283,7 @@ class Detector:
     pipeline's is): for many scans, faster than :func:`detect` per scan."""
 
     def __init__(self, config: ConfigLike = None):
-        self._rs = _rs.Detector(_config_json(config))
+        self._rs = _rs.Detector(_config_wire(config))
 
     def detect(
         self,
@@ -359,7 +384,7 @@ class Tracker:
     non-tentative tracks out (world frame)."""
 
     def __init__(self, config: ConfigLike = None, mode: Optional[str] = None):
-        self._cfg = _config_json(config)
+        self._cfg = _config_wire(config)
         self._rs = _rs.Tracker(self._cfg, mode)
 
     def update(
@@ -429,7 +454,7 @@ class Input:
     ):
         self._rs = _rs.open(
             os.fspath(path),
-            _config_json(config),
+            _config_wire(config),
             None if poses is None else os.fspath(poses),
             float(rate_hz),
             sensor,
@@ -483,7 +508,7 @@ class Pipeline:
 
     def __init__(self, config: ConfigLike = None, mode: Optional[str] = None):
         self._cfg = config
-        self._rs = _rs.Pipeline(_config_json(config), mode)
+        self._rs = _rs.Pipeline(_config_wire(config), mode)
 
     def process(self, scan: Scan, poses: Optional[np.ndarray] = None) -> Tuple[Tracks, int]:
         """One scan. ``poses``: (K, 4) time_s, x_m, y_m, yaw_rad or (K, 5) with z_m, covering
@@ -526,7 +551,7 @@ def run(
         _rs.run_input(
             os.fspath(input),
             os.fspath(out_dir),
-            _config_json(config),
+            _config_wire(config),
             None if poses is None else os.fspath(poses),
             None if gt is None else os.fspath(gt),
             float(max_dist_m),

@@ -55,7 +55,7 @@ def task_folders(inputs: Sequence[PathLike]) -> List[str]:
 def run_one(
     input: str,
     out_dir: str,
-    config_json: Optional[str],
+    config_toml: Optional[str],
     options: Dict[str, Any],
 ) -> Dict[str, Any]:
     """One task: the pipeline over ``input`` into ``out_dir``. Returns its summary row; an
@@ -65,7 +65,7 @@ def run_one(
     row: Dict[str, Any] = {c: "" for c in COLUMNS}
     row.update(input=input, folder=os.path.basename(out_dir))
     try:
-        cfg = None if config_json is None else lidartrack.Config.from_json(config_json)
+        cfg = None if config_toml is None else lidartrack.Config.from_toml(config_toml)
         report = lidartrack.run(input, out_dir, cfg, **options)
     except lidartrack.LidartrackError as e:
         row.update(status="error", error=str(e), elapsed_s=time.perf_counter() - started)
@@ -89,12 +89,13 @@ def run_one(
     return row
 
 
-def _config_json(config: Any) -> Optional[str]:
+def _config_toml(config: Any) -> Optional[str]:
+    """The configuration as TOML text (what crosses to the workers), or None: defaults."""
     if config is None:
         return None
     if isinstance(config, lidartrack.Config):
-        return config.validate().to_json()
-    return lidartrack.Config.load(config).to_json()
+        return config.validate().to_toml()
+    return lidartrack.Config.load(config).to_toml()
 
 
 def run_batch(
@@ -118,7 +119,7 @@ def run_batch(
         raise lidartrack.LidartrackError("batch: no inputs given")
     if engine not in ("local", "ray"):
         raise lidartrack.LidartrackError(f"batch: unknown engine {engine!r} (local or ray)")
-    cfg = _config_json(config)
+    cfg = _config_toml(config)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     options: Dict[str, Any] = dict(max_dist_m=max_dist_m, rate_hz=rate_hz, sensor=sensor)

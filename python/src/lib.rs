@@ -10,8 +10,8 @@
 //! results are handed to numpy as the `Vec`s they were computed in (no copy). The GIL is
 //! released while the library works.
 //!
-//! Configuration crosses as JSON (serde's form of `lidartrack::config::Config`), validated here
-//! by the library's own `Config::validate`; errors are `LidartrackError` with the library's
+//! Configuration crosses into Rust as TOML text (parsed and validated by the library, as a
+//! file is) and back to Python as JSON (serde's form of `Config`); errors are `LidartrackError` with the library's
 //! message, which is what the CLI prints after `lidartrack: error:`.
 
 use std::path::PathBuf;
@@ -50,16 +50,14 @@ fn invalid(what: &str, message: impl Into<String>) -> PyErr {
     err(lidartrack::Error::invalid(what, message))
 }
 
-/// The configuration from its JSON form (`None`: the defaults), validated.
-fn config_of(json: Option<&str>) -> PyResult<Config> {
-    match json {
+/// The configuration from TOML text (`None`: the defaults), parsed and validated by the
+/// library, as a configuration file is. TOML, not JSON, crosses this way because the `toml`
+/// parser reads floats exactly, which keeps the bindings on the same dependency features as the
+/// crate (serde_json would need `float_roundtrip`, and CI would build everything twice).
+fn config_of(toml_text: Option<&str>) -> PyResult<Config> {
+    match toml_text {
         None => Ok(Config::default()),
-        Some(text) => {
-            let cfg: Config = serde_json::from_str(text)
-                .map_err(|e| invalid("config", format!("not a lidartrack configuration: {e}")))?;
-            cfg.validate().map_err(err)?;
-            Ok(cfg)
-        }
+        Some(text) => Config::from_toml_str(text).map_err(err),
     }
 }
 
@@ -105,16 +103,18 @@ fn config_from_toml_json(text: &str) -> PyResult<String> {
     serde_json::to_string(&cfg).map_err(|e| invalid("config", e.to_string()))
 }
 
-/// Validates a configuration given as JSON (raises with the field's name and why).
+/// Validates a configuration given as TOML (raises with the field's name and why).
 #[pyfunction]
-fn config_validate(json: &str) -> PyResult<()> {
-    config_of(Some(json)).map(|_| ())
+fn config_validate(toml_text: &str) -> PyResult<()> {
+    config_of(Some(toml_text)).map(|_| ())
 }
 
 /// The configuration as documented TOML (as `lidartrack config --print-default` prints it).
 #[pyfunction]
-fn config_documented_toml(json: &str) -> PyResult<String> {
-    config_of(Some(json))?.to_documented_toml().map_err(err)
+fn config_documented_toml(toml_text: &str) -> PyResult<String> {
+    config_of(Some(toml_text))?
+        .to_documented_toml()
+        .map_err(err)
 }
 
 /// The `///` documentation of every section and field: `{section: (doc, {field: doc})}`, read
