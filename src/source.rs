@@ -4,6 +4,7 @@
 //! reports what it could not use instead of dropping it silently.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::AtomicBool;
 
 use crate::error::Result;
 use crate::types::{PoseTrack, Scan};
@@ -68,6 +69,16 @@ pub trait ScanSource {
     /// The next scan, `None` at the end. An `Err` is fatal for this source; recoverable problems
     /// (a malformed packet) are counted in [`ScanSource::skipped`] instead.
     fn next_scan(&mut self) -> Option<Result<Scan>>;
+
+    /// As [`ScanSource::next_scan`], but a source that waits for its input (a live sensor) also
+    /// watches `stop` while it waits and, once it is set, hands out what it has assembled and
+    /// then ends (`None`). Without this, Ctrl-C on a sensor that has gone quiet is seen only
+    /// after the next packet, that is never. Sources that never wait (files) ignore `stop`: the
+    /// caller checks it between scans.
+    fn next_scan_until(&mut self, stop: &AtomicBool) -> Option<Result<Scan>> {
+        let _ = stop;
+        self.next_scan()
+    }
 
     /// What the source skipped so far.
     fn skipped(&self) -> SkipCounts {

@@ -28,7 +28,8 @@ picked up by themselves); a folder of .pcd / .bin scans in name order with --pos
 (ego poses from its GPRMC position packets, else --poses); a ROS 2 bag folder (PointCloud2\n\
 or VelodyneScan --topic; poses from --pose-topic or the tf chain --world-frame ->\n\
 --vehicle-frame, else the bag's first Odometry/PoseStamped/tf); or --udp for a live sensor\n\
-(ends after --idle-timeout seconds without packets, or on Ctrl-C). Without poses the vehicle\n\
+(ends after --idle-timeout seconds without packets, or on Ctrl-C or SIGTERM, which write\n\
+every output as at the normal end). Without poses the vehicle\n\
 frame is the world frame (a warning says so).\n\
 Outputs in --out: tracks.csv (frame,id,x,y,...), tracks.jsonl (full state and covariance),\n\
 metrics.json when ground truth is known (as `lidartrack eval --json`).")]
@@ -142,7 +143,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     if args.input.is_none() == args.udp.is_none() {
         bail!("give exactly one of --input PATH and --udp ADDR");
     }
-    // Ctrl-C ends a live run cleanly (the files are still written); a second one exits.
+    // Ctrl-C (SIGINT), SIGTERM and SIGHUP end a live run cleanly, also while the sensor is
+    // quiet (the source checks the flag between its 0.1 s receive timeouts): every file is
+    // written as at the normal end, exit 0. A second signal exits at once with 130.
     let stop = Arc::new(AtomicBool::new(false));
     if args.udp.is_some() {
         let s = stop.clone();

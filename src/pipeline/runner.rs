@@ -27,7 +27,8 @@ pub trait FrameSink {
 pub struct RunOptions<'a> {
     /// Skip (and count) scans for which the source has no live pose yet.
     pub require_live_poses: bool,
-    /// Checked after every frame: when set, the run ends cleanly (Ctrl-C on a live sensor).
+    /// Checked after every frame, and by a live source while it waits for packets
+    /// ([`ScanSource::next_scan_until`]): when set, the run ends cleanly (Ctrl-C).
     pub stop: Option<&'a AtomicBool>,
 }
 
@@ -56,7 +57,13 @@ pub fn run_source(
     opts: RunOptions,
 ) -> Result<RunSummary> {
     let mut summary = RunSummary::default();
-    while let Some(scan) = source.next_scan() {
+    // A live source watches the stop flag while it waits for packets, not only between scans.
+    loop {
+        let next = match opts.stop {
+            Some(stop) => source.next_scan_until(stop),
+            None => source.next_scan(),
+        };
+        let Some(scan) = next else { break };
         let mut scan = scan?;
         let live = source.live_poses();
         if opts.require_live_poses && live.is_none() {
@@ -80,5 +87,7 @@ pub fn run_source(
             break;
         }
     }
+    // A live source that saw the flag while waiting ends its stream (`None`) instead.
+    summary.interrupted |= opts.stop.is_some_and(|s| s.load(Ordering::SeqCst));
     Ok(summary)
 }

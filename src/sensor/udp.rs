@@ -5,7 +5,8 @@
 //!   the sensor's µs-past-the-hour timestamps into their hour. Lost packets are found from gaps in
 //!   the sensor timestamps and counted (`"lost packet (timestamp gap)"`), never fatal. With an
 //!   idle timeout the stream ends after that long without a packet (for tests and replays);
-//!   without one it waits for the sensor indefinitely.
+//!   without one it waits for the sensor until the stop flag of
+//!   [`ScanSource::next_scan_until`] is set (Ctrl-C), which it checks at least every 0.1 s.
 //! - Position packets: with [`UdpSource::with_position_socket`] a second socket (the sensor
 //!   sends them to port 8308) is read between data packets, without blocking; their `$GPRMC`
 //!   fixes become poses as they arrive ([`UdpSource::pose_track`]; the live track with one
@@ -15,6 +16,7 @@
 
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use crate::error::{Error, Result};
@@ -196,14 +198,25 @@ impl UdpSource {
     }
 }
 
-impl ScanSource for UdpSource {
-    fn next_scan(&mut self) -> Option<Result<Scan>> {
+impl UdpSource {
+    /// The receive loop of [`ScanSource::next_scan`] and [`ScanSource::next_scan_until`]. The
+    /// socket's read timeout ([`POLL`]) bounds every wait, so `stop` is seen within 0.1 s even
+    /// when no packet comes.
+    fn receive(&mut self, stop: Option<&AtomicBool>) -> Option<Result<Scan>> {
         loop {
             if let Some(s) = self.asm.pop_scan() {
                 return Some(Ok(s));
             }
             if self.finished {
                 return None;
+            }
+            if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+                // As at the idle timeout: the partial revolution is handed out, then the end.
+                self.finished = true;
+                if let Err(e) = self.asm.finish() {
+                    return Some(Err(e));
+                }
+                continue;
             }
             if self.since_position_read >= POSITION_READ_EVERY {
                 self.read_positions();
@@ -250,6 +263,16 @@ impl ScanSource for UdpSource {
                 }
             }
         }
+    }
+}
+
+impl ScanSource for UdpSource {
+    fn next_scan(&mut self) -> Option<Result<Scan>> {
+        self.receive(None)
+    }
+
+    fn next_scan_until(&mut self, stop: &AtomicBool) -> Option<Result<Scan>> {
+        self.receive(Some(stop))
     }
 
     fn skipped(&self) -> SkipCounts {

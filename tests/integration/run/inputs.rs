@@ -16,13 +16,13 @@ use lidartrack::sensor::pcap::{CaptureFilter, CaptureSource};
 use lidartrack::sensor::velodyne::DecodeOptions;
 use lidartrack::source::ScanSource;
 
-const FRAMES: usize = 20;
+pub(super) const FRAMES: usize = 20;
 
-fn bin() -> Command {
+pub(super) fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_lidartrack"))
 }
 
-fn ok(cmd: &mut Command) -> String {
+pub(super) fn ok(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
     assert!(
         out.status.success(),
@@ -34,7 +34,7 @@ fn ok(cmd: &mut Command) -> String {
 }
 
 /// A 20-frame simulation folder and its pcap.
-fn simulate(dir: &Path) -> (PathBuf, PathBuf) {
+pub(super) fn simulate(dir: &Path) -> (PathBuf, PathBuf) {
     let sim = dir.join("sim");
     let pcap = dir.join("sim.pcap");
     let log = ok(bin()
@@ -47,7 +47,7 @@ fn simulate(dir: &Path) -> (PathBuf, PathBuf) {
 }
 
 /// `(frame, id, x, y)` of every row of a tracks.csv.
-fn track_rows(path: &Path) -> Vec<(usize, u64, f64, f64)> {
+pub(super) fn track_rows(path: &Path) -> Vec<(usize, u64, f64, f64)> {
     let text = std::fs::read_to_string(path).unwrap();
     text.lines()
         .skip(1)
@@ -230,7 +230,7 @@ fn simulated_pcap_decodes_to_the_simulated_points_and_tracks() {
 }
 
 /// A free loopback port (released just before the run binds it).
-fn free_port() -> u16 {
+pub(super) fn free_port() -> u16 {
     std::net::UdpSocket::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()

@@ -2,3 +2,4 @@
 
 mod data;
 mod inputs;
+mod live_stop;
