@@ -6,20 +6,25 @@
 //! Files written into [`JobOptions::out_dir`]: `tracks.csv` and `tracks.jsonl` (every
 //! non-tentative track in every frame, world frame, see [`crate::output::tracks`]) and, with
 //! ground truth, `metrics.json` (as `lidartrack eval --json`).
+//!
+//! With [`JobOptions::foxglove_ws`] the frames are also served live over the Foxglove WebSocket
+//! protocol (the MCAP's topics and schemas, [`crate::output::foxglove`]), optionally paced at
+//! the recording's own speed ([`JobOptions::realtime`]) so an offline input can be watched.
 
 use std::collections::BTreeSet;
+use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::eval::{self, Metrics, MetricsOptions, Row};
 use crate::input::{open_input, InputKind, InputSpec};
 #[cfg(feature = "foxglove")]
-use crate::output::foxglove::{FoxgloveCounts, FoxgloveSink};
+use crate::output::foxglove::{FoxgloveCounts, FoxgloveSink, FoxgloveWriter};
 use crate::output::tracks::{self, TrackRow, TrackRowSink};
-use crate::pipeline::{run_source, FrameSink, Pipeline, RunOptions};
+use crate::pipeline::{run_source, Frame, FrameSink, Pipeline, RunOptions};
 use crate::source::SkipCounts;
 use crate::types::{Pose, PoseTrack};
 
@@ -32,6 +37,16 @@ pub struct JobOptions {
     pub out_dir: PathBuf,
     /// Also write a Foxglove MCAP here.
     pub mcap: Option<PathBuf>,
+    /// Also serve the frames live over the Foxglove WebSocket protocol on this address (port 0:
+    /// any free port; the `note` of [`run_job`] says which). Needs the `live-view` feature.
+    pub foxglove_ws: Option<SocketAddr>,
+    /// With `foxglove_ws`: hold the first frame until a client has subscribed, so it sees the
+    /// whole run (Ctrl-C goes on without one).
+    pub wait_for_viewer: bool,
+    /// Process the frames no faster than their timestamps say (gaps capped at
+    /// [`MAX_PACE_GAP_S`]), so an offline input plays at its recorded speed; a live one already
+    /// does.
+    pub realtime: bool,
     /// Ground truth CSV `frame,id,x,y` (world metres) to score against, replacing the input's
     /// own (a simulation folder's people).
     pub ground_truth: Option<PathBuf>,
@@ -59,7 +74,7 @@ pub struct JobReport {
     pub warnings: Vec<String>,
     /// True when the job ended on the stop flag (Ctrl-C) rather than at the end of the input.
     pub interrupted: bool,
-    /// What the MCAP holds, when one was written.
+    /// What the MCAP (or the live view) was given, when there was one.
     #[cfg(feature = "foxglove")]
     pub mcap: Option<FoxgloveCounts>,
     /// Scores against the ground truth, when there is one.
@@ -74,6 +89,18 @@ pub fn run_job(
     cfg: &Config,
     stop: Option<&AtomicBool>,
     note: &mut dyn FnMut(&str),
+) -> Result<JobReport> {
+    run_job_with_progress(opts, cfg, stop, note, &mut |_, _| {})
+}
+
+/// As [`run_job`], calling `progress(frames_done, frames_total)` after every frame; the total
+/// is known for folders of scans (and simulations), `None` for captures, bags and sockets.
+pub fn run_job_with_progress(
+    opts: &JobOptions,
+    cfg: &Config,
+    stop: Option<&AtomicBool>,
+    note: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(usize, Option<usize>),
 ) -> Result<JobReport> {
     let mut input = open_input(&opts.input, cfg)?;
     for n in &input.notes {
@@ -96,10 +123,7 @@ pub fn run_job(
     let mut pipeline = Pipeline::new(cfg)?;
     let mut rows = TrackRowSink::new(0);
     #[cfg(feature = "foxglove")]
-    let mut fox = match &opts.mcap {
-        Some(p) => Some(FoxgloveSink::create(p, &cfg.sensor)?),
-        None => None,
-    };
+    let mut fox = foxglove_sink(opts, cfg, stop, note)?;
     #[cfg(not(feature = "foxglove"))]
     if let Some(p) = &opts.mcap {
         return Err(Error::invalid(
@@ -107,12 +131,29 @@ pub fn run_job(
             "an MCAP was asked for, but lidartrack was built without the `foxglove` feature",
         ));
     }
+    #[cfg(not(feature = "live-view"))]
+    if let Some(a) = opts.foxglove_ws {
+        return Err(Error::invalid(
+            format!("Foxglove WebSocket {a}"),
+            "a live view was asked for, but lidartrack was built without the `live-view` feature",
+        ));
+    }
+    let mut pace = opts.realtime.then(|| Pace::new(stop));
+    let mut counter = Counter {
+        done: 0,
+        total: input.source.len_hint(),
+        progress,
+    };
     let started = Instant::now();
     let summary = {
-        let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut rows];
+        let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut rows, &mut counter];
         #[cfg(feature = "foxglove")]
         if let Some(f) = fox.as_mut() {
             sinks.push(f);
+        }
+        // Last: a frame is held only after every other sink has it.
+        if let Some(p) = pace.as_mut() {
+            sinks.push(p);
         }
         run_source(
             input.source.as_mut(),
@@ -172,4 +213,113 @@ pub fn run_job(
         mcap,
         metrics,
     })
+}
+
+/// The Foxglove sink of a job: its MCAP file and/or live view, or `None` when neither is asked
+/// for. With a live view, says where it listens and, if asked, waits for a first subscriber.
+#[cfg(feature = "foxglove")]
+fn foxglove_sink(
+    opts: &JobOptions,
+    cfg: &Config,
+    stop: Option<&AtomicBool>,
+    note: &mut dyn FnMut(&str),
+) -> Result<Option<FoxgloveSink>> {
+    if opts.mcap.is_none() && opts.foxglove_ws.is_none() {
+        return Ok(None);
+    }
+    let mut writer = FoxgloveWriter::new(FoxgloveSink::options(&cfg.sensor));
+    if let Some(p) = &opts.mcap {
+        writer = writer.mcap(p)?;
+    }
+    #[cfg(feature = "live-view")]
+    if let Some(a) = opts.foxglove_ws {
+        writer = writer.serve(a)?;
+        if let Some(bound) = writer.live_addr() {
+            note(&format!(
+                "Foxglove live view on ws://{bound} (Foxglove: Open connection, Foxglove WebSocket)"
+            ));
+        }
+        if opts.wait_for_viewer {
+            note("waiting for a Foxglove client to subscribe (Ctrl-C to stop)");
+            if writer.wait_for_subscriber(stop) {
+                note("a Foxglove client subscribed");
+            }
+        }
+    }
+    #[cfg(not(feature = "live-view"))]
+    let _ = (stop, &note);
+    Ok(Some(FoxgloveSink::with_writer(writer, &cfg.sensor)))
+}
+
+/// Calls the progress callback of [`run_job_with_progress`] once per frame.
+struct Counter<'a> {
+    done: usize,
+    total: Option<usize>,
+    progress: &'a mut dyn FnMut(usize, Option<usize>),
+}
+
+impl FrameSink for Counter<'_> {
+    fn frame(&mut self, _frame: &Frame) -> Result<()> {
+        self.done += 1;
+        (self.progress)(self.done, self.total);
+        Ok(())
+    }
+}
+
+/// The longest pause [`JobOptions::realtime`] makes between two frames, seconds: a longer gap
+/// in the timestamps is a paused or joined recording, not something to wait for.
+pub const MAX_PACE_GAP_S: f64 = 1.0;
+
+/// A sink that holds each frame until its time has come on the wall clock (counted from the
+/// first frame), in slices short enough that the stop flag is seen within 0.1 s.
+struct Pace<'a> {
+    stop: Option<&'a AtomicBool>,
+    /// Wall time of the first frame, and the scan time it stands for.
+    start: Option<(Instant, f64)>,
+    /// The previous frame's time, and the recorded time taken out by capped gaps, seconds.
+    prev_s: f64,
+    skipped_s: f64,
+}
+
+impl<'a> Pace<'a> {
+    fn new(stop: Option<&'a AtomicBool>) -> Self {
+        Self {
+            stop,
+            start: None,
+            prev_s: 0.0,
+            skipped_s: 0.0,
+        }
+    }
+}
+
+impl FrameSink for Pace<'_> {
+    fn frame(&mut self, frame: &Frame) -> Result<()> {
+        let t = frame.time_s;
+        let Some((wall0, t0)) = self.start else {
+            self.start = Some((Instant::now(), t));
+            self.prev_s = t;
+            return Ok(());
+        };
+        let gap = t - self.prev_s;
+        if gap > MAX_PACE_GAP_S {
+            self.skipped_s += gap - MAX_PACE_GAP_S;
+        }
+        self.prev_s = t;
+        // Non-finite or backwards times are not waited for.
+        let due_s = t - t0 - self.skipped_s;
+        let Ok(due) = Duration::try_from_secs_f64(due_s.max(0.0)) else {
+            return Ok(());
+        };
+        const SLICE: Duration = Duration::from_millis(100);
+        loop {
+            if self.stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+                return Ok(());
+            }
+            let now = wall0.elapsed();
+            if now >= due {
+                return Ok(());
+            }
+            std::thread::sleep((due - now).min(SLICE));
+        }
+    }
 }

@@ -50,7 +50,7 @@
 //! | simulation | [`sim`] | scenario + seed → scans with per-point labels, poses, ground truth; its folders |
 //! | configuration | [`config`] | the stages' sections, aggregated, as documented TOML |
 //! | pipeline | [`pipeline`] | scan (or external boxes) + ego poses → segments, observations, tracks; the frame loop |
-//! | output | [`output`] | frames → track files, Foxglove MCAP, SVG pictures |
+//! | output | [`output`] | frames → track files, Foxglove MCAP and live view (WebSocket), SVG pictures |
 //! | inputs | [`input`] | whatever the user names (file, folder, bag, socket) → a scan source and its poses |
 //! | applications | [`kitti`], [`job`], [`experiment`] | KITTI tracking; one input → track files; the paper's experiment on the simulator |
 //!

@@ -80,6 +80,12 @@ pub trait ScanSource {
         self.next_scan()
     }
 
+    /// How many scans are still to come, when the source knows without reading them (a folder
+    /// of scan files); `None` otherwise (captures, bags, sockets). For progress reports only.
+    fn len_hint(&self) -> Option<usize> {
+        None
+    }
+
     /// What the source skipped so far.
     fn skipped(&self) -> SkipCounts {
         SkipCounts::default()

@@ -11,6 +11,7 @@ mod eval;
 mod features;
 mod info;
 mod kitti;
+mod progress;
 mod replay;
 mod run;
 mod simulate;
@@ -22,6 +23,9 @@ use lidartrack::track::AssociationMode;
 #[derive(Debug, Parser)]
 #[command(name = "lidartrack", version, about, long_about = None)]
 pub struct Cli {
+    /// No progress bars (they are drawn on stderr, and only when it is a terminal).
+    #[arg(long, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -58,6 +62,7 @@ enum Command {
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    progress::set_quiet(cli.quiet);
     match cli.command {
         Command::Demo(args) => demo::run(args),
         Command::Run(args) => run::run(args),

@@ -11,7 +11,7 @@ use clap::Args;
 use lidartrack::config::Config;
 use lidartrack::formats::rosbag::PoseSelector;
 use lidartrack::input::InputSpec;
-use lidartrack::job::{run_job, JobOptions};
+use lidartrack::job::{run_job_with_progress, JobOptions};
 use lidartrack::types::SensorModel;
 
 #[derive(Debug, Args)]
@@ -21,7 +21,9 @@ use lidartrack::types::SensorModel;
     lidartrack run --input out/sim --mode conventional --config my.toml --out out/conv\n  \
     lidartrack run --input drive.pcap --out out/drive --mcap out/drive.mcap\n  \
     lidartrack run --input bag/ --topic /velodyne_packets --pose-topic /odom --out out/bag\n  \
-    lidartrack run --udp 0.0.0.0:2368 --idle-timeout 0 --out out/live\n\n\
+    lidartrack run --udp 0.0.0.0:2368 --idle-timeout 0 --out out/live\n  \
+    lidartrack run --udp 0.0.0.0:2368 --idle-timeout 0 --foxglove-ws --out out/live\n  \
+    lidartrack run --input drive.pcap --foxglove-ws --realtime --out out/drive\n\n\
 Inputs: a folder written by `lidartrack simulate` (scans, GPS/INS poses and ground truth are\n\
 picked up by themselves); a folder of .pcd / .bin scans in name order with --poses\n\
 (CSV time,x,y,yaw or KITTI odometry 3x4 rows) and --rate; a Velodyne pcap/pcapng capture\n\
@@ -32,7 +34,9 @@ or VelodyneScan --topic; poses from --pose-topic or the tf chain --world-frame -
 every output as at the normal end). Without poses the vehicle\n\
 frame is the world frame (a warning says so).\n\
 Outputs in --out: tracks.csv (frame,id,x,y,...), tracks.jsonl (full state and covariance),\n\
-metrics.json when ground truth is known (as `lidartrack eval --json`).")]
+metrics.json when ground truth is known (as `lidartrack eval --json`).\n\
+Live view: with --foxglove-ws, open Foxglove, Open connection, Foxglove WebSocket,\n\
+ws://127.0.0.1:8765; Ctrl-C ends the run cleanly (the files are written).")]
 pub struct RunArgs {
     /// Input: a simulation folder, a folder of scans, a Velodyne pcap/pcapng capture or a
     /// ROS 2 bag folder.
@@ -65,6 +69,24 @@ pub struct RunArgs {
     /// Also write a Foxglove MCAP: points with segment labels, track boxes, the ego transform.
     #[arg(long, value_name = "FILE.mcap")]
     mcap: Option<PathBuf>,
+    /// Live view: serve what --mcap writes (same topics and schemas) over the Foxglove
+    /// WebSocket protocol as the frames are processed. Default address 127.0.0.1:8765, reachable
+    /// from this machine only; give e.g. 0.0.0.0:8765 to let other machines connect.
+    #[arg(
+        long,
+        value_name = "ADDR:PORT",
+        num_args = 0..=1,
+        default_missing_value = DEFAULT_FOXGLOVE_WS,
+    )]
+    foxglove_ws: Option<SocketAddr>,
+    /// With --foxglove-ws: hold the first frame until a Foxglove client subscribes, so it sees
+    /// the whole run.
+    #[arg(long, requires = "foxglove_ws")]
+    foxglove_wait: bool,
+    /// Process the frames no faster than their timestamps, so an offline input plays at its
+    /// recorded speed (for --foxglove-ws; gaps over 1 s are shortened to 1 s).
+    #[arg(long)]
+    realtime: bool,
     /// Ego poses (vehicle → world): CSV time,x,y,yaw (seconds, metres, radians) or KITTI
     /// odometry rows. Without poses the vehicle frame is taken as the world frame.
     #[arg(long, value_name = "FILE")]
@@ -91,6 +113,10 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
 }
+
+/// `--foxglove-ws` without an address: Foxglove's usual port, on loopback only, so a live view
+/// is not served to the network unless the user says so.
+const DEFAULT_FOXGLOVE_WS: &str = "127.0.0.1:8765";
 
 /// Longest `--idle-timeout`: a week. Longer is "wait until Ctrl-C" in practice, which `0` says.
 const MAX_IDLE_TIMEOUT_S: f64 = 7.0 * 86_400.0;
@@ -146,8 +172,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     // Ctrl-C (SIGINT), SIGTERM and SIGHUP end a live run cleanly, also while the sensor is
     // quiet (the source checks the flag between its 0.1 s receive timeouts): every file is
     // written as at the normal end, exit 0. A second signal exits at once with 130.
+    // Also for a live view of an offline input, which a user watches and may cut short.
     let stop = Arc::new(AtomicBool::new(false));
-    if args.udp.is_some() {
+    if args.udp.is_some() || args.foxglove_ws.is_some() {
         let s = stop.clone();
         ctrlc::set_handler(move || {
             if s.swap(true, Ordering::SeqCst) {
@@ -160,12 +187,24 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         input: input_spec(&args),
         out_dir: args.out.clone(),
         mcap: args.mcap.clone(),
+        foxglove_ws: args.foxglove_ws,
+        wait_for_viewer: args.foxglove_wait,
+        realtime: args.realtime,
         ground_truth: args.gt.clone(),
         max_dist_m: args.max_dist,
     };
-    let report = run_job(&opts, &cfg, Some(&stop), &mut |n| {
-        eprintln!("lidartrack run: {n}")
-    })?;
+    let bar = super::progress::Progress::new("lidartrack run", "frames", None);
+    let report = run_job_with_progress(
+        &opts,
+        &cfg,
+        Some(&stop),
+        &mut |n| bar.println(&format!("lidartrack run: {n}")),
+        &mut |done, total| match total {
+            Some(t) => bar.set(done, t),
+            None => bar.inc(),
+        },
+    )?;
+    drop(bar);
     // Every skipped item by name, the first few: the counts below say how many in all.
     const MAX_WARNINGS: usize = 10;
     for w in report.warnings.iter().take(MAX_WARNINGS) {

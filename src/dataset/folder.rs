@@ -168,6 +168,10 @@ impl ScanSource for FolderSource {
         None
     }
 
+    fn len_hint(&self) -> Option<usize> {
+        Some(self.files.len() - self.next)
+    }
+
     fn skipped(&self) -> SkipCounts {
         self.skipped.clone()
     }

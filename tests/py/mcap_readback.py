@@ -27,16 +27,19 @@ def main(path):
             counted[channel.topic] = counted.get(channel.topic, 0) + 1
             if schema.name == "foxglove.PointCloud":
                 fields = {fl.name: (fl.offset, fl.type) for fl in msg.fields}
-                n = len(msg.data) // msg.point_stride
+                # One copy of the bytes: each read of `msg.data` may make a new one.
+                data, stride = msg.data, msg.point_stride
+                n = len(data) // stride
                 seg_off = fields["segment"][0]
-                segs = [struct.unpack_from("<i", msg.data, i * msg.point_stride + seg_off)[0] for i in range(n)]
-                xs = [struct.unpack_from("<f", msg.data, i * msg.point_stride + fields["x"][0])[0] for i in range(n)]
+                segs = [struct.unpack_from("<i", data, i * stride + seg_off)[0] for i in range(n)]
+                xs = [struct.unpack_from("<f", data, i * stride + fields["x"][0])[0] for i in range(n)]
                 out["clouds"].append({
                     "log_time": message.log_time, "frame_id": msg.frame_id, "points": n,
                     "fields": sorted(fields), "segments": segs, "x": xs,
                 })
             elif schema.name == "foxglove.SceneUpdate":
                 out["scenes"].append({
+                    "log_time": message.log_time,
                     "deletions": [d.type for d in msg.deletions],
                     "entities": [{
                         "id": e.id, "frame_id": e.frame_id,

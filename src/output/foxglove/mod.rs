@@ -1,5 +1,6 @@
-//! MCAP for Foxglove: per scan, plain data (points with segment labels, track boxes, the ego
-//! pose) in; an `.mcap` file that Foxglove's 3D panel shows directly out.
+//! Foxglove output: per scan, plain data (points with segment labels, track boxes, the ego
+//! pose) in; an `.mcap` file that Foxglove's 3D panel shows directly, and/or the same messages
+//! live over the Foxglove WebSocket protocol, out.
 //!
 //! Written with Foxglove's own SDK crate (`foxglove`), which encodes its well-known schemas as
 //! protobuf and writes them through the `mcap` crate, so the schemas are exactly the ones the
@@ -13,8 +14,15 @@
 //!
 //! Each SceneUpdate first deletes all entities, then adds the current tracks, so a track that
 //! ended disappears at the next scan.
+//!
+//! The messages are built once per scan and logged to the writer's channels; the channels go
+//! to every target the writer has: the MCAP file ([`FoxgloveWriter::mcap`]) and, with the
+//! `live-view` feature, a Foxglove WebSocket server ([`FoxgloveWriter::serve`]), which serves
+//! the same topics with the same schemas live.
 
 mod boxes;
+#[cfg(feature = "live-view")]
+mod live;
 mod sink;
 
 pub use boxes::TrackBoxes;
@@ -112,12 +120,16 @@ pub struct FoxgloveCounts {
     pub frame_transforms: u64,
 }
 
-/// Writes the Foxglove MCAP file, one [`FoxgloveFrame`] at a time.
+/// Writes Foxglove messages, one [`FoxgloveFrame`] at a time, to an MCAP file and/or a live
+/// WebSocket server.
 pub struct FoxgloveWriter {
-    path: PathBuf,
+    /// The MCAP file, when there is one.
+    path: Option<PathBuf>,
     // Own context, so several writers (tests, tools) never share channels.
-    _ctx: Arc<Context>,
+    ctx: Arc<Context>,
     handle: Option<McapWriterHandle<BufWriter<File>>>,
+    #[cfg(feature = "live-view")]
+    live: Option<live::LiveServer>,
     points: Channel<PointCloud>,
     tracks: Channel<SceneUpdate>,
     tf: Channel<FrameTransform>,
@@ -174,12 +186,41 @@ fn track_colour(id: u64, alpha: f64) -> Option<Color> {
 const POINT_STRIDE: usize = 20;
 
 impl FoxgloveWriter {
-    /// Creates (or truncates) `path`.
+    /// Creates (or truncates) the MCAP file `path`.
     pub fn create(path: impl AsRef<Path>, opts: FoxgloveOptions) -> Result<Self> {
-        let path = path.as_ref().to_path_buf();
+        Self::new(opts).mcap(path)
+    }
+
+    /// A writer with its channels and no target yet: add them with [`FoxgloveWriter::mcap`] and
+    /// [`FoxgloveWriter::serve`]. Without a target the frames are checked and dropped.
+    pub fn new(opts: FoxgloveOptions) -> Self {
         let ctx = Context::new();
+        Self {
+            points: ctx.channel_builder(POINTS_TOPIC).build::<PointCloud>(),
+            tracks: ctx.channel_builder(TRACKS_TOPIC).build::<SceneUpdate>(),
+            tf: ctx.channel_builder(TF_TOPIC).build::<FrameTransform>(),
+            ctx,
+            handle: None,
+            #[cfg(feature = "live-view")]
+            live: None,
+            path: None,
+            opts,
+            counts: FoxgloveCounts::default(),
+            buf: Vec::new(),
+        }
+    }
+
+    /// Also writes the MCAP file `path` (created or truncated). One file per writer.
+    pub fn mcap(mut self, path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        if let Some(old) = &self.path {
+            return Err(Error::invalid(
+                path.display().to_string(),
+                format!("this writer already writes {}", old.display()),
+            ));
+        }
         let handle = McapWriter::new()
-            .context(&ctx)
+            .context(&self.ctx)
             .create_new_buffered_file(&path)
             .map_err(|e| {
                 Error::format(
@@ -187,17 +228,38 @@ impl FoxgloveWriter {
                     format!("cannot create MCAP: {e}"),
                 )
             })?;
-        Ok(Self {
-            points: ctx.channel_builder(POINTS_TOPIC).build::<PointCloud>(),
-            tracks: ctx.channel_builder(TRACKS_TOPIC).build::<SceneUpdate>(),
-            tf: ctx.channel_builder(TF_TOPIC).build::<FrameTransform>(),
-            _ctx: ctx,
-            handle: Some(handle),
-            path,
-            opts,
-            counts: FoxgloveCounts::default(),
-            buf: Vec::new(),
-        })
+        self.handle = Some(handle);
+        self.path = Some(path);
+        Ok(self)
+    }
+
+    /// Also serves the messages live over the Foxglove WebSocket protocol on `addr` (port 0:
+    /// any free port; [`FoxgloveWriter::live_addr`] says which). One server per writer.
+    #[cfg(feature = "live-view")]
+    pub fn serve(mut self, addr: std::net::SocketAddr) -> Result<Self> {
+        if self.live.is_some() {
+            return Err(Error::invalid(
+                format!("Foxglove WebSocket {addr}"),
+                "this writer already serves a live view",
+            ));
+        }
+        self.live = Some(live::LiveServer::start(&self.ctx, addr)?);
+        Ok(self)
+    }
+
+    /// The address the live view listens on, when there is one.
+    #[cfg(feature = "live-view")]
+    pub fn live_addr(&self) -> Option<std::net::SocketAddr> {
+        self.live.as_ref().map(live::LiveServer::addr)
+    }
+
+    /// Blocks until a live-view client has subscribed to a channel (so it sees the run from its
+    /// first frame), or `stop` is set; true when one did. Returns at once without a live view.
+    #[cfg(feature = "live-view")]
+    pub fn wait_for_subscriber(&self, stop: Option<&std::sync::atomic::AtomicBool>) -> bool {
+        self.live
+            .as_ref()
+            .is_some_and(|l| l.wait_for_subscriber(stop))
     }
 
     /// Writes one scan's points, tracks and transforms, all logged at `frame.time_s`.
@@ -381,17 +443,23 @@ impl FoxgloveWriter {
         self.counts
     }
 
-    /// Writes the summary and closes the file.
+    /// Writes the summary and closes the file; stops the live view.
     pub fn finish(mut self) -> Result<FoxgloveCounts> {
         self.close()?;
         Ok(self.counts)
     }
 
     fn close(&mut self) -> Result<()> {
+        #[cfg(feature = "live-view")]
+        if let Some(l) = self.live.as_mut() {
+            l.stop();
+        }
         if let Some(h) = self.handle.take() {
             h.close().map_err(|e| {
                 Error::format(
-                    self.path.display().to_string(),
+                    self.path
+                        .as_deref()
+                        .map_or_else(|| "MCAP".into(), |p| p.display().to_string()),
                     format!("cannot finish MCAP: {e}"),
                 )
             })?;

@@ -1,5 +1,6 @@
-//! The pipeline's frames into a Foxglove MCAP file: each [`Frame`] (scan, segments, tracks of
-//! the first tracker, ego pose) in; one [`FoxgloveFrame`] written per frame out.
+//! The pipeline's frames into Foxglove messages: each [`Frame`] (scan, segments, tracks of the
+//! first tracker, ego pose) in; one [`FoxgloveFrame`] written per frame, to the writer's MCAP
+//! file and/or live view, out.
 
 use super::{FoxgloveCounts, FoxgloveFrame, FoxgloveOptions, FoxgloveWriter, TrackBoxes};
 use crate::error::Result;
@@ -7,7 +8,7 @@ use crate::pipeline::{Frame, FrameSink};
 use crate::sensor::SensorConfig;
 use std::path::Path;
 
-/// A [`FrameSink`] that writes every frame to an MCAP file.
+/// A [`FrameSink`] that gives every frame to a [`FoxgloveWriter`].
 pub struct FoxgloveSink {
     writer: FoxgloveWriter,
     boxes: TrackBoxes,
@@ -16,24 +17,37 @@ pub struct FoxgloveSink {
 }
 
 impl FoxgloveSink {
-    /// Creates `path` for a sensor mounted as `sensor` says.
+    /// Creates the MCAP file `path` for a sensor mounted as `sensor` says.
     pub fn create(path: &Path, sensor: &SensorConfig) -> Result<Self> {
-        let writer = FoxgloveWriter::create(
-            path,
-            FoxgloveOptions {
-                sensor_in_vehicle: [sensor.offset_x_m, sensor.offset_y_m, sensor.height_m, 0.0],
-                ..FoxgloveOptions::default()
-            },
-        )?;
-        Ok(Self {
+        let writer = FoxgloveWriter::new(Self::options(sensor)).mcap(path)?;
+        Ok(Self::with_writer(writer, sensor))
+    }
+
+    /// The frame names and the sensor mount of `sensor`, for [`FoxgloveWriter::new`].
+    pub fn options(sensor: &SensorConfig) -> FoxgloveOptions {
+        FoxgloveOptions {
+            sensor_in_vehicle: [sensor.offset_x_m, sensor.offset_y_m, sensor.height_m, 0.0],
+            ..FoxgloveOptions::default()
+        }
+    }
+
+    /// Frames into `writer` (made with [`FoxgloveSink::options`] of the same `sensor`, with
+    /// the targets the caller wants).
+    pub fn with_writer(writer: FoxgloveWriter, sensor: &SensorConfig) -> Self {
+        Self {
             writer,
             boxes: TrackBoxes::default(),
             sensor_height_m: sensor.height_m,
             labels: Vec::new(),
-        })
+        }
     }
 
-    /// Closes the file; returns what was written.
+    /// The writer (its live address, its counts).
+    pub fn writer(&self) -> &FoxgloveWriter {
+        &self.writer
+    }
+
+    /// Closes the file and stops the live view; returns what was written.
     pub fn finish(self) -> Result<FoxgloveCounts> {
         self.writer.finish()
     }
@@ -63,6 +77,6 @@ impl FrameSink for FoxgloveSink {
                 tracks: &boxes,
                 ego: frame.ego,
             })
-            .map_err(|e| e.in_context("writing the MCAP"))
+            .map_err(|e| e.in_context("writing the Foxglove messages"))
     }
 }
