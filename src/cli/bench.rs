@@ -1,6 +1,7 @@
 //! `lidartrack bench ...`: timing of pipeline stages on real files, medians over repeated runs
 //! (one thread). A subcommand group: each stage adds its own `bench <stage>`.
 
+use super::progress::Progress;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -117,6 +118,12 @@ fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
         "| scale | points | ground | cluster | segment | features | total wall | total CPU | Mpoints/s (CPU) | segments | cluster only, all points (wall / CPU) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    // Timed runs and the 3 warm-up runs of each, for the full pipeline and clustering only.
+    let bar = Progress::new(
+        "bench detect",
+        "runs",
+        Some((args.scales.len() * 2 * (repeat + 3)) as u64),
+    );
     for &scale in &args.scales {
         let scan = Scan {
             points: resample(&file.scan.points, scale),
@@ -129,6 +136,7 @@ fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
             let (t0, c0) = (Instant::now(), thread_cpu_s());
             nseg = det.detect(&scan)?.len();
             let (total, cpu) = (t0.elapsed().as_secs_f64(), thread_cpu_s() - c0);
+            bar.inc();
             if run >= 3 {
                 let s = det.stage_times();
                 for (k, v) in [
@@ -154,6 +162,8 @@ fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
                 c.push(t0.elapsed().as_secs_f64() * 1e3);
                 ccpu.push((thread_cpu_s() - c0) * 1e3);
             }
+            // After the clocks are read: the bar's drawing is not timed.
+            bar.inc();
         }
         let m: Vec<f64> = t.iter_mut().map(|v| median(v)).collect();
         let n = scan.points.len();

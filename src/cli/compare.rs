@@ -4,6 +4,7 @@
 //! both modes (and any variants) on the same detections, per-scene and pooled tables with
 //! bootstrap intervals and paired differences (`lidartrack::experiment::real_motion`).
 
+use super::progress::Progress;
 use std::path::PathBuf;
 
 use clap::Args;
@@ -125,6 +126,11 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
         print!("{name:>18}");
     }
     println!();
+    let bar = Progress::new(
+        "compare",
+        "runs",
+        Some((names.len() * args.seeds as usize) as u64),
+    );
     for name in &names {
         let scenario = Scenario::load(name)?;
         let mut per_mode: Vec<Vec<Metrics>> = vec![Vec::new(); modes.len()];
@@ -140,6 +146,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
                 },
                 |_, _| {},
             )?;
+            bar.inc();
             for (m, r) in exp.modes.iter().enumerate() {
                 per_mode[m].push(r.metrics);
                 all.push(serde_json::json!({
@@ -150,6 +157,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
                 }));
             }
         }
+        // The table goes to stdout; the bar, on stderr, is redrawn below it.
         for (m, runs) in per_mode.iter().enumerate() {
             print!("{:<16}{:<14}", scenario.name, modes[m].as_str());
             for (_, get) in COLUMNS {
@@ -160,6 +168,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
             println!();
         }
     }
+    drop(bar);
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&all)? + "\n")
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
@@ -226,6 +235,7 @@ fn real_motion(
         });
     }
     let started = std::time::Instant::now();
+    let bar = Progress::new("compare: real motion", "windows", None);
     let run = run_real_motion(
         &recordings,
         cfg,
@@ -233,11 +243,14 @@ fn real_motion(
         &opts,
         // The study reads every window's detections again.
         |_| a.study,
-        |done, total| {
-            eprint!("\rcompare: {done}/{total} windows");
-        },
+        |done, total| bar.set(done, total),
     )?;
-    eprintln!(" in {:.0} s", started.elapsed().as_secs_f64());
+    drop(bar);
+    eprintln!(
+        "compare: {} windows in {:.0} s",
+        run.windows.len(),
+        started.elapsed().as_secs_f64()
+    );
     let others: Vec<usize> = (1..arms.len()).collect();
     let mut tables = Vec::new();
     for scene in &run.scenes {

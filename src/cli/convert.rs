@@ -2,6 +2,7 @@
 //! azimuth and time fields, or KITTI `.bin` with a sidecar), plus `scans.csv` (index, start time,
 //! partial flag, point count) and the skip summary on stderr.
 
+use super::progress::Progress;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -73,6 +74,7 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
     writeln!(index, "index,file,timestamp_s,partial,points")?;
     let mut buf = Vec::new();
     let mut n = 0usize;
+    let bar = Progress::new(format!("convert {}", args.capture.display()), "scans", None);
     while let Some(scan) = src.next_scan() {
         let scan = scan?;
         let name = match args.format {
@@ -106,8 +108,10 @@ pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
             scan.points.len()
         )?;
         n += 1;
+        bar.inc();
         src.recycle(scan); // its buffer decodes a later scan: no allocation per scan
     }
+    drop(bar);
     for w in src.warnings() {
         eprintln!("warning: {w}");
     }

@@ -2,8 +2,8 @@
 //! `paper-crossing` scenario (or another), runs the whole pipeline in both association modes on
 //! the same detections, prints the metrics side by side and writes tracks, metrics and pictures.
 
+use super::progress::Progress;
 use std::collections::BTreeMap;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -70,7 +70,11 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let modes = [AssociationMode::Conventional, AssociationMode::Enhanced];
 
-    let bar = progress_bar(&scenario.name);
+    let bar = Progress::new(
+        format!("demo: simulating and tracking {}", scenario.name),
+        "frames",
+        None,
+    );
     let started = std::time::Instant::now();
     let exp = run_experiment(
         &scenario,
@@ -81,16 +85,9 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             frames: args.frames,
             ..ExperimentOptions::default()
         },
-        |done, total| {
-            if let Some(b) = &bar {
-                b.set_length(total as u64);
-                b.set_position(done as u64);
-            }
-        },
+        |done, total| bar.set(done, total),
     )?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    drop(bar);
     let elapsed = started.elapsed().as_secs_f64();
 
     println!(
@@ -169,14 +166,16 @@ fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
         },
     ];
     let started = std::time::Instant::now();
+    let bar = Progress::new("demo: real motion", "windows", None);
     let run = run_real_motion(
         std::slice::from_ref(&recording),
         cfg,
         &arms,
         &opts,
         |_| true,
-        |_, _| {},
+        |done, total| bar.set(done, total),
     )?;
+    drop(bar);
     let Some(scene) = run.scenes.first().cloned() else {
         println!("\nreal motion: {} has no window to score", path.display());
         return Ok(());
@@ -262,20 +261,6 @@ fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
         )?;
     }
     Ok(())
-}
-
-fn progress_bar(name: &str) -> Option<indicatif::ProgressBar> {
-    if !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let b = indicatif::ProgressBar::new(0);
-    b.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames {eta}")
-            .ok()?
-            .progress_chars("=> "),
-    );
-    b.set_message(format!("simulating and tracking {name}"));
-    Some(b)
 }
 
 /// The metrics of every mode as one table, a column per mode.

@@ -1,5 +1,6 @@
 //! `lidartrack kitti`: flags to [`lidartrack::kitti::run_kitti`], and its table printed.
 
+use super::progress::Progress;
 use std::path::PathBuf;
 
 use anyhow::Context;
@@ -292,13 +293,18 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
             out_dir: Some(args.out),
         });
     }
-    let report = kitti::run_kitti(&KittiOptions {
-        data: args.data,
-        sequences,
-        class,
-        preset,
-        out_dir: args.out,
-    })?;
+    let bar = Progress::new("kitti", "sequences", Some(sequences.len() as u64));
+    let report = kitti::run_kitti_with_progress(
+        &KittiOptions {
+            data: args.data,
+            sequences,
+            class,
+            preset,
+            out_dir: args.out,
+        },
+        &mut |done, total| bar.set(done, total),
+    )?;
+    drop(bar);
     print_header();
     for (name, m) in &report.table {
         print_row(name, m);

@@ -1,6 +1,7 @@
 //! `lidartrack simulate`: run a scenario through the HDL-32E simulator and write the folder
 //! described in `docs/simulator.md`; with `--occlusions`, also print when each person was hidden.
 
+use super::progress::Progress;
 use std::net::{Ipv4Addr, SocketAddrV4};
 use std::path::PathBuf;
 
@@ -64,10 +65,10 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     }
     let out = args.out.context("--out DIR is required")?;
     let mut run = sim::run(&scenario, args.seed)?;
-    let frames = args.frames.unwrap_or_else(|| run.simulator().num_frames());
-    if frames > args.max_frames {
+    let n_frames = args.frames.unwrap_or_else(|| run.simulator().num_frames());
+    if n_frames > args.max_frames {
         anyhow::bail!(
-            "scenario '{}': {frames} frames (duration_s = {} s at {} Hz{}) is more than \
+            "scenario '{}': {n_frames} frames (duration_s = {} s at {} Hz{}) is more than \
              --max-frames {}; pass --frames N, or a larger --max-frames if you mean it",
             args.scenario,
             scenario.duration_s,
@@ -115,12 +116,12 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         }
     });
     let start = std::time::Instant::now();
+    let bar = Progress::new("simulate", "frames", Some(n_frames as u64));
     let summary = sim::write_folder(&out, &scenario, args.seed, frames, |i| {
-        if i % 100 == 99 {
-            eprintln!("simulate: {} frames", i + 1);
-        }
+        bar.set(i + 1, n_frames)
     })
     .with_context(|| format!("writing {}", out.display()))?;
+    drop(bar);
     eprintln!(
         "simulate: {} frames, {} points of scenario '{}' (seed {}) written to {} in {:.1} s",
         summary.frames,

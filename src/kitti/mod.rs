@@ -13,7 +13,8 @@
 //! - [`score`]: kitti-score's rule (ground-plane rows per class, the match gates);
 //! - [`agnostic`]: kitti-score's class-agnostic rule (people and vehicles, all or moving);
 //! - [`segments`]: the seed method on the raw scans (segments, not boxes), scored with it;
-//! - [`run`]: the whole command over many sequences ([`run_kitti`]);
+//! - [`run`]: the whole command over many sequences ([`run_kitti`], with progress
+//!   [`run_kitti_with_progress`]);
 //! - [`cv`]: cross-validation across sequences ([`run_cv`]): each sequence scored with the
 //!   setting chosen without it.
 
@@ -34,5 +35,7 @@ pub use cv::{run_cv, CvOptions, CvReport};
 pub use dataset::{DetectionClass, Sequence};
 pub use presets::{grid, knob, preset, Grid, Knob, Latency, Preset};
 pub use rows::{ConfidenceRule, OutputRule};
-pub use run::{list_sequences, run_kitti, KittiOptions, KittiReport, SequenceInput};
+pub use run::{
+    list_sequences, run_kitti, run_kitti_with_progress, KittiOptions, KittiReport, SequenceInput,
+};
 pub use tracking::{track_sequence, SequenceRun};

@@ -123,6 +123,14 @@ pub fn list_sequences(data: &Path) -> Result<Vec<u32>> {
 
 /// Runs every sequence of `opts`, writes the results and returns the scores.
 pub fn run_kitti(opts: &KittiOptions) -> Result<KittiReport> {
+    run_kitti_with_progress(opts, &mut |_, _| {})
+}
+
+/// As [`run_kitti`], calling `progress(sequences_done, sequences_total)` after each sequence.
+pub fn run_kitti_with_progress(
+    opts: &KittiOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<KittiReport> {
     let gate = score::options(opts.class);
     let data_dir = opts.out_dir.join("data");
     std::fs::create_dir_all(&data_dir).map_err(|e| Error::io(&data_dir, e))?;
@@ -149,6 +157,7 @@ pub fn run_kitti(opts: &KittiOptions) -> Result<KittiReport> {
         json.insert(format!("{s:04}"), to_json(&m)?);
         all_gt.extend(input.gt_rows(true)?);
         all_hyp.extend(score::bev_rows(&r.results, opts.class, Some(s)));
+        progress(table.len(), opts.sequences.len());
     }
     let m: Metrics = eval::evaluate(&all_gt, &all_hyp, &gate)?;
     table.push(("all".to_string(), m));
