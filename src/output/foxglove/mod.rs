@@ -219,9 +219,12 @@ impl FoxgloveWriter {
                 format!("this writer already writes {}", old.display()),
             ));
         }
+        // Truncates an existing file, as the other outputs do (the SDK's
+        // `create_new_buffered_file` refused one: a second run into the same path failed).
+        let file = File::create(&path).map_err(|e| Error::io(&path, e))?;
         let handle = McapWriter::new()
             .context(&self.ctx)
-            .create_new_buffered_file(&path)
+            .create(BufWriter::new(file))
             .map_err(|e| {
                 Error::format(
                     path.display().to_string(),

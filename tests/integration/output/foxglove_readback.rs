@@ -140,3 +140,34 @@ fn foxglove_mcap_reads_back_in_python() {
     assert_eq!(tf[2], serde_json::json!(["world", "vehicle", 101.0, 50.0]));
     assert_eq!(tf[3], serde_json::json!(["vehicle", "lidar", 0.0, 0.0]));
 }
+
+/// A second writer into the same path truncates the file (the SDK's own file constructor
+/// refused an existing one, so a second `run --mcap` into the same path failed): the file then
+/// holds the second writer's messages only, as the `mcap` crate reads them.
+#[test]
+fn foxglove_writer_truncates_an_existing_mcap() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("again.mcap");
+    let frames = frames();
+    for n in [3, 1] {
+        let mut w = FoxgloveWriter::create(&path, FoxgloveOptions::default()).unwrap();
+        for (points, labels, tracks, ego) in &frames[..n] {
+            w.write_frame(&FoxgloveFrame {
+                time_s: ego.time_s,
+                points,
+                segment_labels: labels,
+                tracks,
+                ego: *ego,
+            })
+            .unwrap();
+        }
+        w.finish().unwrap();
+    }
+    let bytes = std::fs::read(&path).unwrap();
+    let messages = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap().channel.topic.clone())
+        .collect::<Vec<_>>();
+    // One frame: two transforms, one cloud, one scene update.
+    assert_eq!(messages.len(), 4, "{messages:?}");
+}
