@@ -11,6 +11,7 @@ use lidartrack::kitti::{self, ConfidenceRule, CvOptions, DetectionClass, KittiOp
 
 pub use super::kitti_args::KittiArgs;
 use super::kitti_args::{Class, ConfidenceArg, DetectorArg};
+use super::progress::Progress;
 
 pub fn run(args: KittiArgs) -> anyhow::Result<()> {
     let mut tracking = None;
@@ -108,13 +109,18 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
     }
     let mut preset = kitti::preset(class, latency);
     overrides.apply(&mut preset);
-    let report = kitti::run_kitti(&KittiOptions {
-        data: args.data,
-        sequences,
-        class,
-        preset,
-        out_dir: args.out,
-    })?;
+    let bar = Progress::new("kitti", "sequences", Some(sequences.len() as u64));
+    let report = kitti::run_kitti_with_progress(
+        &KittiOptions {
+            data: args.data,
+            sequences,
+            class,
+            preset,
+            out_dir: args.out,
+        },
+        &mut |done, total| bar.set(done, total),
+    )?;
+    drop(bar);
     print!("{report}");
     Ok(())
 }

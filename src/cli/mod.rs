@@ -12,6 +12,7 @@ mod features;
 mod info;
 mod kitti;
 mod kitti_args;
+mod progress;
 mod replay;
 mod run;
 mod simulate;
@@ -23,6 +24,9 @@ use lidartrack::track::AssociationMode;
 #[derive(Debug, Parser)]
 #[command(name = "lidartrack", version, about, long_about = None)]
 pub struct Cli {
+    /// No progress bars (they are drawn on stderr, and only when it is a terminal).
+    #[arg(long, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -59,6 +63,7 @@ enum Command {
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    progress::set_quiet(cli.quiet);
     match cli.command {
         Command::Demo(args) => demo::run(args),
         Command::Run(args) => run::run(args),
