@@ -1005,6 +1005,9 @@ fn run_input<'py>(
         },
         out_dir,
         mcap: None,
+        foxglove_ws: None,
+        wait_for_viewer: false,
+        realtime: false,
         ground_truth: gt,
         max_dist_m,
     };

@@ -124,16 +124,11 @@ const MAX_IDLE_TIMEOUT_S: f64 = 7.0 * 86_400.0;
 /// `--idle-timeout`: a number of seconds in [0, one week]. Negative and NaN used to mean "wait
 /// forever" silently, and 1e30 panicked converting to a Duration.
 fn parse_idle_timeout(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{s}' is not a number of seconds"))?;
-    if !(0.0..=MAX_IDLE_TIMEOUT_S).contains(&v) {
-        return Err(format!(
-            "{v} is not in [0, {MAX_IDLE_TIMEOUT_S}] seconds (0 = wait until Ctrl-C)"
-        ));
-    }
-    Ok(v)
+    super::number(
+        s,
+        |v| (0.0..=MAX_IDLE_TIMEOUT_S).contains(&v),
+        &format!("in [0, {MAX_IDLE_TIMEOUT_S}] seconds (0 = wait until Ctrl-C)"),
+    )
 }
 
 fn input_spec(args: &RunArgs) -> InputSpec {
