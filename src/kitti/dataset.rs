@@ -302,11 +302,11 @@ fn parse_frame(s: &str, loc: &dyn Fn() -> String) -> Result<i64> {
 
 /// Errors unless the 3×3 `m` is a rotation (orthonormal within 1e-3, determinant +1): an
 /// all-zero or scaled matrix in a calibration file would project every box to one point.
-fn check_rotation(m: &Matrix3<f64>, path: &Path, key: &str) -> Result<()> {
+fn check_rotation(m: &Matrix3<f64>, name: &str, key: &str) -> Result<()> {
     let off = (m * m.transpose() - Matrix3::identity()).abs().max();
     if off > 1e-3 || m.determinant() < 0.0 {
         return Err(Error::format(
-            path.display().to_string(),
+            name,
             format!(
                 "{key}: the rotation part is not a rotation (|R·Rᵀ − I| = {off:.3e}, det = {:.3})",
                 m.determinant()
@@ -360,39 +360,60 @@ pub fn parse_object_line(
     })
 }
 
-fn read_objects(path: &Path, allow_score: bool) -> Result<Vec<KittiObject>> {
-    let text = read_text(path)?;
+fn parse_objects(text: &str, name: &str, allow_score: bool) -> Result<Vec<KittiObject>> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
-        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let loc = || format!("{name}: line {}", i + 1);
         out.push(parse_object_line(line, allow_score, &loc)?);
     }
     Ok(out)
 }
 
+/// The path as error messages name it.
+fn path_name(path: &Path) -> String {
+    path.display().to_string()
+}
+
 /// Reads a KITTI tracking label file (`label_02/SSSS.txt`, 17 fields per line).
 pub fn read_labels(path: &Path) -> Result<Vec<KittiObject>> {
-    read_objects(path, false)
+    parse_labels(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of a label file (see [`read_labels`]); `name` (the file) starts every error
+/// location. The `parse_*` functions are what the readers run on a file's text, for callers
+/// that hold the text already (and for the fuzz targets in `fuzz/`).
+pub fn parse_labels(text: &str, name: &str) -> Result<Vec<KittiObject>> {
+    parse_objects(text, name, false)
 }
 
 /// Reads a KITTI tracking result file (18 fields with score, or 17).
 pub fn read_results(path: &Path) -> Result<Vec<KittiObject>> {
-    read_objects(path, true)
+    parse_results(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of a result file (see [`read_results`]); `name` is used in errors.
+pub fn parse_results(text: &str, name: &str) -> Result<Vec<KittiObject>> {
+    parse_objects(text, name, true)
 }
 
 /// Reads a PointRCNN detection file:
 /// `frame,type(1 ped,2 car,3 cyc),x1,y1,x2,y2,score,h,w,l,x,y,z,rot_y,alpha`.
 pub fn read_detections(path: &Path) -> Result<Vec<Detection>> {
-    let text = read_text(path)?;
+    parse_detections(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of a PointRCNN detection file (see [`read_detections`]); `name` is used in
+/// errors.
+pub fn parse_detections(text: &str, name: &str) -> Result<Vec<Detection>> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
-        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let loc = || format!("{name}: line {}", i + 1);
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         if f.len() != 15 {
             return Err(Error::format(
@@ -428,10 +449,14 @@ pub fn read_detections(path: &Path) -> Result<Vec<Detection>> {
 
 /// Reads an oxts file: one row of 30 numbers per frame, frame = line index.
 pub fn read_oxts(path: &Path) -> Result<Vec<OxtsRow>> {
-    let text = read_text(path)?;
+    parse_oxts(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of an oxts file (see [`read_oxts`]); `name` is used in errors.
+pub fn parse_oxts(text: &str, name: &str) -> Result<Vec<OxtsRow>> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
-        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let loc = || format!("{name}: line {}", i + 1);
         let f: Vec<&str> = line.split_whitespace().collect();
         if f.len() != 30 {
             return Err(Error::format(
@@ -456,7 +481,7 @@ pub fn read_oxts(path: &Path) -> Result<Vec<OxtsRow>> {
         out.push(OxtsRow { values });
     }
     if out.is_empty() {
-        return Err(Error::format(path.display().to_string(), "no oxts rows"));
+        return Err(Error::format(name, "no oxts rows"));
     }
     Ok(out)
 }
@@ -465,11 +490,15 @@ pub fn read_oxts(path: &Path) -> Result<Vec<OxtsRow>> {
 /// tracking names (`R_rect`, `Tr_velo_cam`, `Tr_imu_velo`) or the object-benchmark names
 /// (`R0_rect`, `Tr_velo_to_cam`, `Tr_imu_to_velo`).
 pub fn read_calib(path: &Path) -> Result<Calib> {
-    let text = read_text(path)?;
+    parse_calib(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of a calibration file (see [`read_calib`]); `name` is used in errors.
+pub fn parse_calib(text: &str, name: &str) -> Result<Calib> {
     let mut p: [Option<Matrix3x4<f64>>; 4] = [None; 4];
     let (mut r_rect, mut velo_cam, mut imu_velo) = (None, None, None);
     for (i, line) in text.lines().enumerate() {
-        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let loc = || format!("{name}: line {}", i + 1);
         let mut it = line.split_whitespace();
         let Some(key) = it.next() else { continue };
         let key = key.trim_end_matches(':');
@@ -505,22 +534,21 @@ pub fn read_calib(path: &Path) -> Result<Calib> {
             _ => {}
         }
     }
-    let missing =
-        |what: &str| Error::format(path.display().to_string(), format!("no {what} entry"));
+    let missing = |what: &str| Error::format(name, format!("no {what} entry"));
     if let Some(r) = &r_rect {
-        check_rotation(r, path, "R_rect")?;
+        check_rotation(r, name, "R_rect")?;
     }
     if let Some(t) = &velo_cam {
         check_rotation(
             &t.fixed_view::<3, 3>(0, 0).into_owned(),
-            path,
+            name,
             "Tr_velo_cam",
         )?;
     }
     if let Some(t) = &imu_velo {
         check_rotation(
             &t.fixed_view::<3, 3>(0, 0).into_owned(),
-            path,
+            name,
             "Tr_imu_velo",
         )?;
     }
@@ -808,6 +836,45 @@ mod tests {
         let det = write(dir.path(), "d.txt", "0,2,1,2,3,4,NaN,1.5,1.6,4,1,2,3,0,0\n");
         let e = read_detections(&det).unwrap_err().to_string();
         assert!(e.contains("d.txt: line 1") && e.contains("score"), "{e}");
+    }
+
+    /// The `parse_*` entry points give what the readers give for the same text, and their
+    /// errors start with the name they are given.
+    #[test]
+    fn parsing_text_equals_reading_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let labels = "0 1 Car 0 0 0.5 1 2 3 4 1.5 1.6 4 1 2 3 0\n\n2 -1 DontCare -1 -1 -10 \
+                      5 6 7 8 -1000 -1000 -1000 -10 -1 -1 -1\n";
+        let path = write(dir.path(), "l.txt", labels);
+        let parsed = parse_labels(labels, "l.txt").unwrap();
+        assert_eq!(read_labels(&path).unwrap(), parsed);
+        assert_eq!(
+            (parsed.len(), parsed[1].frame, parsed[1].track_id),
+            (2, 2, -1)
+        );
+        let e = parse_results("0 1 Car 0 0\n", "r.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("r.txt: line 1:"), "{e}");
+        let oxts = format!("{}\n", ["49.0"; 30].join(" "));
+        assert_eq!(
+            read_oxts(&write(dir.path(), "o.txt", &oxts)).unwrap(),
+            parse_oxts(&oxts, "o.txt").unwrap()
+        );
+        let e = parse_oxts("", "o.txt").unwrap_err().to_string();
+        assert!(e.starts_with("o.txt: no oxts rows"), "{e}");
+        let e = parse_detections("0,9,1,2,3,4,1,1,1,1,1,1,1,0,0\n", "d.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("d.txt: line 1:") && e.contains("type 9"),
+            "{e}"
+        );
+        let e = parse_calib("P0: 1 2\n", "c.txt").unwrap_err().to_string();
+        assert!(
+            e.starts_with("c.txt: line 1:") && e.contains("12 values"),
+            "{e}"
+        );
     }
 
     #[test]
