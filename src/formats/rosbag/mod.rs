@@ -288,7 +288,8 @@ impl ScanSource for PointCloudSource {
                     }));
                 }
                 Err(e) => {
-                    self.skipped.add("PointCloud2 with inconsistent size");
+                    self.skipped
+                        .add("PointCloud2 with inconsistent size or times");
                     self.last_skip = Some(format!("{}: {e}", self.ctx.location()));
                 }
             }

@@ -229,10 +229,10 @@ pub fn decode_points(
         }
     }
     points.reserve(h * w);
-    let mut min_t = f64::INFINITY;
+    let (mut min_t, mut max_t) = (f64::INFINITY, f64::NEG_INFINITY);
     for row in 0..h {
         let row_data = &pc.data[row * row_step..row * row_step + w * step];
-        for rec in row_data.chunks_exact(step) {
+        for (col, rec) in row_data.chunks_exact(step).enumerate() {
             let x = layout.x.read(rec, big) as f32;
             let y = layout.y.read(rec, big) as f32;
             let z = layout.z.read(rec, big) as f32;
@@ -249,13 +249,28 @@ pub fn decode_points(
             if let Some(f) = layout.time {
                 // Relative to the header stamp, seconds; absolute times have the stamp removed.
                 let t = f.read(rec, big) * time_scale + time_shift;
+                // A NaN time would pass `min` unnoticed and reach deskewing as a NaN offset.
+                if !t.is_finite() {
+                    return Err(format!(
+                        "point {} (row {row}, column {col}) has a non-finite time",
+                        row * w + col
+                    ));
+                }
                 min_t = min_t.min(t);
+                max_t = max_t.max(t);
                 p.time_offset_s = t as f32;
             }
             points.push(p);
         }
     }
     if layout.time.is_some() && min_t.is_finite() {
+        // Offsets are stored as f32: a span beyond its range would become infinite.
+        if !((max_t - min_t) as f32).is_finite() {
+            return Err(format!(
+                "point times span {:e} s, more than a scan's offsets can hold",
+                max_t - min_t
+            ));
+        }
         for p in points.iter_mut() {
             p.time_offset_s = (p.time_offset_s as f64 - min_t) as f32;
         }
@@ -276,4 +291,76 @@ pub fn cloud_to_scan(pc: &PointCloud2, sensor: SensorModel) -> Result<Scan, Stri
         points,
         partial: false,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formats::rosbag::cdr::{Header, PointField};
+
+    /// The bytes of `x y z time` F32 records.
+    fn records(points: &[[f32; 4]]) -> Vec<u8> {
+        points
+            .iter()
+            .flat_map(|r| r.iter().flat_map(|v| v.to_le_bytes()))
+            .collect()
+    }
+
+    /// One row of the records in `data`.
+    fn cloud(data: &[u8]) -> PointCloud2<'_> {
+        let field = |name: &str, offset: u32| PointField {
+            name: name.into(),
+            offset,
+            datatype: 7,
+            count: 1,
+        };
+        PointCloud2 {
+            header: Header::default(),
+            height: 1,
+            width: (data.len() / 16) as u32,
+            fields: vec![
+                field("x", 0),
+                field("y", 4),
+                field("z", 8),
+                field("time", 12),
+            ],
+            is_bigendian: false,
+            point_step: 16,
+            row_step: data.len() as u32,
+            data,
+            is_dense: true,
+        }
+    }
+
+    /// Seen while writing the `rosbag_cdr` fuzz target's property (time offsets finite and
+    /// ≥ 0): a NaN or infinite point time gave the scan a NaN or infinite offset, silently.
+    #[test]
+    fn non_finite_point_times_are_errors() {
+        for bad in [f32::NAN, f32::INFINITY] {
+            let data = records(&[[1.0, 2.0, 3.0, 0.01], [4.0, 5.0, 6.0, bad]]);
+            let e = cloud_to_scan(&cloud(&data), SensorModel::Vlp16).unwrap_err();
+            assert!(
+                e.contains("point 1 (row 0, column 1)") && e.contains("time"),
+                "{e}"
+            );
+        }
+        // f64 times (x, y, z as f32, time as f64: 20-byte records) whose span no f32 holds.
+        let mut data = Vec::new();
+        for (x, t) in [(1.0f32, -1e300f64), (2.0, 1e300)] {
+            for v in [x, 1.0, 1.0] {
+                data.extend_from_slice(&v.to_le_bytes());
+            }
+            data.extend_from_slice(&t.to_le_bytes());
+        }
+        let mut pc = cloud(&data);
+        (pc.width, pc.point_step) = (2, 20);
+        (pc.fields[3].offset, pc.fields[3].datatype) = (12, 8);
+        let e = cloud_to_scan(&pc, SensorModel::Vlp16).unwrap_err();
+        assert!(e.contains("span"), "{e}");
+        // Finite times still give offsets from the earliest point.
+        let data = records(&[[1.0, 2.0, 3.0, 0.03], [4.0, 5.0, 6.0, 0.01]]);
+        let scan = cloud_to_scan(&cloud(&data), SensorModel::Vlp16).unwrap();
+        assert!((scan.points[0].time_offset_s - 0.02).abs() < 1e-7);
+        assert_eq!(scan.points[1].time_offset_s, 0.0);
+    }
 }
