@@ -483,6 +483,22 @@ pub fn parse_oxts(text: &str, name: &str) -> Result<Vec<OxtsRow>> {
     if out.is_empty() {
         return Err(Error::format(name, "no oxts rows"));
     }
+    // The Mercator projection sends latitude -90 to -inf, and altitudes far apart overflow:
+    // the file is to blame, so say where rather than hand on a non-finite pose.
+    for (i, t) in imu_poses(&out).iter().enumerate() {
+        if !t.iter().all(|v| v.is_finite()) {
+            return Err(Error::format(
+                format!("{name}: line {}", i + 1),
+                format!(
+                    "latitude {}, longitude {}, altitude {} give no finite position \
+                     (relative to line 1)",
+                    out[i].lat_deg(),
+                    out[i].lon_deg(),
+                    out[i].alt_m()
+                ),
+            ));
+        }
+    }
     Ok(out)
 }
 
@@ -552,7 +568,7 @@ pub fn parse_calib(text: &str, name: &str) -> Result<Calib> {
             "Tr_imu_velo",
         )?;
     }
-    Ok(Calib {
+    let calib = Calib {
         p: [
             p[0].ok_or_else(|| missing("P0"))?,
             p[1].ok_or_else(|| missing("P1"))?,
@@ -562,7 +578,27 @@ pub fn parse_calib(text: &str, name: &str) -> Result<Calib> {
         r_rect: r_rect.ok_or_else(|| missing("R_rect"))?,
         tr_velo_cam: velo_cam.ok_or_else(|| missing("Tr_velo_cam"))?,
         tr_imu_velo: imu_velo.ok_or_else(|| missing("Tr_imu_velo"))?,
-    })
+    };
+    // Finite entries can still overflow when composed or inverted (a translation near
+    // f64::MAX); every user of the calibration takes these transforms.
+    let velo_to_imu = calib.imu_to_velo().try_inverse();
+    let derived = [
+        ("R_rect · Tr_velo_cam", Some(calib.velo_to_cam())),
+        (
+            "(R_rect · Tr_velo_cam)⁻¹",
+            calib.velo_to_cam().try_inverse(),
+        ),
+        ("Tr_imu_velo⁻¹", velo_to_imu),
+    ];
+    for (what, m) in derived {
+        if !m.is_some_and(|m| m.iter().all(|v| v.is_finite())) {
+            return Err(Error::format(
+                name,
+                format!("{what} has non-finite entries (a translation too large?)"),
+            ));
+        }
+    }
+    Ok(calib)
 }
 
 /// Earth radius of the KITTI devkit's Mercator projection, metres.
@@ -875,6 +911,48 @@ mod tests {
             e.starts_with("c.txt: line 1:") && e.contains("12 values"),
             "{e}"
         );
+    }
+
+    /// Seen while writing the `kitti_files` fuzz target's properties (ego poses and
+    /// calibration transforms finite): latitude -90 (Mercator's -inf), altitudes whose
+    /// difference overflows and a translation near f64::MAX were accepted and gave non-finite
+    /// poses and transforms.
+    #[test]
+    fn oxts_and_calibrations_that_give_non_finite_poses_are_errors() {
+        let row = |lat: &str, alt: &str| {
+            let mut v = vec!["0"; 30];
+            (v[0], v[1], v[2]) = (lat, "8.4", alt);
+            v.join(" ")
+        };
+        let ok = row("49.0", "112.8");
+        assert!(parse_oxts(&format!("{ok}\n{ok}\n"), "o.txt").is_ok());
+        for (text, line) in [
+            (format!("{ok}\n{}\n", row("-90", "112.8")), 2),
+            (format!("{}\n{ok}\n", row("-90", "112.8")), 1),
+            (
+                format!("{}\n{}\n", row("49", "-1e308"), row("49", "1e308")),
+                2,
+            ),
+        ] {
+            let e = parse_oxts(&text, "o.txt").unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("o.txt: line {line}:")) && e.contains("no finite"),
+                "{e}"
+            );
+        }
+        let p = "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nP1: 1 0 0 0 0 1 0 0 0 0 1 0\n\
+                 P2: 1 0 0 0 0 1 0 0 0 0 1 0\nP3: 1 0 0 0 0 1 0 0 0 0 1 0\n";
+        let file = |t: &str| {
+            format!(
+                "{p}R_rect 0.6 -0.8 0 0.8 0.6 0 0 0 1\nTr_velo_cam 1 0 0 {t} 0 1 0 {t} 0 0 1 0\n\
+                 Tr_imu_velo 1 0 0 {t} 0 1 0 0 0 0 1 0\n"
+            )
+        };
+        assert!(parse_calib(&file("0.5"), "c.txt").is_ok());
+        let e = parse_calib(&file("1.7e308"), "c.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("c.txt: ") && e.contains("non-finite"), "{e}");
     }
 
     #[test]
