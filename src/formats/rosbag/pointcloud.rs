@@ -248,7 +248,7 @@ pub fn decode_points(
             }
             if let Some(f) = layout.time {
                 // Relative to the header stamp, seconds; absolute times have the stamp removed.
-                let t = f.read(rec, big) * time_scale + time_shift;
+                let t = (f.read(rec, big) * time_scale + time_shift) as f32;
                 // A NaN time would pass `min` unnoticed and reach deskewing as a NaN offset.
                 if !t.is_finite() {
                     return Err(format!(
@@ -256,9 +256,11 @@ pub fn decode_points(
                         row * w + col
                     ));
                 }
-                min_t = min_t.min(t);
-                max_t = max_t.max(t);
-                p.time_offset_s = t as f32;
+                // The minimum of the stored f32 values, not of the f64 times: the earliest
+                // point's f32 can round below its f64 time, and its offset would be negative.
+                min_t = min_t.min(t as f64);
+                max_t = max_t.max(t as f64);
+                p.time_offset_s = t;
             }
             points.push(p);
         }
@@ -344,9 +346,10 @@ mod tests {
                 "{e}"
             );
         }
-        // f64 times (x, y, z as f32, time as f64: 20-byte records) whose span no f32 holds.
+        // f64 times (x, y, z as f32, time as f64: 20-byte records), each an f32, whose span no
+        // f32 holds.
         let mut data = Vec::new();
-        for (x, t) in [(1.0f32, -1e300f64), (2.0, 1e300)] {
+        for (x, t) in [(1.0f32, -3e38f64), (2.0, 3e38)] {
             for v in [x, 1.0, 1.0] {
                 data.extend_from_slice(&v.to_le_bytes());
             }
@@ -357,6 +360,22 @@ mod tests {
         (pc.fields[3].offset, pc.fields[3].datatype) = (12, 8);
         let e = cloud_to_scan(&pc, SensorModel::Vlp16).unwrap_err();
         assert!(e.contains("span"), "{e}");
+        // Found by the rosbag_cdr fuzz target: an f64 time whose f32 rounds down (0.7) gave
+        // the earliest point a negative offset (-1.2e-8).
+        let mut data = Vec::new();
+        for t in [0.9f64, 0.7] {
+            for v in [1.0f32, 1.0, 1.0] {
+                data.extend_from_slice(&v.to_le_bytes());
+            }
+            data.extend_from_slice(&t.to_le_bytes());
+        }
+        let mut pc = cloud(&data);
+        (pc.width, pc.point_step) = (2, 20);
+        (pc.fields[3].offset, pc.fields[3].datatype) = (12, 8);
+        let scan = cloud_to_scan(&pc, SensorModel::Vlp16).unwrap();
+        assert_eq!(scan.points[1].time_offset_s, 0.0);
+        assert!((scan.points[0].time_offset_s - 0.2).abs() < 1e-6);
+        assert!((scan.timestamp_s - 0.7).abs() < 1e-6);
         // Finite times still give offsets from the earliest point.
         let data = records(&[[1.0, 2.0, 3.0, 0.03], [4.0, 5.0, 6.0, 0.01]]);
         let scan = cloud_to_scan(&cloud(&data), SensorModel::Vlp16).unwrap();
