@@ -302,11 +302,11 @@ fn parse_frame(s: &str, loc: &dyn Fn() -> String) -> Result<i64> {
 
 /// Errors unless the 3×3 `m` is a rotation (orthonormal within 1e-3, determinant +1): an
 /// all-zero or scaled matrix in a calibration file would project every box to one point.
-fn check_rotation(m: &Matrix3<f64>, path: &Path, key: &str) -> Result<()> {
+fn check_rotation(m: &Matrix3<f64>, name: &str, key: &str) -> Result<()> {
     let off = (m * m.transpose() - Matrix3::identity()).abs().max();
     if off > 1e-3 || m.determinant() < 0.0 {
         return Err(Error::format(
-            path.display().to_string(),
+            name,
             format!(
                 "{key}: the rotation part is not a rotation (|R·Rᵀ − I| = {off:.3e}, det = {:.3})",
                 m.determinant()
@@ -360,8 +360,7 @@ pub fn parse_object_line(
     })
 }
 
-fn read_objects(path: &Path, allow_score: bool) -> Result<Vec<KittiObject>> {
-    let text = read_text(path)?;
+fn parse_objects(text: &str, name: &str, allow_score: bool) -> Result<Vec<KittiObject>> {
     let mut out = Vec::new();
     // An object is one row per frame; found here, a second row names its line, not an index
     // into rows the scorer built. DontCare regions share id −1 and may repeat.
@@ -370,7 +369,7 @@ fn read_objects(path: &Path, allow_score: bool) -> Result<Vec<KittiObject>> {
         if line.trim().is_empty() {
             continue;
         }
-        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let loc = || format!("{name}: line {}", i + 1);
         let o = parse_object_line(line, allow_score, &loc)?;
         if o.track_id >= 0 {
             if let Some(first) = first_line.insert((o.frame, o.track_id), i + 1) {
@@ -388,26 +387,48 @@ fn read_objects(path: &Path, allow_score: bool) -> Result<Vec<KittiObject>> {
     Ok(out)
 }
 
+/// The path as error messages name it.
+fn path_name(path: &Path) -> String {
+    path.display().to_string()
+}
+
 /// Reads a KITTI tracking label file (`label_02/SSSS.txt`, 17 fields per line).
 pub fn read_labels(path: &Path) -> Result<Vec<KittiObject>> {
-    read_objects(path, false)
+    parse_labels(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of a label file (see [`read_labels`]); `name` (the file) starts every error
+/// location. The `parse_*` functions are what the readers run on a file's text, for callers
+/// that hold the text already (and for the fuzz targets in `fuzz/`).
+pub fn parse_labels(text: &str, name: &str) -> Result<Vec<KittiObject>> {
+    parse_objects(text, name, false)
 }
 
 /// Reads a KITTI tracking result file (18 fields with score, or 17).
 pub fn read_results(path: &Path) -> Result<Vec<KittiObject>> {
-    read_objects(path, true)
+    parse_results(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of a result file (see [`read_results`]); `name` is used in errors.
+pub fn parse_results(text: &str, name: &str) -> Result<Vec<KittiObject>> {
+    parse_objects(text, name, true)
 }
 
 /// Reads a PointRCNN detection file:
 /// `frame,type(1 ped,2 car,3 cyc),x1,y1,x2,y2,score,h,w,l,x,y,z,rot_y,alpha`.
 pub fn read_detections(path: &Path) -> Result<Vec<Detection>> {
-    let text = read_text(path)?;
+    parse_detections(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of a PointRCNN detection file (see [`read_detections`]); `name` is used in
+/// errors.
+pub fn parse_detections(text: &str, name: &str) -> Result<Vec<Detection>> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
-        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let loc = || format!("{name}: line {}", i + 1);
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         if f.len() != 15 {
             return Err(Error::format(
@@ -443,10 +464,14 @@ pub fn read_detections(path: &Path) -> Result<Vec<Detection>> {
 
 /// Reads an oxts file: one row of 30 numbers per frame, frame = line index.
 pub fn read_oxts(path: &Path) -> Result<Vec<OxtsRow>> {
-    let text = read_text(path)?;
+    parse_oxts(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of an oxts file (see [`read_oxts`]); `name` is used in errors.
+pub fn parse_oxts(text: &str, name: &str) -> Result<Vec<OxtsRow>> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
-        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let loc = || format!("{name}: line {}", i + 1);
         let f: Vec<&str> = line.split_whitespace().collect();
         if f.len() != 30 {
             return Err(Error::format(
@@ -471,7 +496,23 @@ pub fn read_oxts(path: &Path) -> Result<Vec<OxtsRow>> {
         out.push(OxtsRow { values });
     }
     if out.is_empty() {
-        return Err(Error::format(path.display().to_string(), "no oxts rows"));
+        return Err(Error::format(name, "no oxts rows"));
+    }
+    // The Mercator projection sends latitude -90 to -inf, and altitudes far apart overflow:
+    // the file is to blame, so say where rather than hand on a non-finite pose.
+    for (i, t) in imu_poses(&out).iter().enumerate() {
+        if !t.iter().all(|v| v.is_finite()) {
+            return Err(Error::format(
+                format!("{name}: line {}", i + 1),
+                format!(
+                    "latitude {}, longitude {}, altitude {} give no finite position \
+                     (relative to line 1)",
+                    out[i].lat_deg(),
+                    out[i].lon_deg(),
+                    out[i].alt_m()
+                ),
+            ));
+        }
     }
     Ok(out)
 }
@@ -480,11 +521,15 @@ pub fn read_oxts(path: &Path) -> Result<Vec<OxtsRow>> {
 /// tracking names (`R_rect`, `Tr_velo_cam`, `Tr_imu_velo`) or the object-benchmark names
 /// (`R0_rect`, `Tr_velo_to_cam`, `Tr_imu_to_velo`).
 pub fn read_calib(path: &Path) -> Result<Calib> {
-    let text = read_text(path)?;
+    parse_calib(&read_text(path)?, &path_name(path))
+}
+
+/// Parses the text of a calibration file (see [`read_calib`]); `name` is used in errors.
+pub fn parse_calib(text: &str, name: &str) -> Result<Calib> {
     let mut p: [Option<Matrix3x4<f64>>; 4] = [None; 4];
     let (mut r_rect, mut velo_cam, mut imu_velo) = (None, None, None);
     for (i, line) in text.lines().enumerate() {
-        let loc = || format!("{}: line {}", path.display(), i + 1);
+        let loc = || format!("{name}: line {}", i + 1);
         let mut it = line.split_whitespace();
         let Some(key) = it.next() else { continue };
         let key = key.trim_end_matches(':');
@@ -520,26 +565,25 @@ pub fn read_calib(path: &Path) -> Result<Calib> {
             _ => {}
         }
     }
-    let missing =
-        |what: &str| Error::format(path.display().to_string(), format!("no {what} entry"));
+    let missing = |what: &str| Error::format(name, format!("no {what} entry"));
     if let Some(r) = &r_rect {
-        check_rotation(r, path, "R_rect")?;
+        check_rotation(r, name, "R_rect")?;
     }
     if let Some(t) = &velo_cam {
         check_rotation(
             &t.fixed_view::<3, 3>(0, 0).into_owned(),
-            path,
+            name,
             "Tr_velo_cam",
         )?;
     }
     if let Some(t) = &imu_velo {
         check_rotation(
             &t.fixed_view::<3, 3>(0, 0).into_owned(),
-            path,
+            name,
             "Tr_imu_velo",
         )?;
     }
-    Ok(Calib {
+    let calib = Calib {
         p: [
             p[0].ok_or_else(|| missing("P0"))?,
             p[1].ok_or_else(|| missing("P1"))?,
@@ -549,7 +593,27 @@ pub fn read_calib(path: &Path) -> Result<Calib> {
         r_rect: r_rect.ok_or_else(|| missing("R_rect"))?,
         tr_velo_cam: velo_cam.ok_or_else(|| missing("Tr_velo_cam"))?,
         tr_imu_velo: imu_velo.ok_or_else(|| missing("Tr_imu_velo"))?,
-    })
+    };
+    // Finite entries can still overflow when composed or inverted (a translation near
+    // f64::MAX); every user of the calibration takes these transforms.
+    let velo_to_imu = calib.imu_to_velo().try_inverse();
+    let derived = [
+        ("R_rect · Tr_velo_cam", Some(calib.velo_to_cam())),
+        (
+            "(R_rect · Tr_velo_cam)⁻¹",
+            calib.velo_to_cam().try_inverse(),
+        ),
+        ("Tr_imu_velo⁻¹", velo_to_imu),
+    ];
+    for (what, m) in derived {
+        if !m.is_some_and(|m| m.iter().all(|v| v.is_finite())) {
+            return Err(Error::format(
+                name,
+                format!("{what} has non-finite entries (a translation too large?)"),
+            ));
+        }
+    }
+    Ok(calib)
 }
 
 /// Earth radius of the KITTI devkit's Mercator projection, metres.
@@ -845,6 +909,87 @@ mod tests {
         let det = write(dir.path(), "d.txt", "0,2,1,2,3,4,NaN,1.5,1.6,4,1,2,3,0,0\n");
         let e = read_detections(&det).unwrap_err().to_string();
         assert!(e.contains("d.txt: line 1") && e.contains("score"), "{e}");
+    }
+
+    /// The `parse_*` entry points give what the readers give for the same text, and their
+    /// errors start with the name they are given.
+    #[test]
+    fn parsing_text_equals_reading_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let labels = "0 1 Car 0 0 0.5 1 2 3 4 1.5 1.6 4 1 2 3 0\n\n2 -1 DontCare -1 -1 -10 \
+                      5 6 7 8 -1000 -1000 -1000 -10 -1 -1 -1\n";
+        let path = write(dir.path(), "l.txt", labels);
+        let parsed = parse_labels(labels, "l.txt").unwrap();
+        assert_eq!(read_labels(&path).unwrap(), parsed);
+        assert_eq!(
+            (parsed.len(), parsed[1].frame, parsed[1].track_id),
+            (2, 2, -1)
+        );
+        let e = parse_results("0 1 Car 0 0\n", "r.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("r.txt: line 1:"), "{e}");
+        let oxts = format!("{}\n", ["49.0"; 30].join(" "));
+        assert_eq!(
+            read_oxts(&write(dir.path(), "o.txt", &oxts)).unwrap(),
+            parse_oxts(&oxts, "o.txt").unwrap()
+        );
+        let e = parse_oxts("", "o.txt").unwrap_err().to_string();
+        assert!(e.starts_with("o.txt: no oxts rows"), "{e}");
+        let e = parse_detections("0,9,1,2,3,4,1,1,1,1,1,1,1,0,0\n", "d.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("d.txt: line 1:") && e.contains("type 9"),
+            "{e}"
+        );
+        let e = parse_calib("P0: 1 2\n", "c.txt").unwrap_err().to_string();
+        assert!(
+            e.starts_with("c.txt: line 1:") && e.contains("12 values"),
+            "{e}"
+        );
+    }
+
+    /// Seen while writing the `kitti_files` fuzz target's properties (ego poses and
+    /// calibration transforms finite): latitude -90 (Mercator's -inf), altitudes whose
+    /// difference overflows and a translation near f64::MAX were accepted and gave non-finite
+    /// poses and transforms.
+    #[test]
+    fn oxts_and_calibrations_that_give_non_finite_poses_are_errors() {
+        let row = |lat: &str, alt: &str| {
+            let mut v = vec!["0"; 30];
+            (v[0], v[1], v[2]) = (lat, "8.4", alt);
+            v.join(" ")
+        };
+        let ok = row("49.0", "112.8");
+        assert!(parse_oxts(&format!("{ok}\n{ok}\n"), "o.txt").is_ok());
+        for (text, line) in [
+            (format!("{ok}\n{}\n", row("-90", "112.8")), 2),
+            (format!("{}\n{ok}\n", row("-90", "112.8")), 1),
+            (
+                format!("{}\n{}\n", row("49", "-1e308"), row("49", "1e308")),
+                2,
+            ),
+        ] {
+            let e = parse_oxts(&text, "o.txt").unwrap_err().to_string();
+            assert!(
+                e.starts_with(&format!("o.txt: line {line}:")) && e.contains("no finite"),
+                "{e}"
+            );
+        }
+        let p = "P0: 1 0 0 0 0 1 0 0 0 0 1 0\nP1: 1 0 0 0 0 1 0 0 0 0 1 0\n\
+                 P2: 1 0 0 0 0 1 0 0 0 0 1 0\nP3: 1 0 0 0 0 1 0 0 0 0 1 0\n";
+        let file = |t: &str| {
+            format!(
+                "{p}R_rect 0.6 -0.8 0 0.8 0.6 0 0 0 1\nTr_velo_cam 1 0 0 {t} 0 1 0 {t} 0 0 1 0\n\
+                 Tr_imu_velo 1 0 0 {t} 0 1 0 0 0 0 1 0\n"
+            )
+        };
+        assert!(parse_calib(&file("0.5"), "c.txt").is_ok());
+        let e = parse_calib(&file("1.7e308"), "c.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("c.txt: ") && e.contains("non-finite"), "{e}");
     }
 
     #[test]
