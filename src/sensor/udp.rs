@@ -106,9 +106,10 @@ impl UdpSource {
     }
 
     /// A coarse ego pose track from the valid `$GPRMC` fixes received so far (all of them,
-    /// projected around the first).
+    /// projected around the first, dead-reckoned past the newest): the file rule
+    /// ([`crate::sensor::velodyne::position::pose_track`]) on what has arrived.
     pub fn pose_track(&self) -> Option<PoseTrack> {
-        PoseTrack::new(self.live_poses.poses().to_vec()).ok()
+        self.live_poses.recent_track(usize::MAX)
     }
 
     /// Reads every position packet waiting on the position socket.
