@@ -230,7 +230,10 @@ pub fn decode_points(
     }
     points.reserve(h * w);
     let (mut min_t, mut max_t) = (f64::INFINITY, f64::NEG_INFINITY);
-    for row in 0..h {
+    // A cloud of zero width has no points, whatever its height and row_step say (the bounds
+    // check above only holds for non-empty rows; found by the rosbag_cdr fuzz target).
+    let rows = if w == 0 { 0 } else { h };
+    for row in 0..rows {
         let row_data = &pc.data[row * row_step..row * row_step + w * step];
         for (col, rec) in row_data.chunks_exact(step).enumerate() {
             let x = layout.x.read(rec, big) as f32;
@@ -336,6 +339,17 @@ mod tests {
 
     /// Seen while writing the `rosbag_cdr` fuzz target's property (time offsets finite and
     /// ≥ 0): a NaN or infinite point time gave the scan a NaN or infinite offset, silently.
+    #[test]
+    fn a_cloud_of_zero_width_has_no_points_whatever_its_rows_say() {
+        let data = records(&[[1.0, 2.0, 3.0, 0.01]]);
+        let mut pc = cloud(&data);
+        // Found by the rosbag_cdr fuzz target: height 3, width 0, rows 1024 bytes apart in a
+        // shorter data block used to slice past its end.
+        (pc.height, pc.width, pc.row_step) = (3, 0, 1024);
+        let scan = cloud_to_scan(&pc, SensorModel::Vlp16).unwrap();
+        assert!(scan.points.is_empty());
+    }
+
     #[test]
     fn non_finite_point_times_are_errors() {
         for bad in [f32::NAN, f32::INFINITY] {
