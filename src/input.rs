@@ -94,16 +94,16 @@ fn poses_file(spec: &InputSpec, timing: Option<&FrameTiming>) -> Result<Option<P
     }
 }
 
-/// True for a file whose first bytes are a pcap or pcapng magic number.
-fn is_capture(path: &Path) -> bool {
+/// True for a file whose first bytes are a pcap or pcapng magic number. A path that is no
+/// regular file is an error naming it: peeking into a FIFO would block until a writer came.
+fn is_capture(path: &Path) -> Result<bool> {
+    let mut f = crate::error::open_regular_file(path)?;
     let mut magic = [0u8; 4];
-    let ok = std::fs::File::open(path)
-        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut magic))
-        .is_ok();
-    ok && matches!(
-        u32::from_le_bytes(magic),
-        0xa1b2_c3d4 | 0xd4c3_b2a1 | 0xa1b2_3c4d | 0x4d3c_b2a1 | 0x0a0d_0d0a
-    )
+    Ok(std::io::Read::read_exact(&mut f, &mut magic).is_ok()
+        && matches!(
+            u32::from_le_bytes(magic),
+            0xa1b2_c3d4 | 0xd4c3_b2a1 | 0xa1b2_3c4d | 0x4d3c_b2a1 | 0x0a0d_0d0a
+        ))
 }
 
 /// The `$GPRMC` pose track of a capture: reads only its position packets.
@@ -192,7 +192,7 @@ pub fn open_input(spec: &InputSpec, cfg: &Config) -> Result<OpenedInput> {
             notes,
         });
     }
-    if path.is_dir() && path.join("metadata.yaml").is_file() {
+    if path.is_dir() && path.join("metadata.yaml").exists() {
         return open_bag(path, spec, cfg, sensor, notes);
     }
     if path.is_dir() {
@@ -217,7 +217,7 @@ pub fn open_input(spec: &InputSpec, cfg: &Config) -> Result<OpenedInput> {
             notes,
         });
     }
-    if is_capture(path) {
+    if is_capture(path)? {
         let mut options = DecodeOptions::from_config(&cfg.velodyne, &cfg.sensor)?;
         if spec.sensor.is_some() {
             options.model = crate::sensor::velodyne::ModelChoice::Fixed(sensor);

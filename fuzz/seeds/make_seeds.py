@@ -206,6 +206,36 @@ def cdr_seeds():
     put("rosbag_cdr", "write_be", b"\x07" + scan)
 
 
+def capture_records(path, n, payload_len=None):
+    """The first `n` records of a classic pcap: (header bytes, [(record header, data)]),
+    only those whose data is `payload_len` bytes long when that is given."""
+    raw = open(path, "rb").read()
+    off, out = 24, []
+    while off + 16 <= len(raw) and len(out) < n:
+        incl = struct.unpack_from("<I", raw, off + 8)[0]
+        rec = raw[off:off + 16 + incl]
+        off += 16 + incl
+        if payload_len is None or incl == payload_len:
+            out.append((rec[:16], rec[16:]))
+    return raw[:24], out
+
+
+def velodyne_seeds():
+    # velodyne_packets: a mode byte (bits 1-2 model choice, bit 0 forced-valid fields, bits 3-7
+    # the cut angle), a calibration seed byte, then 1206-byte UDP payloads (42 bytes of
+    # Ethernet/IPv4/UDP header come before each in these captures).
+    for cap, tag in (("hdl32e_drive.pcap", "hdl32e"), ("vlp16_indoor.pcap", "vlp16")):
+        _, recs = capture_records(os.path.join(DATA, "velodyne", cap), 6, 42 + 1206)
+        for i in range(3):
+            packets = b"".join(d[42:] for _, d in recs[2 * i:2 * i + 2])
+            put("velodyne_packets", f"{tag}_mode{i}", bytes([i, i * 37]) + packets)
+    # capture_reader: whole pcap files cut to their first records (GPS position packets
+    # included where the capture has them in its first records).
+    for cap, n in (("hdl32e_drive.pcap", 12), ("vlp16_indoor.pcap", 12), ("vlp16_mislabelled_product.pcap", 12)):
+        head, recs = capture_records(os.path.join(DATA, "velodyne", cap), n)
+        put("capture_reader", cap.replace(".pcap", "_head"), head + b"".join(h + d for h, d in recs))
+
+
 def toml_seeds():
     for name in ("behind-pole", "paper-crossing"):
         put("toml_files", f"scenario_{name}.toml", open(os.path.join(REPO, f"src/sim/scenario/builtins/{name}.toml")).read())
@@ -224,3 +254,4 @@ if __name__ == "__main__":
     kitti_seeds()
     cdr_seeds()
     toml_seeds()
+    velodyne_seeds()

@@ -89,7 +89,7 @@ fn header(fields: &[&str], location: &str) -> Result<Option<Columns>> {
 impl Trajectories {
     /// Reads a trajectory CSV file.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::error::read_regular_text(path)?;
         Self::parse(&text, &path.display().to_string())
     }
 

@@ -270,7 +270,7 @@ fn sidecar_path(bin: &Path) -> Result<PathBuf> {
 fn read_scan_with_sidecar(path: &Path) -> Result<(Vec<Point>, Vec<SidecarRecord>)> {
     let mut points = kitti_bin::read(path)?;
     let sc = sidecar_path(path)?;
-    let bytes = std::fs::read(&sc).map_err(|e| Error::io(&sc, e))?;
+    let bytes = crate::error::read_regular_file(&sc)?;
     let records = parse_sidecar(&bytes, &sc.display().to_string())?;
     if records.len() != points.len() {
         return Err(Error::format(
@@ -295,7 +295,7 @@ fn parse_csv<T>(
     header: &str,
     mut row: impl FnMut(&[&str]) -> Option<T>,
 ) -> Result<Vec<T>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_regular_text(path)?;
     let mut lines = text.lines().enumerate();
     match lines.next() {
         Some((_, h)) if h.trim() == header => {}

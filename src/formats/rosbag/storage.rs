@@ -102,7 +102,7 @@ impl BagMetadata {
             ));
         }
         let meta_path = dir.join("metadata.yaml");
-        let text = std::fs::read_to_string(&meta_path).map_err(|e| {
+        let text = crate::error::read_regular_text(&meta_path).map_err(|e| {
             Error::format(
                 meta_path.display().to_string(),
                 format!("cannot read the bag's metadata.yaml ({e}); a rosbag2 folder needs one (`ros2 bag reindex` can rebuild it)"),

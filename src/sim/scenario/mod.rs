@@ -102,7 +102,7 @@ impl Scenario {
     /// Reads a scenario file. The relative paths of its `[[recorded]]` files are taken from
     /// the file's folder.
     pub fn from_file(path: &std::path::Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::error::read_regular_text(path)?;
         let name = path.display().to_string();
         let mut s: Scenario =
             toml::from_str(&text).map_err(|e| Error::format(&name, e.to_string()))?;

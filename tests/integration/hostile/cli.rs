@@ -322,3 +322,98 @@ fn simulate_refuses_endless_runs_and_writes_no_empty_gps_file() {
     assert!(folder.gps_poses.is_empty());
     assert_eq!(folder.true_poses.len(), 3);
 }
+
+/// Runs a command that must fail with `code` within `limit`, and returns its stderr; a command
+/// still running then (blocked on a FIFO, say) is killed and the test fails.
+fn fails_within(args: &[&str], code: i32, limit: std::time::Duration) -> String {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("lidartrack starts");
+    let start = std::time::Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > limit {
+            child.kill().ok();
+            child.wait().ok();
+            panic!("{args:?} still running after {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().expect("output");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    err
+}
+
+/// A FIFO blocks whoever opens it until a writer comes, so every reader must refuse it before
+/// opening: the input sniffer of `run`, scenario files, a bag's metadata.yaml and a simulation
+/// folder's files.
+#[test]
+fn fifos_are_refused_not_waited_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mkfifo = |p: &std::path::Path| {
+        let ok = Command::new("mkfifo").arg(p).status().expect("mkfifo runs");
+        assert!(ok.success(), "mkfifo {}", p.display());
+    };
+    let limit = std::time::Duration::from_secs(30);
+    let out = tmp.path().join("o");
+    let out = out.to_str().unwrap();
+
+    let cap = tmp.path().join("cap.pcap");
+    mkfifo(&cap);
+    let cap = cap.to_str().unwrap();
+    let e = fails_within(&["run", "--input", cap, "--out", out], 1, limit);
+    assert!(e.contains(cap) && e.contains("not a regular file"), "{e}");
+
+    let scenario = tmp.path().join("scene.toml");
+    mkfifo(&scenario);
+    let scenario = scenario.to_str().unwrap();
+    let e = fails_within(
+        &["simulate", "--scenario", scenario, "--out", out],
+        1,
+        limit,
+    );
+    assert!(
+        e.contains(scenario) && e.contains("not a regular file"),
+        "{e}"
+    );
+
+    let bag = tmp.path().join("bag");
+    std::fs::create_dir(&bag).unwrap();
+    mkfifo(&bag.join("metadata.yaml"));
+    let e = fails_within(
+        &["run", "--input", bag.to_str().unwrap(), "--out", out],
+        1,
+        limit,
+    );
+    assert!(
+        e.contains("metadata.yaml") && e.contains("not a regular file"),
+        "{e}"
+    );
+
+    // A simulation folder whose ground truth is a FIFO.
+    let sim = tmp.path().join("sim");
+    let sim_s = sim.to_str().unwrap();
+    let status = lidartrack(&[
+        "simulate",
+        "--scenario",
+        "paper-crossing",
+        "--frames",
+        "3",
+        "--out",
+        sim_s,
+    ]);
+    assert!(status.status.success(), "{status:?}");
+    let gt = sim.join("ground_truth.csv");
+    assert!(gt.exists(), "simulate writes ground_truth.csv");
+    std::fs::remove_file(&gt).unwrap();
+    mkfifo(&gt);
+    let e = fails_within(&["run", "--input", sim_s, "--out", out], 1, limit);
+    assert!(
+        e.contains("ground_truth.csv") && e.contains("not a regular file"),
+        "{e}"
+    );
+}
