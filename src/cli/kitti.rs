@@ -30,7 +30,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         if let Some(m) = association {
             config.tracking.association = m;
         }
-        let report = segments::run_segments(&SegmentsOptions {
+        let opts = SegmentsOptions {
             data: args.data,
             seq: seq
                 .parse()
@@ -45,8 +45,16 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
             picture_frames: args.picture_frame,
             pictures: args.pictures,
             out_dir: args.out,
-        })?;
-        print!("{report}");
+        };
+        if !args.variants.is_empty() {
+            anyhow::ensure!(
+                association.is_none(),
+                "--variant sets the association mode; leave out --mode"
+            );
+            print!("{}", segments::run_variants(&opts, &args.variants)?);
+            return Ok(());
+        }
+        print!("{}", segments::run_segments(&opts)?);
         return Ok(());
     }
     let class = match args.class {

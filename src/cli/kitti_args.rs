@@ -133,6 +133,12 @@ pub struct KittiArgs {
     /// With `--detector segments`: draw OUT/frame_NNNNNN.svg of this frame (repeat for more).
     #[arg(long, value_name = "FRAME")]
     pub(super) picture_frame: Vec<i64>,
+    /// With `--detector segments|pointrcnn-merged`: run the recorded-motion study's association
+    /// variant NAME (`compare --variant list` lists them; `conventional` is plain GNN) into
+    /// OUT/variant-NAME/ and print one table over all (repeatable; `all` for plain GNN and every
+    /// variant).
+    #[arg(long = "variant", value_name = "NAME")]
+    pub(super) variants: Vec<String>,
 }
 
 /// `--detector`.

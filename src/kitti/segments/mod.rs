@@ -9,7 +9,8 @@
 //!   segments, object points lost to the ground);
 //! - [`run`]: the whole sequence ([`run_segments`]), also for PointRCNN's boxes of all classes
 //!   merged, the learned detector to compare with;
-//! - [`pictures`]: top view of the drive, per-frame views.
+//! - [`pictures`]: top view of the drive, per-frame views;
+//! - [`variants`]: the recorded-motion study's association variants, one run each, side by side.
 //!
 //! What it measures and what limits it: `docs/evaluation.md, "KITTI tracking 0000: the seed method on raw scans"`.
 
@@ -18,6 +19,7 @@ pub mod pictures;
 pub mod report;
 pub mod run;
 pub mod source;
+pub mod variants;
 
 pub use report::DetectionReport;
 pub use run::{
@@ -25,3 +27,4 @@ pub use run::{
     ObjectFollow, ScoreRow, SegmentsOptions, SegmentsReport,
 };
 pub use source::KittiScans;
+pub use variants::{run_variants, VariantsReport};

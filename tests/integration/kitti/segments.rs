@@ -268,3 +268,61 @@ fn kitti_segments_without_scans_names_what_is_missing() {
         "{err}"
     );
 }
+
+/// `--variant` runs each named variant as the run its configuration alone would give: the
+/// rows of `variant-paper/` are those of the default run, of `variant-conventional/` those of
+/// `--mode conventional`, of `variant-floor-1/` those of a configuration file setting the
+/// spread floor to 1; the table names every variant and the long-moving objects.
+#[test]
+fn kitti_variants_are_the_runs_their_configurations_give() {
+    let Some(data) = crate::common::data_file("kitti_variants", "kitti-tracking/velodyne/0000")
+    else {
+        return;
+    };
+    let data = data.parent().unwrap().parent().unwrap().to_path_buf();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("variants");
+    let o = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
+        .args(["kitti", "--seq", "0000", "--detector", "segments", "--data"])
+        .arg(&data)
+        .args(["--frames", "0..30", "--out"])
+        .arg(&out)
+        .args([
+            "--variant",
+            "paper",
+            "--variant",
+            "conventional",
+            "--variant",
+            "floor-1",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8_lossy(&o.stdout);
+    for name in ["paper", "conventional", "floor-1", "Van 0", "Cyclist 1"] {
+        assert!(table.contains(name), "{name}: {table}");
+    }
+    let floor = dir.path().join("floor.toml");
+    std::fs::write(
+        &floor,
+        "[sensor]\nmodel = \"hdl64e\"\nheight_m = 1.73\ndeskew = false\n\n\
+         [tracking]\nfeature_spread_floor = 1.0\n",
+    )
+    .unwrap();
+    let floor = floor.to_str().unwrap();
+    for (variant, extra) in [
+        ("paper", vec![]),
+        ("conventional", vec!["--mode", "conventional"]),
+        ("floor-1", vec!["--config", floor]),
+    ] {
+        let single = dir.path().join(format!("single-{variant}"));
+        let mut args = vec!["--detector", "segments"];
+        args.extend(extra);
+        run_command(&data, &single, &args);
+        for file in ["data/0000.txt", "moving/0000.txt"] {
+            let a = std::fs::read(single.join(file)).unwrap();
+            let b = std::fs::read(out.join(format!("variant-{variant}")).join(file)).unwrap();
+            assert!(a == b, "{variant}: {file} differs from the single run");
+        }
+    }
+}
