@@ -103,15 +103,20 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         for k in &args.cv_knob {
             grid.set(kitti::overrides::parse_knob(k).context("--cv-knob")?);
         }
-        let report = kitti::run_cv(&CvOptions {
-            data: args.data,
-            sequences,
-            class,
-            grid,
-            folds: args.folds,
-            threads: args.threads,
-            out_dir: Some(args.out),
-        })?;
+        let bar = Progress::new("kitti --cv", "candidates", None);
+        let report = kitti::run_cv_with_progress(
+            &CvOptions {
+                data: args.data,
+                sequences,
+                class,
+                grid,
+                folds: args.folds,
+                threads: args.threads,
+                out_dir: Some(args.out),
+            },
+            &|done, total| bar.set(done, total),
+        )?;
+        drop(bar);
         print!("{report}");
         return Ok(());
     }

@@ -27,15 +27,16 @@ impl Progress {
     /// the count and rate otherwise).
     pub fn new(what: impl Into<String>, unit: &'static str, total: Option<u64>) -> Self {
         let shown = !QUIET.load(Ordering::Relaxed) && std::io::stderr().is_terminal();
-        let bar = shown.then(|| {
-            let b = ProgressBar::new(0);
-            b.set_message(what.into());
-            b
-        });
+        let bar = shown.then(|| ProgressBar::new(0));
         let p = Self { bar, unit };
         match total {
             Some(n) => p.set_total(n),
             None => p.style(false),
+        }
+        // The message after the style: setting it draws the bar, which with indicatif's
+        // default style showed a full bar of 0/0 for a moment.
+        if let Some(b) = &p.bar {
+            b.set_message(what.into());
         }
         p
     }

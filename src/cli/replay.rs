@@ -45,14 +45,17 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
     };
     let filter = CaptureFilter::from_config(&config.velodyne)?;
     let max_gap_s = (!args.honour_gaps).then_some(args.max_gap);
-    let stats = lidartrack::sensor::udp::replay(
+    let bar = super::progress::Progress::new("replay", "packets", None);
+    let stats = lidartrack::sensor::udp::replay_with_progress(
         &args.capture,
         args.to,
         args.gps_to,
         args.rate,
         max_gap_s,
         &filter,
+        |_| bar.inc(),
     )?;
+    drop(bar);
     if stats.capped_gaps > 0 {
         eprintln!(
             "warning: {}: {} gap(s) between records longer than {} s shortened to it \

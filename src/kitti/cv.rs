@@ -127,6 +127,15 @@ fn rank(scores: &[f64]) -> Vec<usize> {
 
 /// Runs the cross-validation.
 pub fn run_cv(opts: &CvOptions) -> Result<CvReport> {
+    run_cv_with_progress(opts, &|_, _| {})
+}
+
+/// [`run_cv`], calling `progress(done, total)` each time a candidate has been run on every
+/// sequence (from the worker threads, hence `Sync`).
+pub fn run_cv_with_progress(
+    opts: &CvOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<CvReport> {
     let t0 = Instant::now();
     let gate = score::options(opts.class);
     let inputs: Vec<SequenceInput> = opts
@@ -173,6 +182,7 @@ pub fn run_cv(opts: &CvOptions) -> Result<CvReport> {
         ))
     };
     let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
     let scores: Mutex<Vec<Option<Vec<f64>>>> = Mutex::new(vec![None; candidates.len()]);
     let first_error: Mutex<Option<Error>> = Mutex::new(None);
     std::thread::scope(|scope| {
@@ -201,6 +211,7 @@ pub fn run_cv(opts: &CvOptions) -> Result<CvReport> {
                         if let Ok(mut v) = scores.lock() {
                             v[c] = Some(s);
                         }
+                        progress(done.fetch_add(1, Ordering::Relaxed) + 1, candidates.len());
                     }
                     Err(e) => {
                         if let Ok(mut slot) = first_error.lock() {

@@ -36,7 +36,7 @@ pub mod segments;
 mod table;
 pub mod tracking;
 
-pub use cv::{run_cv, CvOptions, CvReport};
+pub use cv::{run_cv, run_cv_with_progress, CvOptions, CvReport};
 pub use dataset::{DetectionClass, Sequence};
 pub use overrides::PresetOverrides;
 pub use presets::{grid, knob, preset, Grid, Knob, Latency, Preset};

@@ -334,6 +334,20 @@ pub fn replay(
     max_gap_s: Option<f64>,
     filter: &CaptureFilter,
 ) -> Result<ReplayStats> {
+    replay_with_progress(path, to, positions_to, rate, max_gap_s, filter, |_| {})
+}
+
+/// [`replay`], calling `sent(n)` after each packet sent with the number sent so far (data and
+/// position packets), for a progress display; it runs between sends, so it must be quick.
+pub fn replay_with_progress(
+    path: &Path,
+    to: SocketAddr,
+    positions_to: Option<SocketAddr>,
+    rate: f64,
+    max_gap_s: Option<f64>,
+    filter: &CaptureFilter,
+    mut sent: impl FnMut(u64),
+) -> Result<ReplayStats> {
     if !(rate > 0.0 && rate.is_finite()) {
         return Err(Error::invalid(
             "replay rate",
@@ -402,6 +416,7 @@ pub fn replay(
         } else {
             stats.sent_positions += 1;
         }
+        sent(stats.sent + stats.sent_positions);
     }
     stats.skipped.merge(reader.skipped());
     stats.capped_s = skipped_s;
