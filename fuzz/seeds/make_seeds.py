@@ -236,6 +236,25 @@ def velodyne_seeds():
         put("capture_reader", cap.replace(".pcap", "_head"), head + b"".join(h + d for h, d in recs))
 
 
+def text_seeds():
+    # text_files: a selector byte (the reader, see fuzz/fuzz_targets/text_files.rs), the file.
+    put("text_files", "eval_rows", "\0frame,id,x_m,y_m\n0,1,8.5,3.6\n0,2,-1.25,4\n1,1,8.6,3.6\n")
+    put("text_files", "poses_csv", "\x01time_s,x_m,y_m,yaw_rad\n0.0,0,0,0\n0.1,1.48,0.02,0.01\n")
+    put("text_files", "poses_units", "\x01t_ms,x_m,y_m,z_m,yaw_deg\n0,0,0,0,0\n100,1.5,0,0,2.5\n")
+    put("text_files", "poses_kitti", "\x01" + "1 0 0 0 0 1 0 0 0 0 1 0\n0 0 -1 0 0 1 0 0 1 0 0 2\n")
+    rows = open(os.path.join(DATA, "trajectories/eth.csv")).read().splitlines()[:20]
+    put("text_files", "trajectories_eth", "\x02" + "\n".join(rows) + "\n")
+    car = open(os.path.join(DATA, "objects/lidarnet/Car/car1.csv")).read().splitlines()[:12]
+    put("text_files", "lidarnet_car1", "\x03" + "\n".join(car) + "\n")
+    # Sidecar: ring, laser, class (0 ground, 1 static, 2 person), pad, id (u32), time (f32).
+    side = b"".join(struct.pack("<BBBxIf", r, r, c, i, t) for r, c, i, t in
+                    [(0, 0, 0, 0.0), (5, 1, 3, 0.01), (12, 2, 7, 0.05), (31, 2, 7, 0.099)])
+    put("text_files", "sidecar", b"\x04" + side)
+    yaml = open(os.path.join(DATA, "velodyne/hdl32e_32db.yaml")).read()
+    put("text_files", "calibration_hdl32e", "\x05" + yaml)  # 8 kB: run with -max_len=8192
+    put("text_files", "gprmc", "\x06$GPRMC,123519,A,4807.038,N,01131.000,E,022.4,084.4,230394,003.1,W*6A")
+
+
 def toml_seeds():
     for name in ("behind-pole", "paper-crossing"):
         put("toml_files", f"scenario_{name}.toml", open(os.path.join(REPO, f"src/sim/scenario/builtins/{name}.toml")).read())
@@ -255,3 +274,4 @@ if __name__ == "__main__":
     cdr_seeds()
     toml_seeds()
     velodyne_seeds()
+    text_seeds()

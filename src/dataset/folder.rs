@@ -226,7 +226,12 @@ fn parse_header_field(field: &str) -> Option<(Col, f64)> {
 /// `timing` gives the times of KITTI rows and is ignored for CSV.
 pub fn read_poses(path: &Path, timing: Option<&FrameTiming>) -> Result<Vec<Pose>> {
     let text = crate::error::read_regular_text(path)?;
-    let loc = |line: usize| format!("{}: line {}", path.display(), line);
+    parse_poses(&text, &path.display().to_string(), timing)
+}
+
+/// As [`read_poses`], from the file's text; `name` (the file) is used in errors.
+pub fn parse_poses(text: &str, name: &str, timing: Option<&FrameTiming>) -> Result<Vec<Pose>> {
+    let loc = |line: usize| format!("{name}: line {line}");
     let mut lines = text
         .lines()
         .enumerate()
@@ -241,10 +246,7 @@ pub fn read_poses(path: &Path, timing: Option<&FrameTiming>) -> Result<Vec<Pose>
         }
     };
     let Some(&(first_no, first)) = lines.peek() else {
-        return Err(Error::format(
-            path.display().to_string(),
-            "no poses in file",
-        ));
+        return Err(Error::format(name, "no poses in file"));
     };
     let first_fields = split(first);
     let numeric = first_fields.iter().all(|f| f.parse::<f64>().is_ok());
@@ -267,6 +269,10 @@ pub fn read_poses(path: &Path, timing: Option<&FrameTiming>) -> Result<Vec<Pose>
                     loc(no),
                     format!("expected 12 numbers of a 3×4 pose, got {}", v.len()),
                 ));
+            }
+            // `parse` reads "nan" and "inf" as numbers.
+            if let Some(f) = v.iter().find(|f| !f.is_finite()) {
+                return Err(Error::format(loc(no), format!("'{f}' is not finite")));
             }
             let time_s = timing
                 .time_s(i)
@@ -351,10 +357,7 @@ pub fn read_poses(path: &Path, timing: Option<&FrameTiming>) -> Result<Vec<Pose>
         out.push(p);
     }
     if out.is_empty() {
-        return Err(Error::format(
-            path.display().to_string(),
-            "no poses in file",
-        ));
+        return Err(Error::format(name, "no poses in file"));
     }
     Ok(out)
 }
@@ -434,6 +437,18 @@ mod tests {
         assert!((poses[1].time_s - 1.1).abs() < 1e-12);
         assert!((poses[1].x_m - 2.0).abs() < 1e-12);
         assert!((poses[1].yaw_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        // "nan" and "inf" parse as numbers; a pose row holding one is refused, naming the line
+        // (it gave a NaN ego pose; seen while writing the text_files fuzz target).
+        let bad = "1 0 0 0 0 1 0 0 0 0 1 0\n0 0 -1 nan 0 1 0 0 1 0 0 2\n";
+        let e = parse_poses(bad, "poses.txt", Some(&timing))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("poses.txt: line 2") && e.contains("not finite"),
+            "{e}"
+        );
+        let bad = "1 0 0 0 0 1 0 0 0 0 1 inf\n";
+        assert!(parse_poses(bad, "p", Some(&timing)).is_err());
     }
 
     #[test]

@@ -26,16 +26,21 @@ pub struct SegmentFile {
 /// Reads the `origin_x, origin_y, origin_z` columns of one segment CSV, times `unit_m`.
 pub fn read_segment_csv(path: &Path, unit_m: f64) -> Result<Vec<[f64; 3]>> {
     let text = crate::error::read_regular_text(path)?;
+    parse_segment_csv(&text, &path.display().to_string(), unit_m)
+}
+
+/// As [`read_segment_csv`], from the file's text; `name` (the file) is used in errors.
+pub fn parse_segment_csv(text: &str, name: &str, unit_m: f64) -> Result<Vec<[f64; 3]>> {
     let mut lines = text.lines().enumerate();
     let (_, header) = lines
         .next()
-        .ok_or_else(|| Error::format(format!("{}: line 1", path.display()), "empty file"))?;
+        .ok_or_else(|| Error::format(format!("{name}: line 1"), "empty file"))?;
     let cols: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
-    let idx = |name: &str| {
-        cols.iter().position(|c| *c == name).ok_or_else(|| {
+    let idx = |col: &str| {
+        cols.iter().position(|c| *c == col).ok_or_else(|| {
             Error::format(
-                format!("{}: line 1", path.display()),
-                format!("header lacks column '{name}'"),
+                format!("{name}: line 1"),
+                format!("header lacks column '{col}'"),
             )
         })
     };
@@ -50,28 +55,30 @@ pub fn read_segment_csv(path: &Path, unit_m: f64) -> Result<Vec<[f64; 3]>> {
             // A short or long row is a cut or merged line: its origin columns may belong to
             // another point.
             return Err(Error::format(
-                format!("{}: line {}", path.display(), ln + 1),
+                format!("{name}: line {}", ln + 1),
                 format!("{} fields, the header has {}", f.len(), cols.len()),
             ));
         }
+        // In metres, so that a large value times the unit cannot overflow to infinity.
         let get = |i: usize| -> Result<f64> {
             let s = f.get(i).map(|s| s.trim()).unwrap_or("");
             s.parse::<f64>()
                 .ok()
+                .map(|v| v * unit_m)
                 .filter(|v| v.is_finite())
                 .ok_or_else(|| {
                     Error::format(
-                        format!("{}: line {}", path.display(), ln + 1),
+                        format!("{name}: line {}", ln + 1),
                         format!("column {} ('{s}') is not a finite number", i + 1),
                     )
                 })
         };
-        pts.push([get(ix)? * unit_m, get(iy)? * unit_m, get(iz)? * unit_m]);
+        pts.push([get(ix)?, get(iy)?, get(iz)?]);
     }
     if pts.is_empty() {
         // Counted, an empty file would be a segment of zero points in every statistic.
         return Err(Error::format(
-            format!("{}: line 2", path.display()),
+            format!("{name}: line 2"),
             "no points (a header only)",
         ));
     }

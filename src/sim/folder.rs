@@ -110,11 +110,20 @@ pub fn parse_sidecar(bytes: &[u8], name: &str) -> Result<Vec<SidecarRecord>> {
                 ))
             }
         };
+        let time_offset_s = f32::from_le_bytes([r[8], r[9], r[10], r[11]]);
+        // Deskewing moves each point by its time offset: a NaN, an infinity or a time before
+        // the scan started would move it anywhere.
+        if !(time_offset_s.is_finite() && time_offset_s >= 0.0) {
+            return Err(Error::format(
+                format!("{name}: byte {}", i * SIDECAR_RECORD_BYTES + 8),
+                format!("record {i}: time offset {time_offset_s} s is not a finite time ≥ 0"),
+            ));
+        }
         out.push(SidecarRecord {
             ring: r[0] as u16,
             laser: r[1],
             label,
-            time_offset_s: f32::from_le_bytes([r[8], r[9], r[10], r[11]]),
+            time_offset_s,
         });
     }
     Ok(out)
@@ -388,5 +397,47 @@ impl SimFolder {
     /// Ground-truth rows of frame `index`.
     pub fn truth_of_frame(&self, index: usize) -> impl Iterator<Item = &GroundTruth> {
         self.ground_truth.iter().filter(move |g| g.frame == index)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(class: u8, id: u32, t: f32) -> Vec<u8> {
+        let mut r = vec![3, 7, class, 0];
+        r.extend_from_slice(&id.to_le_bytes());
+        r.extend_from_slice(&t.to_le_bytes());
+        r
+    }
+
+    /// Hand-made records: a person's point read back field by field; a time offset that is
+    /// NaN, infinite or negative is an error naming the byte (such a record went on to
+    /// deskewing as it was; seen while writing the text_files fuzz target).
+    #[test]
+    fn sidecar_records_and_bad_time_offsets() {
+        let mut bytes = record(0, 0, 0.0);
+        bytes.extend(record(2, 42, 0.05));
+        let r = parse_sidecar(&bytes, "s.bin").unwrap();
+        assert_eq!(r.len(), 2);
+        assert_eq!((r[1].ring, r[1].laser), (3, 7));
+        assert_eq!(r[1].label, Label::Person(42));
+        assert_eq!(r[1].time_offset_s, 0.05);
+        for bad in [f32::NAN, f32::INFINITY, -0.01] {
+            let mut bytes = record(0, 0, 0.0);
+            bytes.extend(record(1, 5, bad));
+            let e = parse_sidecar(&bytes, "s.bin").unwrap_err().to_string();
+            assert!(
+                e.contains("s.bin: byte 20") && e.contains("record 1"),
+                "{e}"
+            );
+        }
+        let e = parse_sidecar(&bytes[..13], "s.bin")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.bin: byte 12") && e.contains("multiple of 12"),
+            "{e}"
+        );
     }
 }
