@@ -44,6 +44,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
             detection_report: args.detection_report,
             picture_frames: args.picture_frame,
             pictures: args.pictures,
+            amodal: args.amodal,
             out_dir: args.out,
         };
         if !args.variants.is_empty() {

@@ -139,6 +139,11 @@ pub struct KittiArgs {
     /// variant).
     #[arg(long = "variant", value_name = "NAME")]
     pub(super) variants: Vec<String>,
+    /// With `--detector segments`: write each track's amodal box (the largest length and width
+    /// its segments have shown, grown away from the sensor) instead of its segment's box, so a
+    /// vehicle seen only from behind is placed at its centre, not at its rear face.
+    #[arg(long)]
+    pub(super) amodal: bool,
 }
 
 /// `--detector`.

@@ -99,6 +99,68 @@ pub fn fit_box(
     })
 }
 
+/// Per track, the largest footprint its segments have shown, to report an *amodal* box: the
+/// object's whole extent, not only the faces the sensor sees now. A vehicle seen from the side
+/// shows its length; once it drives ahead, only its rear face is seen, and the segment's box
+/// shrinks to that face, with a centre half a vehicle length before the object's. The memory
+/// keeps the largest extent along and across the track's direction of travel (its velocity;
+/// the box's own length axis while it does not move) and grows a smaller box back to it,
+/// keeping the faces nearer the sensor (at the vehicle-frame origin) where they are observed and
+/// extending away from it, where the unseen part of the object is.
+#[derive(Debug, Clone, Default)]
+pub struct ExtentMemory {
+    by_track: std::collections::HashMap<u64, [f64; 2]>,
+}
+
+impl ExtentMemory {
+    /// An empty memory.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// `b`, track `track_id`'s segment box this frame, as the amodal box: turned so its length
+    /// axis is the one nearer `heading_rad` (the track's direction of travel in the vehicle
+    /// frame, when it moves), grown to the largest length and width the track has shown.
+    pub fn amodal(
+        &mut self,
+        track_id: u64,
+        b: &OrientedBox,
+        heading_rad: Option<f64>,
+    ) -> OrientedBox {
+        let mut b = *b;
+        if let Some(h) = heading_rad {
+            // Which box axis is the direction of travel: a rear face is wider than deep, so its
+            // fitted length axis lies across the motion.
+            if wrap_angle(h - b.heading_rad).cos().abs() < std::f64::consts::FRAC_1_SQRT_2 {
+                b.dims_hwl.swap(1, 2);
+                b.heading_rad += std::f64::consts::FRAC_PI_2;
+            }
+            if wrap_angle(h - b.heading_rad).cos() < 0.0 {
+                b.heading_rad += std::f64::consts::PI;
+            }
+            b.heading_rad = wrap_angle(b.heading_rad);
+        }
+        let seen = [b.dims_hwl[2], b.dims_hwl[1]];
+        let mem = self.by_track.entry(track_id).or_insert(seen);
+        *mem = [mem[0].max(seen[0]), mem[1].max(seen[1])];
+        let (s, c) = b.heading_rad.sin_cos();
+        let axes = [[c, s], [-s, c]];
+        for ((axis, seen), mem) in axes.iter().zip(seen).zip(*mem) {
+            let grow = mem - seen;
+            if grow > 0.0 {
+                // Away from the sensor along this axis: the side the centre lies on.
+                let side = axis[0] * b.centre_m[0] + axis[1] * b.centre_m[1];
+                let sign = if side >= 0.0 { 1.0 } else { -1.0 };
+                b.centre_m[0] += sign * 0.5 * grow * axis[0];
+                b.centre_m[1] += sign * 0.5 * grow * axis[1];
+            }
+        }
+        b.dims_hwl[2] = mem[0];
+        b.dims_hwl[1] = mem[1];
+        b
+    }
+}
+
 /// The box as a KITTI result row of `frame` and `track_id`: location (bottom centre) and yaw in
 /// the rectified camera frame, `alpha` from them, the 2D box by projecting with `P2`
 /// ([`NO_BOX`] when a corner is behind the camera). Type `Object`: the tracker gives no class.
@@ -170,5 +232,50 @@ mod tests {
         let back = fit_box(&pts, &idx, Some(210f64.to_radians())).unwrap();
         assert!(wrap_angle(back.heading_rad - 210f64.to_radians()).abs() < 0.02);
         assert!(fit_box(&pts, &[], None).is_none());
+    }
+
+    /// Hand-computed: a 4.4 × 2.0 m van seen from the side at (10, 5), driving along +x; then
+    /// only its rear face (0.3 deep, 2.0 wide) at (20, 0), 20 m ahead of the sensor. The rear
+    /// face's fitted length axis lies across the motion; the amodal box turns it along the
+    /// motion and grows it back to 4.4 m away from the sensor: centre 20 + (4.4 − 0.3)/2 =
+    /// 22.05 m. A van ahead and to the left (centre y = +6, seen at its right side only, 1.0 m
+    /// of its 2.0 m width) grows across the motion away from the sensor, to y = 6.5.
+    #[test]
+    fn amodal_boxes_keep_the_near_faces_and_the_largest_extent() {
+        let side = OrientedBox {
+            centre_m: [10.0, 5.0],
+            bottom_z_m: -1.7,
+            dims_hwl: [2.5, 2.0, 4.4],
+            heading_rad: 0.0,
+        };
+        let rear = OrientedBox {
+            centre_m: [20.0, 0.0],
+            bottom_z_m: -1.7,
+            dims_hwl: [2.5, 0.3, 2.0],
+            heading_rad: std::f64::consts::FRAC_PI_2,
+        };
+        let mut m = ExtentMemory::new();
+        let a = m.amodal(7, &side, Some(0.0));
+        assert_eq!(a, side);
+        let b = m.amodal(7, &rear, Some(0.0));
+        assert!(
+            (b.centre_m[0] - 22.05).abs() < 1e-12 && b.centre_m[1].abs() < 1e-12,
+            "{b:?}"
+        );
+        assert_eq!(b.dims_hwl, [2.5, 2.0, 4.4]);
+        assert!(b.heading_rad.abs() < 1e-12);
+        // Another track has its own memory: its first box is reported as seen (turned along
+        // its motion).
+        let c = m.amodal(8, &rear, Some(0.0));
+        assert_eq!(c.dims_hwl, [2.5, 2.0, 0.3]);
+        assert_eq!(c.centre_m, rear.centre_m);
+        let half = OrientedBox {
+            centre_m: [15.0, 6.0],
+            dims_hwl: [2.5, 1.0, 4.4],
+            heading_rad: 0.0,
+            ..side
+        };
+        let d = m.amodal(7, &half, Some(0.0));
+        assert!((d.centre_m[1] - 6.5).abs() < 1e-12 && (d.centre_m[0] - 15.0).abs() < 1e-12);
     }
 }

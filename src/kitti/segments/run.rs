@@ -16,7 +16,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use super::boxes::{fit_box, result_row, OrientedBox};
+use super::boxes::{fit_box, result_row, ExtentMemory, OrientedBox};
 use super::report::{DetectionReport, LabelBox};
 use super::source::KittiScans;
 use crate::config::Config;
@@ -72,6 +72,9 @@ pub struct SegmentsOptions {
     pub picture_frames: Vec<i64>,
     /// Draw the top view of the tracks over the drive (needs the `plots` feature).
     pub pictures: bool,
+    /// Segments: report each track's amodal box ([`ExtentMemory`]: the largest extent it has
+    /// shown, grown away from the sensor) instead of its segment's box this frame.
+    pub amodal: bool,
     /// Output folder (created).
     pub out_dir: PathBuf,
 }
@@ -211,17 +214,20 @@ pub struct SegmentRowsSink<'a> {
     calib: &'a Calib,
     first_frame: i64,
     tracker: usize,
+    memory: Option<ExtentMemory>,
     /// The rows so far.
     pub rows: TrackRows,
 }
 
 impl<'a> SegmentRowsSink<'a> {
-    /// Rows of tracker `tracker` of a pipeline whose frame 0 is KITTI frame `first_frame`.
-    pub fn new(calib: &'a Calib, first_frame: i64, tracker: usize) -> Self {
+    /// Rows of tracker `tracker` of a pipeline whose frame 0 is KITTI frame `first_frame`;
+    /// with `amodal`, each track's amodal box ([`ExtentMemory`]) instead of its segment's.
+    pub fn new(calib: &'a Calib, first_frame: i64, tracker: usize, amodal: bool) -> Self {
         Self {
             calib,
             first_frame,
             tracker,
+            memory: amodal.then(ExtentMemory::new),
             rows: TrackRows::default(),
         }
     }
@@ -240,13 +246,13 @@ impl FrameSink for SegmentRowsSink<'_> {
             let seg = frame.segments.get(j).ok_or_else(|| {
                 Error::invalid("KITTI rows", format!("track {} names no segment {j}", t.id))
             })?;
-            let Some(b) = fit_box(
-                &scan.points,
-                &seg.point_indices,
-                velocity_heading(t, &frame.ego),
-            ) else {
+            let heading = velocity_heading(t, &frame.ego);
+            let Some(mut b) = fit_box(&scan.points, &seg.point_indices, heading) else {
                 continue;
             };
+            if let Some(m) = &mut self.memory {
+                b = m.amodal(t.id, &b, heading);
+            }
             let row = result_row(self.calib, kitti_frame, t.id as i64, &b, observed_share(t));
             self.rows.push(&frame.ego, t, &b, row);
         }
@@ -460,7 +466,7 @@ fn track_segments(
     let mut source = KittiScans::open(&opts.data, opts.seq, range.clone())?;
     let poses = PoseTrack::new(seq.poses.clone())?;
     let mut pipeline = Pipeline::new(&opts.config)?;
-    let mut rows = SegmentRowsSink::new(&seq.calib, range.start, 0);
+    let mut rows = SegmentRowsSink::new(&seq.calib, range.start, 0, opts.amodal);
     let mut report = ReportSink::new(&seq.calib, labels, range.start, &opts.config.detection);
     let mut views = super::pictures::FrameViewSink::new(
         &seq.calib,

@@ -160,6 +160,7 @@ mod tests {
             detection_report: false,
             picture_frames: Vec::new(),
             pictures: false,
+            amodal: false,
             out_dir: "nowhere".into(),
         };
         o.tracking_variant("floor-1").unwrap();

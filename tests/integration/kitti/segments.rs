@@ -326,3 +326,62 @@ fn kitti_variants_are_the_runs_their_configurations_give() {
         }
     }
 }
+
+/// `--amodal` changes what is written, not what is tracked: the same (frame, track) rows, each
+/// at least as long and as wide as the segment's box of the plain run, and (heights and scores
+/// aside) moved only where it grew.
+#[test]
+fn kitti_amodal_rows_are_the_plain_rows_grown() {
+    let Some(data) = crate::common::data_file("kitti_amodal", "kitti-tracking/velodyne/0000")
+    else {
+        return;
+    };
+    let data = data.parent().unwrap().parent().unwrap().to_path_buf();
+    let dir = tempfile::tempdir().unwrap();
+    let (plain, amodal) = (dir.path().join("plain"), dir.path().join("amodal"));
+    run_command(&data, &plain, &["--detector", "segments"]);
+    run_command(&data, &amodal, &["--detector", "segments", "--amodal"]);
+    let rows = |out: &Path| -> std::collections::BTreeMap<(i64, i64), Vec<f64>> {
+        std::fs::read_to_string(out.join("data/0000.txt"))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split_whitespace().collect();
+                let n = |i: usize| f[i].parse::<f64>().unwrap();
+                (
+                    (n(0) as i64, n(1) as i64),
+                    vec![n(10), n(11), n(12), n(13), n(14), n(15)],
+                )
+            })
+            .collect()
+    };
+    let (p, a) = (rows(&plain), rows(&amodal));
+    assert_eq!(
+        p.keys().collect::<Vec<_>>(),
+        a.keys().collect::<Vec<_>>(),
+        "the same (frame, track) rows"
+    );
+    let mut grown = 0;
+    for (k, pv) in &p {
+        let av = &a[k];
+        // h, w, l: the height is the segment's; length and width at least the largest of
+        // the two plain sides that the turned box can hold.
+        assert!((av[0] - pv[0]).abs() < 1e-3, "{k:?}: {pv:?} {av:?}");
+        let (p_small, p_big) = (pv[1].min(pv[2]), pv[1].max(pv[2]));
+        let (a_small, a_big) = (av[1].min(av[2]), av[1].max(av[2]));
+        assert!(
+            a_big >= p_big - 1e-3 && a_small >= p_small - 1e-3,
+            "{k:?}: {pv:?} {av:?}"
+        );
+        let moved = ((av[3] - pv[3]).powi(2) + (av[5] - pv[5]).powi(2)).sqrt();
+        let growth = (av[1] + av[2]) - (pv[1] + pv[2]);
+        assert!(
+            moved <= 0.5 * growth + 0.02,
+            "{k:?}: moved {moved} for growth {growth}"
+        );
+        if growth > 0.1 {
+            grown += 1;
+        }
+    }
+    assert!(grown > 0, "no box grew on the slice");
+}
