@@ -45,6 +45,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
             picture_frames: args.picture_frame,
             pictures: args.pictures,
             amodal: args.amodal,
+            mcap: args.mcap,
             out_dir: args.out,
         };
         if !args.variants.is_empty() {

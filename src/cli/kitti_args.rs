@@ -144,6 +144,10 @@ pub struct KittiArgs {
     /// vehicle seen only from behind is placed at its centre, not at its rear face.
     #[arg(long)]
     pub(super) amodal: bool,
+    /// With `--detector segments`: also write the run as an MCAP file for Foxglove (points
+    /// with segment labels, track boxes with ids, the ego pose in the OXTS world frame).
+    #[arg(long, value_name = "FILE")]
+    pub(super) mcap: Option<PathBuf>,
 }
 
 /// `--detector`.

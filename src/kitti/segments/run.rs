@@ -72,6 +72,10 @@ pub struct SegmentsOptions {
     pub picture_frames: Vec<i64>,
     /// Draw the top view of the tracks over the drive (needs the `plots` feature).
     pub pictures: bool,
+    /// Segments: also write the run as an MCAP file for Foxglove (points with segment labels,
+    /// track boxes with ids, the ego pose in the OXTS world frame; needs the `foxglove`
+    /// feature).
+    pub mcap: Option<PathBuf>,
     /// Segments: report each track's amodal box ([`ExtentMemory`]: the largest extent it has
     /// shown, grown away from the sensor) instead of its segment's box this frame.
     pub amodal: bool,
@@ -475,6 +479,7 @@ fn track_segments(
         &opts.picture_frames,
         &opts.config.detection,
     );
+    let mut mcap = open_mcap(opts)?;
     let summary = {
         let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut rows];
         if opts.detection_report {
@@ -482,6 +487,9 @@ fn track_segments(
         }
         if !opts.picture_frames.is_empty() {
             sinks.push(&mut views);
+        }
+        if let Some(m) = &mut mcap {
+            sinks.push(m);
         }
         run_source(
             &mut source,
@@ -493,8 +501,53 @@ fn track_segments(
         .map_err(|e| e.in_context(format_args!("sequence {:04}", opts.seq)))?
     };
     views.write(&opts.out_dir)?;
+    close_mcap(mcap)?;
     let detection = opts.detection_report.then_some(report.report);
     Ok((rows.rows, detection, summary.frames, summary.segments))
+}
+
+/// The MCAP sink `opts.mcap` asks for.
+#[cfg(feature = "foxglove")]
+fn open_mcap(opts: &SegmentsOptions) -> Result<Option<crate::output::foxglove::FoxgloveSink>> {
+    opts.mcap
+        .as_deref()
+        .map(|p| crate::output::foxglove::FoxgloveSink::create(p, &opts.config.sensor))
+        .transpose()
+}
+
+#[cfg(feature = "foxglove")]
+fn close_mcap(sink: Option<crate::output::foxglove::FoxgloveSink>) -> Result<()> {
+    if let Some(s) = sink {
+        s.finish()?;
+    }
+    Ok(())
+}
+
+/// Without the `foxglove` feature there is no writer: asking for an MCAP is an error.
+#[cfg(not(feature = "foxglove"))]
+fn open_mcap(opts: &SegmentsOptions) -> Result<Option<NoMcap>> {
+    match &opts.mcap {
+        Some(p) => Err(Error::invalid(
+            p.display().to_string(),
+            "writing an MCAP needs lidartrack built with the foxglove feature",
+        )),
+        None => Ok(None),
+    }
+}
+
+#[cfg(not(feature = "foxglove"))]
+struct NoMcap;
+
+#[cfg(not(feature = "foxglove"))]
+impl FrameSink for NoMcap {
+    fn frame(&mut self, _: &Frame) -> Result<()> {
+        Ok(())
+    }
+}
+
+#[cfg(not(feature = "foxglove"))]
+fn close_mcap(_: Option<NoMcap>) -> Result<()> {
+    Ok(())
 }
 
 /// PointRCNN's boxes of all classes, class dropped, tracked with the online preset of `class`

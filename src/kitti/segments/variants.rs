@@ -64,6 +64,10 @@ pub fn run_variants(opts: &SegmentsOptions, names: &[String]) -> Result<Variants
         let mut o = opts.clone();
         o.tracking_variant(&name)?;
         o.out_dir = opts.out_dir.join(format!("variant-{name}"));
+        // One MCAP per variant, in its folder.
+        if let Some(m) = &opts.mcap {
+            o.mcap = Some(o.out_dir.join(m.file_name().unwrap_or("run.mcap".as_ref())));
+        }
         let report = run_segments(&o).map_err(|e| e.in_context(format!("variant {name}")))?;
         runs.push(VariantRun { name, report });
     }
@@ -161,6 +165,7 @@ mod tests {
             picture_frames: Vec::new(),
             pictures: false,
             amodal: false,
+            mcap: None,
             out_dir: "nowhere".into(),
         };
         o.tracking_variant("floor-1").unwrap();

@@ -385,3 +385,50 @@ fn kitti_amodal_rows_are_the_plain_rows_grown() {
     }
     assert!(grown > 0, "no box grew on the slice");
 }
+
+/// `--mcap` writes the run for Foxglove beside the rows (which it does not change): per frame
+/// one point cloud and one scene update of the track boxes, with the Foxglove schemas, as the
+/// `mcap` crate reads the file back.
+#[test]
+fn kitti_segments_mcap_holds_every_frame() {
+    let Some(data) = crate::common::data_file("kitti_mcap", "kitti-tracking/velodyne/0000") else {
+        return;
+    };
+    let data = data.parent().unwrap().parent().unwrap().to_path_buf();
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("run.mcap");
+    let (plain, with) = (dir.path().join("plain"), dir.path().join("with"));
+    run_command(&data, &plain, &["--detector", "segments"]);
+    run_command(
+        &data,
+        &with,
+        &["--detector", "segments", "--mcap", file.to_str().unwrap()],
+    );
+    assert_eq!(
+        std::fs::read(plain.join("data/0000.txt")).unwrap(),
+        std::fs::read(with.join("data/0000.txt")).unwrap()
+    );
+    let bytes = std::fs::read(&file).unwrap();
+    let mut per_schema = std::collections::BTreeMap::<String, usize>::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let schema = m
+            .channel
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default();
+        *per_schema.entry(schema).or_default() += 1;
+    }
+    let frames = (FRAMES.1 - FRAMES.0) as usize;
+    assert_eq!(
+        per_schema.get("foxglove.PointCloud"),
+        Some(&frames),
+        "{per_schema:?}"
+    );
+    assert_eq!(
+        per_schema.get("foxglove.SceneUpdate"),
+        Some(&frames),
+        "{per_schema:?}"
+    );
+}
