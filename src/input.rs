@@ -217,7 +217,13 @@ pub fn open_input(spec: &InputSpec, cfg: &Config) -> Result<OpenedInput> {
             notes,
         });
     }
-    if is_capture(path)? {
+    // A file named as a capture goes to the capture reader even without a capture's magic
+    // number, so that an empty or foreign `.pcap` is told what is wrong with it.
+    let named_capture = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("pcap") || e.eq_ignore_ascii_case("pcapng"));
+    if is_capture(path)? || named_capture {
         let mut options = DecodeOptions::from_config(&cfg.velodyne, &cfg.sensor)?;
         if spec.sensor.is_some() {
             options.model = crate::sensor::velodyne::ModelChoice::Fixed(sensor);

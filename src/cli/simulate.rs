@@ -25,8 +25,8 @@ pub struct SimulateArgs {
     /// Random seed; the same seed gives byte-identical output.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Number of frames (default: the scenario's whole duration).
-    #[arg(long)]
+    /// Number of frames, at least 1 (default: the scenario's whole duration).
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     frames: Option<usize>,
     /// Refuse runs of more frames than this (a scenario's duration_s of 10^12 would write until
     /// the disk is full); the default is one hour at 10 Hz, about 40 GB of scans.

@@ -417,3 +417,37 @@ fn fifos_are_refused_not_waited_on() {
         "{e}"
     );
 }
+
+/// More cases of the sweep: an empty or foreign file named `.pcap` is told what is wrong with
+/// it (not "not a supported input"); `eval` with a ground truth of no rows is an error, not a
+/// table of NaN with exit 0; `simulate --frames 0` is a usage error, not an empty folder that
+/// `run` then refuses.
+#[test]
+fn empty_captures_empty_truth_and_zero_frames_are_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    let out = out.to_str().unwrap();
+    let empty = tmp.path().join("empty.pcap");
+    std::fs::write(&empty, b"").unwrap();
+    let e = fails(
+        &["run", "--input", empty.to_str().unwrap(), "--out", out],
+        1,
+    );
+    assert!(e.contains("empty.pcap: byte 0: empty file"), "{e}");
+    let text = tmp.path().join("notes.pcapng");
+    std::fs::write(&text, b"hello, not a capture\n").unwrap();
+    let e = fails(&["run", "--input", text.to_str().unwrap(), "--out", out], 1);
+    assert!(
+        e.contains("notes.pcapng: byte 0") && e.contains("not a pcap"),
+        "{e}"
+    );
+
+    let header = tmp.path().join("gt.csv");
+    std::fs::write(&header, "frame,id,x,y\n").unwrap();
+    let h = header.to_str().unwrap();
+    let e = fails(&["eval", "--gt", h, "--tracks", h], 1);
+    assert!(e.contains("gt.csv: no ground-truth rows"), "{e}");
+
+    let e = fails(&["simulate", "--frames", "0", "--out", out], 2);
+    assert!(e.contains("--frames"), "{e}");
+}
