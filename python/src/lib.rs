@@ -1108,6 +1108,8 @@ fn evaluate_json(
     let load = |path: Option<PathBuf>, rows: Option<PyReadonlyArray2<'_, f64>>, name: &str| match (
         path, rows,
     ) {
+        // The ground truth as `eval` reads it (a file without rows is an error).
+        (Some(p), None) if name == "gt" => eval::csv::read_truth(&p).map_err(err),
         (Some(p), None) => eval::csv::read_rows(&p).map_err(err),
         (None, Some(r)) => rows_of(&r, name),
         _ => Err(invalid(name, "give a CSV path or an (N, 4) array")),

@@ -42,14 +42,7 @@ pub struct EvalArgs {
 }
 
 pub fn run(args: EvalArgs) -> anyhow::Result<()> {
-    let gt = eval::csv::read_rows(&args.gt)?;
-    // With no ground truth every figure is NaN (or 0): nothing was scored, which an exit code
-    // of 0 would hide.
-    anyhow::ensure!(
-        !gt.is_empty(),
-        "{}: no ground-truth rows (a header only): nothing to score",
-        args.gt.display()
-    );
+    let gt = eval::csv::read_truth(&args.gt)?;
     let tracks = eval::csv::read_rows(&args.tracks)?;
     let opts = MetricsOptions {
         max_dist_m: args.max_dist,

@@ -16,6 +16,20 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>> {
     read_rows_from(file, &path.display().to_string())
 }
 
+/// Reads a ground-truth file as [`read_rows`] does, refusing one without rows: with no ground
+/// truth every metric is NaN (or 0), nothing is scored, and a caller printing the figures
+/// would hide that.
+pub fn read_truth(path: &Path) -> Result<Vec<Row>> {
+    let rows = read_rows(path)?;
+    if rows.is_empty() {
+        return Err(Error::format(
+            path.display().to_string(),
+            "no ground-truth rows (a header only): nothing to score",
+        ));
+    }
+    Ok(rows)
+}
+
 /// Reads `frame,id,x,y` CSV from any reader; `name` is used in error messages.
 pub fn read_rows_from(reader: impl std::io::Read, name: &str) -> Result<Vec<Row>> {
     let mut rdr = ::csv::ReaderBuilder::new()
@@ -146,6 +160,21 @@ mod tests {
                 }
             ]
         );
+    }
+
+    #[test]
+    fn a_ground_truth_without_rows_is_an_error() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("gt.csv");
+        std::fs::write(&p, "frame,id,x,y\n").unwrap();
+        assert!(read_rows(&p).unwrap().is_empty());
+        let e = read_truth(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("gt.csv") && e.contains("no ground-truth rows"),
+            "{e}"
+        );
+        std::fs::write(&p, "frame,id,x,y\n0,1,2.5,3\n").unwrap();
+        assert_eq!(read_truth(&p).unwrap().len(), 1);
     }
 
     #[test]

@@ -10,11 +10,41 @@ fn lidartrack(args: &[&str]) -> Output {
         .expect("lidartrack runs")
 }
 
-/// Runs a command that must fail with `code`, and returns its stderr.
+/// Runs a command that must fail with `code` (within two minutes), and returns its stderr.
 fn fails(args: &[&str], code: i32) -> String {
-    let out = lidartrack(args);
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
+    fails_within(args, code, std::time::Duration::from_secs(120))
+}
+
+/// Runs a command that must fail with `code` within `limit`, and returns its stderr; a command
+/// still running then (blocked on a FIFO, say) is killed and the test fails.
+fn fails_within(args: &[&str], code: i32, limit: std::time::Duration) -> String {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("lidartrack starts");
+    // Read stderr while waiting: a child filling the pipe would otherwise block until killed.
+    let mut stderr = child.stderr.take().expect("piped stderr");
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut stderr, &mut text).ok();
+        text
+    });
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("wait") {
+            break status;
+        }
+        if start.elapsed() > limit {
+            child.kill().ok();
+            child.wait().ok();
+            panic!("{args:?} still running after {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let err = reader.join().expect("stderr reader");
+    assert_eq!(status.code(), Some(code), "{args:?}: {err}");
     assert!(!err.contains("panicked"), "{args:?}: {err}");
     err
 }
@@ -321,31 +351,6 @@ fn simulate_refuses_endless_runs_and_writes_no_empty_gps_file() {
     let folder = lidartrack::sim::read_folder(std::path::Path::new(out)).unwrap();
     assert!(folder.gps_poses.is_empty());
     assert_eq!(folder.true_poses.len(), 3);
-}
-
-/// Runs a command that must fail with `code` within `limit`, and returns its stderr; a command
-/// still running then (blocked on a FIFO, say) is killed and the test fails.
-fn fails_within(args: &[&str], code: i32, limit: std::time::Duration) -> String {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
-        .args(args)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("lidartrack starts");
-    let start = std::time::Instant::now();
-    while child.try_wait().expect("wait").is_none() {
-        if start.elapsed() > limit {
-            child.kill().ok();
-            child.wait().ok();
-            panic!("{args:?} still running after {limit:?}");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let out = child.wait_with_output().expect("output");
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
-    assert!(!err.contains("panicked"), "{args:?}: {err}");
-    err
 }
 
 /// A FIFO blocks whoever opens it until a writer comes, so every reader must refuse it before

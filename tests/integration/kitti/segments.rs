@@ -47,7 +47,15 @@ fn sliced_kitti(data: &Path, dir: &Path) -> PathBuf {
     k
 }
 
-fn run_command(data: &Path, out: &Path, extra: &[&str]) {
+/// The KITTI folder holding sequence 0000's raw scans, or `None` (after printing why) when
+/// the shared data is not there.
+fn kitti_with_scans(test: &str) -> Option<PathBuf> {
+    let scans = crate::common::data_file(test, "kitti-tracking/velodyne/0000")?;
+    Some(scans.parent()?.parent()?.to_path_buf())
+}
+
+/// Runs `kitti` on the slice into `out` with `extra` flags; returns what it printed.
+fn run_command(data: &Path, out: &Path, extra: &[&str]) -> String {
     let o = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
         .args(["kitti", "--seq", "0000", "--data"])
         .arg(data)
@@ -59,6 +67,7 @@ fn run_command(data: &Path, out: &Path, extra: &[&str]) {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).to_string()
 }
 
 /// Where the scripts are and what they read: the Python, kitti-score's folder, the sliced
@@ -140,11 +149,9 @@ fn metrics(out: &Path) -> serde_json::Value {
 
 #[test]
 fn kitti_segments_slice_scored_by_kitti_agnostic() {
-    let Some(data) = crate::common::data_file("kitti_segments", "kitti-tracking/velodyne/0000")
-    else {
+    let Some(data) = kitti_with_scans("kitti_segments") else {
         return;
     };
-    let data = data.parent().unwrap().parent().unwrap().to_path_buf();
     let Some(py) = crate::common::python("kitti_segments") else {
         return;
     };
@@ -275,30 +282,25 @@ fn kitti_segments_without_scans_names_what_is_missing() {
 /// spread floor to 1; the table names every variant and the long-moving objects.
 #[test]
 fn kitti_variants_are_the_runs_their_configurations_give() {
-    let Some(data) = crate::common::data_file("kitti_variants", "kitti-tracking/velodyne/0000")
-    else {
+    let Some(data) = kitti_with_scans("kitti_variants") else {
         return;
     };
-    let data = data.parent().unwrap().parent().unwrap().to_path_buf();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("variants");
-    let o = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
-        .args(["kitti", "--seq", "0000", "--detector", "segments", "--data"])
-        .arg(&data)
-        .args(["--frames", "0..30", "--out"])
-        .arg(&out)
-        .args([
+    let table = run_command(
+        &data,
+        &out,
+        &[
+            "--detector",
+            "segments",
             "--variant",
             "paper",
             "--variant",
             "conventional",
             "--variant",
             "floor-1",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let table = String::from_utf8_lossy(&o.stdout);
+        ],
+    );
     for name in ["paper", "conventional", "floor-1", "Van 0", "Cyclist 1"] {
         assert!(table.contains(name), "{name}: {table}");
     }
@@ -332,11 +334,9 @@ fn kitti_variants_are_the_runs_their_configurations_give() {
 /// aside) moved only where it grew.
 #[test]
 fn kitti_amodal_rows_are_the_plain_rows_grown() {
-    let Some(data) = crate::common::data_file("kitti_amodal", "kitti-tracking/velodyne/0000")
-    else {
+    let Some(data) = kitti_with_scans("kitti_amodal") else {
         return;
     };
-    let data = data.parent().unwrap().parent().unwrap().to_path_buf();
     let dir = tempfile::tempdir().unwrap();
     let (plain, amodal) = (dir.path().join("plain"), dir.path().join("amodal"));
     run_command(&data, &plain, &["--detector", "segments"]);
@@ -391,10 +391,9 @@ fn kitti_amodal_rows_are_the_plain_rows_grown() {
 /// `mcap` crate reads the file back.
 #[test]
 fn kitti_segments_mcap_holds_every_frame() {
-    let Some(data) = crate::common::data_file("kitti_mcap", "kitti-tracking/velodyne/0000") else {
+    let Some(data) = kitti_with_scans("kitti_mcap") else {
         return;
     };
-    let data = data.parent().unwrap().parent().unwrap().to_path_buf();
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("run.mcap");
     let (plain, with) = (dir.path().join("plain"), dir.path().join("with"));
