@@ -236,6 +236,22 @@ mod tests {
         assert_eq!(cfg.tracking.gate_chi2, 9.21);
     }
 
+    /// The file that restores the spread floor of before 2026-12-21 is exactly the defaults
+    /// with the `floor-0.2` variant's change, so the documented reruns of the study of then
+    /// (docs/real-motion.md) stay the same configuration.
+    #[test]
+    fn shipped_floor_file_is_the_floor_variant() {
+        let shipped = Config::from_toml_str(include_str!("../docs/tracking-floor-0.2.toml"))
+            .expect("docs/tracking-floor-0.2.toml");
+        let mut expect = Config::default();
+        expect.tracking.feature_spread_floor = 0.2;
+        assert_eq!(shipped.tracking, expect.tracking);
+        let variant =
+            crate::track::variants::variant("floor-0.2", &Config::default().tracking).unwrap();
+        assert_eq!(variant, shipped.tracking);
+        assert_ne!(Config::default().tracking.feature_spread_floor, 0.2);
+    }
+
     #[test]
     fn invalid_configs_are_rejected_naming_the_field() {
         let cases = [

@@ -66,7 +66,9 @@ pub struct TrackingConfig {
     pub duplicate_merge_distance_m: f64,
     /// `K`: recent feature vectors in a track's geometric model (paper: 20).
     pub geometric_window: usize,
-    /// Floor on a feature's spread in the geometric score, in normalised (η) units.
+    /// Floor on a feature's spread in the geometric score, in normalised (η) units; 1 is the
+    /// population spread, which one object's scan-to-scan spread about equals (docs/method.md
+    /// §8.2; 0.2 until 2026-12-21).
     pub feature_spread_floor: f64,
     /// Floor on a size dimension's spread for external detections, metres.
     pub size_spread_floor_m: f64,
@@ -126,7 +128,7 @@ impl Default for TrackingConfig {
             occlusion_near_m: 1.0,
             duplicate_merge_distance_m: 0.3,
             geometric_window: 20,
-            feature_spread_floor: 0.2,
+            feature_spread_floor: 1.0,
             size_spread_floor_m: 0.05,
             size_prior_spread_m: 0.3,
             enhanced_kinematic_weight: 1.0,

@@ -43,7 +43,12 @@ fn kinematic_x8(c: &mut TrackingConfig) {
 // The score's confidence: a person's features vary with range and viewpoint from scan to scan
 // far more than between people (intraclass correlation ≤ 0.04 on the recorded scenes), so a
 // model whose window happens to be steady over-rates small differences. A higher floor caps
-// each feature's weight.
+// each feature's weight. The default is 1 (docs/method.md §8.2); 0.2 was the default until
+// 2026-12-21 and stays here so the study of it can be rerun.
+fn floor_fifth(c: &mut TrackingConfig) {
+    c.feature_spread_floor = 0.2;
+}
+
 fn floor_half(c: &mut TrackingConfig) {
     c.feature_spread_floor = 0.5;
 }
@@ -163,14 +168,22 @@ pub const VARIANTS: &[Variant] = &[
         apply: kinematic_x8,
     },
     Variant {
+        name: "floor-0.2",
+        description: "normalisation: feature spread floor 0.2 η (the default until \
+                      2026-12-21): a steady 20-scan window may score a feature 25 times \
+                      tighter than the population spread",
+        apply: floor_fifth,
+    },
+    Variant {
         name: "floor-0.5",
-        description: "normalisation: feature spread floor 0.5 η (paper defaults: 0.2)",
+        description: "normalisation: feature spread floor 0.5 η (default: 1)",
         apply: floor_half,
     },
     Variant {
         name: "floor-1",
-        description: "normalisation: feature spread floor 1 η, the population spread: every \
-                      feature scored as if the model knew only the population",
+        description: "normalisation: feature spread floor 1 η, the population spread (the \
+                      default since 2026-12-21, so the same as paper; kept so earlier \
+                      commands still run)",
         apply: floor_one,
     },
     Variant {

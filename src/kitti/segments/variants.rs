@@ -168,8 +168,8 @@ mod tests {
             mcap: None,
             out_dir: "nowhere".into(),
         };
-        o.tracking_variant("floor-1").unwrap();
-        assert_eq!(o.config.tracking.feature_spread_floor, 1.0);
+        o.tracking_variant("floor-0.2").unwrap();
+        assert_eq!(o.config.tracking.feature_spread_floor, 0.2);
         assert_eq!(o.config.tracking.association, AssociationMode::Enhanced);
         o.tracking_variant("conventional").unwrap();
         assert_eq!(o.config.tracking.association, AssociationMode::Conventional);

@@ -200,15 +200,16 @@ fn kitti_segments_slice_scored_by_kitti_agnostic() {
         check_against_scripts(&scripts, &results, group, moving, &ours[&key]);
     }
     // Pinned at commit time (frames 0..30, the paper's parameters, enhanced association;
-    // `[idsw, fp, fn, gt]`): the van's one switch is frame 24, where its segment goes to the
-    // track of a piece of it split off in frame 22 (docs/evaluation.md, KITTI segments). FP
-    // are mostly unlabelled segments in view (walls, poles, trees), which the rule counts.
+    // `[idsw, fp, fn, gt]`). The 6 switches of all vehicles are among parked cars split into
+    // pieces; the moving van keeps its identity (with the spread floor of before, 0.2, it
+    // switched at frame 24: kitti_variants_are_the_runs_their_configurations_give). FP are
+    // mostly unlabelled segments in view (walls, poles, trees), which the rule counts.
     let m = |k: &str, f: &str| ours[k][f].as_u64().unwrap();
     for (key, expected) in [
-        ("people", [0, 401, 4, 36]),
-        ("people_moving", [0, 39, 8, 36]),
-        ("vehicles", [7, 423, 6, 55]),
-        ("vehicles_moving", [1, 59, 3, 31]),
+        ("people", [0, 402, 4, 36]),
+        ("people_moving", [0, 42, 8, 36]),
+        ("vehicles", [6, 424, 6, 55]),
+        ("vehicles_moving", [0, 62, 3, 31]),
     ] {
         assert_eq!(
             [m(key, "idsw"), m(key, "fp"), m(key, "fn"), m(key, "gt")],
@@ -278,8 +279,8 @@ fn kitti_segments_without_scans_names_what_is_missing() {
 
 /// `--variant` runs each named variant as the run its configuration alone would give: the
 /// rows of `variant-paper/` are those of the default run, of `variant-conventional/` those of
-/// `--mode conventional`, of `variant-floor-1/` those of a configuration file setting the
-/// spread floor to 1; the table names every variant and the long-moving objects.
+/// `--mode conventional`, of `variant-floor-0.2/` those of a configuration file setting the
+/// spread floor to 0.2 (the default is 1); the table names every variant and the long-moving objects.
 #[test]
 fn kitti_variants_are_the_runs_their_configurations_give() {
     let Some(data) = kitti_with_scans("kitti_variants") else {
@@ -298,24 +299,39 @@ fn kitti_variants_are_the_runs_their_configurations_give() {
             "--variant",
             "conventional",
             "--variant",
-            "floor-1",
+            "floor-0.2",
         ],
     );
-    for name in ["paper", "conventional", "floor-1", "Van 0", "Cyclist 1"] {
+    for name in ["paper", "conventional", "floor-0.2", "Van 0", "Cyclist 1"] {
         assert!(table.contains(name), "{name}: {table}");
     }
+    // The moving van (28 frames of it in the slice, all matched) keeps one identity with the
+    // default spread floor and in plain GNN, and switches once (frame 24, to the track of a
+    // strip of its side) with the floor of before: the reason the default moved to 1
+    // (docs/evaluation.md, KITTI 0000).
+    let van = |variant: &str| -> String {
+        let row = table
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(variant))
+            .unwrap_or_else(|| panic!("no row {variant}: {table}"));
+        let fields: Vec<&str> = row.split_whitespace().collect();
+        fields[fields.len() - 2].to_string()
+    };
+    assert_eq!(van("paper"), "28/0", "{table}");
+    assert_eq!(van("conventional"), "28/0", "{table}");
+    assert_eq!(van("floor-0.2"), "28/1", "{table}");
     let floor = dir.path().join("floor.toml");
     std::fs::write(
         &floor,
         "[sensor]\nmodel = \"hdl64e\"\nheight_m = 1.73\ndeskew = false\n\n\
-         [tracking]\nfeature_spread_floor = 1.0\n",
+         [tracking]\nfeature_spread_floor = 0.2\n",
     )
     .unwrap();
     let floor = floor.to_str().unwrap();
     for (variant, extra) in [
         ("paper", vec![]),
         ("conventional", vec!["--mode", "conventional"]),
-        ("floor-1", vec!["--config", floor]),
+        ("floor-0.2", vec!["--config", floor]),
     ] {
         let single = dir.path().join(format!("single-{variant}"));
         let mut args = vec!["--detector", "segments"];
