@@ -118,8 +118,9 @@ pub struct KittiArgs {
     /// rule (docs/evaluation.md).
     #[arg(long, value_enum, default_value = "pointrcnn")]
     pub(super) detector: DetectorArg,
-    /// With `--detector segments`: print (and write OUT/detection.txt) the detection quality
-    /// against the labels.
+    /// Print (and write OUT/detection.txt) the detection quality against the labels: for
+    /// segments by their points and by their boxes, for PointRCNN by its boxes (the same box
+    /// rule, so the two compare).
     #[arg(long)]
     pub(super) detection_report: bool,
     /// With `--detector segments|pointrcnn-merged`: only these frames, `FIRST..END` (END not

@@ -133,6 +133,9 @@ impl Display for SegmentsReport {
         if let Some(d) = &self.detection {
             writeln!(f, "{}", d.table())?;
         }
+        if let Some(d) = &self.detection_boxes {
+            writeln!(f, "{}", d.table())?;
+        }
         write!(f, "{}", self.table())?;
         writeln!(
             f,

@@ -7,6 +7,8 @@
 //! - [`boxes`]: a segment's oriented box, and a box as a KITTI result row;
 //! - [`report`]: detection quality (coverage by range and group, splits, merges, unlabelled
 //!   segments, object points lost to the ground);
+//! - [`box_report`]: detection quality by boxes alone, the same rule for segments and
+//!   PointRCNN's boxes (coverage, centre within the scoring gate, splits, merges, unlabelled);
 //! - [`run`]: the whole sequence ([`run_segments`]), also for PointRCNN's boxes of all classes
 //!   merged, the learned detector to compare with;
 //! - [`pictures`]: top view of the drive, per-frame views;
@@ -14,6 +16,7 @@
 //!
 //! What it measures and what limits it: `docs/evaluation.md, "KITTI tracking 0000: the seed method on raw scans"`.
 
+pub mod box_report;
 pub mod boxes;
 pub mod pictures;
 pub mod report;
@@ -21,6 +24,7 @@ pub mod run;
 pub mod source;
 pub mod variants;
 
+pub use box_report::BoxReport;
 pub use report::DetectionReport;
 pub use run::{
     equivalent_min_layers, kitti_config, kitti_hdl64e_profile, run_segments, DetectorKind,

@@ -277,6 +277,11 @@ impl DetectionReport {
         };
         let _ = writeln!(
             s,
+            "point rule (segments: a segment belongs to the labelled object holding more than \
+             half its points; a point is inside a box grown by {BOX_MARGIN_M} m)"
+        );
+        let _ = writeln!(
+            s,
             "{:<9} {:<8} {:>7} {:>7} {:>9} {:>10} {:>7} {:>7}",
             "group", "range", "objects", "visible", "covered %", "vis.cov. %", "split %", "merge %"
         );

@@ -16,6 +16,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use super::box_report::BoxReport;
 use super::boxes::{fit_box, result_row, ExtentMemory, OrientedBox};
 use super::report::{DetectionReport, LabelBox};
 use super::source::KittiScans;
@@ -66,7 +67,8 @@ pub struct SegmentsOptions {
     pub config: Config,
     /// Which detections.
     pub detector: DetectorKind,
-    /// Also measure detection quality against the labels (segments only).
+    /// Also measure detection quality against the labels (segments: by points and by boxes;
+    /// PointRCNN: by boxes).
     pub detection_report: bool,
     /// Frames to draw a per-frame picture of (segments only; needs the `plots` feature).
     pub picture_frames: Vec<i64>,
@@ -158,8 +160,10 @@ pub struct ObjectFollow {
 pub struct SegmentsReport {
     /// Scores: people, vehicles; all, moving.
     pub scores: Vec<ScoreRow>,
-    /// The detection report (segments with `detection_report`).
+    /// The detection report by points (segments with `detection_report`).
     pub detection: Option<DetectionReport>,
+    /// The detection report by boxes (either detector with `detection_report`).
+    pub detection_boxes: Option<BoxReport>,
     /// Every labelled person and vehicle that moves (> 0.5 m/s) in some frame, as followed by
     /// the moving rows.
     pub moving_objects: Vec<ObjectFollow>,
@@ -274,8 +278,11 @@ pub struct ReportSink<'a> {
     params: crate::detect::GroundParams,
     ground_removal: bool,
     mask: Vec<bool>,
+    boxes: Vec<OrientedBox>,
     /// The report so far.
     pub report: DetectionReport,
+    /// The same segments by the box rule, so far.
+    pub box_report: BoxReport,
 }
 
 impl<'a> ReportSink<'a> {
@@ -298,7 +305,9 @@ impl<'a> ReportSink<'a> {
             params: detection.ground_params(),
             ground_removal: detection.ground_removal,
             mask: Vec::new(),
+            boxes: Vec::new(),
             report: DetectionReport::default(),
+            box_report: BoxReport::new("segments"),
         }
     }
 }
@@ -330,6 +339,12 @@ impl FrameSink for ReportSink<'_> {
             .collect();
         self.report
             .add_frame(labels, &scan.points, &self.mask, &segs, self.calib);
+        self.boxes.clear();
+        self.boxes.extend(
+            segs.iter()
+                .filter_map(|idx| fit_box(&scan.points, idx, None)),
+        );
+        self.box_report.add_frame(labels, &self.boxes, self.calib);
         Ok(())
     }
 }
@@ -369,10 +384,11 @@ pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
         .collect();
     std::fs::create_dir_all(&opts.out_dir).map_err(|e| Error::io(&opts.out_dir, e))?;
     let started = Instant::now();
-    let (per_group, detection, frames, detections) = match opts.detector {
+    let (per_group, detection, detection_boxes, frames, detections) = match opts.detector {
         DetectorKind::Segments => {
             let (rows, detection, frames, n) = track_segments(opts, &seq, &labels, &range)?;
-            (vec![(None, rows)], detection, frames, n)
+            let (points, boxes) = detection.unzip();
+            (vec![(None, rows)], points, boxes, frames, n)
         }
         DetectorKind::PointRcnn => {
             let mut out = Vec::new();
@@ -385,7 +401,12 @@ pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
                 n = dets;
                 out.push((Some(group), rows));
             }
-            (out, None, (range.end - range.start) as usize, n)
+            let boxes = if opts.detection_report {
+                Some(pointrcnn_box_report(opts, &seq, &labels, &range)?)
+            } else {
+                None
+            };
+            (out, None, boxes, (range.end - range.start) as usize, n)
         }
     };
     let loop_s = started.elapsed().as_secs_f64();
@@ -435,9 +456,15 @@ pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
     }
     let moving_objects = follow_moving_objects(&labels, &seq.calib, &oxts, &|g| rows_for(g))?;
     write_metrics_json(&opts.out_dir.join("metrics.json"), &scores)?;
-    if let Some(d) = &detection {
+    if detection.is_some() || detection_boxes.is_some() {
+        let text: String = detection
+            .iter()
+            .map(DetectionReport::table)
+            .chain(detection_boxes.iter().map(BoxReport::table))
+            .collect::<Vec<_>>()
+            .join("\n");
         let p = opts.out_dir.join("detection.txt");
-        std::fs::write(&p, d.table()).map_err(|e| Error::io(&p, e))?;
+        std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
     }
     if opts.pictures {
         super::pictures::top_view(
@@ -451,6 +478,7 @@ pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
     Ok(SegmentsReport {
         scores,
         detection,
+        detection_boxes,
         moving_objects,
         frames,
         detections,
@@ -459,6 +487,15 @@ pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
     })
 }
 
+/// What [`track_segments`] returns: rows, the detection reports (by points, by boxes) if
+/// asked, frames and segments.
+type SegmentsRun = (
+    TrackRows,
+    Option<(DetectionReport, BoxReport)>,
+    usize,
+    usize,
+);
+
 /// The seed method over the scans of `range`: rows, the detection report if asked, frames and
 /// segments.
 fn track_segments(
@@ -466,7 +503,7 @@ fn track_segments(
     seq: &Sequence,
     labels: &[KittiObject],
     range: &Range<i64>,
-) -> Result<(TrackRows, Option<DetectionReport>, usize, usize)> {
+) -> Result<SegmentsRun> {
     let mut source = KittiScans::open(&opts.data, opts.seq, range.clone())?;
     let poses = PoseTrack::new(seq.poses.clone())?;
     let mut pipeline = Pipeline::new(&opts.config)?;
@@ -502,7 +539,9 @@ fn track_segments(
     };
     views.write(&opts.out_dir)?;
     close_mcap(mcap)?;
-    let detection = opts.detection_report.then_some(report.report);
+    let detection = opts
+        .detection_report
+        .then_some((report.report, report.box_report));
     Ok((rows.rows, detection, summary.frames, summary.segments))
 }
 
@@ -550,6 +589,74 @@ fn close_mcap(_: Option<NoMcap>) -> Result<()> {
     Ok(())
 }
 
+/// PointRCNN's detections of all three classes in `range` scoring at least `min_score`, by
+/// frame, and their number.
+fn pointrcnn_merged(
+    opts: &SegmentsOptions,
+    seq: &Sequence,
+    min_score: f64,
+    range: &Range<i64>,
+) -> Result<(HashMap<i64, Vec<Detection>>, usize)> {
+    let mut by_frame: HashMap<i64, Vec<Detection>> = HashMap::new();
+    let mut n = 0;
+    for c in [
+        DetectionClass::Pedestrian,
+        DetectionClass::Car,
+        DetectionClass::Cyclist,
+    ] {
+        for d in seq.detections(&opts.data, c)? {
+            if d.score >= min_score && range.contains(&d.frame) {
+                n += 1;
+                by_frame.entry(d.frame).or_default().push(d);
+            }
+        }
+    }
+    Ok((by_frame, n))
+}
+
+/// A detection's box in the velodyne frame.
+fn velo_box(calib: &Calib, d: &Detection) -> OrientedBox {
+    let v = calib.point_cam_to_velo(d.loc_cam);
+    OrientedBox {
+        centre_m: [v[0], v[1]],
+        bottom_z_m: v[2],
+        dims_hwl: d.dims_hwl,
+        heading_rad: kt::rot_y_to_velo_yaw(d.rot_y),
+    }
+}
+
+/// The box rule over PointRCNN's merged detections as the runs are fed them: every class,
+/// scores from the lower of the two online presets' `min_score` (both 0: every detection).
+fn pointrcnn_box_report(
+    opts: &SegmentsOptions,
+    seq: &Sequence,
+    labels: &[KittiObject],
+    range: &Range<i64>,
+) -> Result<BoxReport> {
+    let min_score = preset(DetectionClass::Pedestrian, Latency::Online)
+        .min_score
+        .min(preset(DetectionClass::Car, Latency::Online).min_score);
+    let (by_frame, _) = pointrcnn_merged(opts, seq, min_score, range)?;
+    let mut by_label: HashMap<i64, Vec<LabelBox>> = HashMap::new();
+    for l in labels
+        .iter()
+        .filter_map(|o| LabelBox::from_label(&seq.calib, o))
+    {
+        by_label.entry(l.frame).or_default().push(l);
+    }
+    let mut report = BoxReport::new("PointRCNN, all classes");
+    let mut boxes = Vec::new();
+    for frame in range.clone() {
+        boxes.clear();
+        if let Some(dets) = by_frame.get(&frame) {
+            boxes.extend(dets.iter().map(|d| velo_box(&seq.calib, d)));
+        }
+        let frame_labels = by_label.get(&frame).map(Vec::as_slice).unwrap_or(&[]);
+        report.add_frame(frame_labels, &boxes, &seq.calib);
+    }
+    Ok(report)
+}
+
 /// PointRCNN's boxes of all classes, class dropped, tracked with the online preset of `class`
 /// and the configuration's association mode; rows by the preset's online rule (score filter,
 /// birth threshold, running mean score), written only in frames a track is updated, as for
@@ -563,20 +670,7 @@ fn track_pointrcnn(
     let p = preset(class, Latency::Online);
     let mut cfg = p.tracking.clone();
     cfg.association = opts.config.tracking.association;
-    let mut by_frame: HashMap<i64, Vec<Detection>> = HashMap::new();
-    let mut n = 0;
-    for c in [
-        DetectionClass::Pedestrian,
-        DetectionClass::Car,
-        DetectionClass::Cyclist,
-    ] {
-        for d in seq.detections(&opts.data, c)? {
-            if d.score >= p.min_score && range.contains(&d.frame) {
-                n += 1;
-                by_frame.entry(d.frame).or_default().push(d);
-            }
-        }
-    }
+    let (by_frame, n) = pointrcnn_merged(opts, seq, p.min_score, range)?;
     let mut pipeline = Pipeline::trackers_only(&cfg, &[cfg.association])?;
     let mut rows = TrackRows::default();
     let mut scores: HashMap<u64, (f64, u32)> = HashMap::new();
@@ -584,18 +678,7 @@ fn track_pointrcnn(
     for frame in range.clone() {
         let pose = *seq.pose(frame)?;
         let dets = by_frame.get(&frame).map(Vec::as_slice).unwrap_or(&[]);
-        let boxes: Vec<OrientedBox> = dets
-            .iter()
-            .map(|d| {
-                let v = seq.calib.point_cam_to_velo(d.loc_cam);
-                OrientedBox {
-                    centre_m: [v[0], v[1]],
-                    bottom_z_m: v[2],
-                    dims_hwl: d.dims_hwl,
-                    heading_rad: kt::rot_y_to_velo_yaw(d.rot_y),
-                }
-            })
-            .collect();
+        let boxes: Vec<OrientedBox> = dets.iter().map(|d| velo_box(&seq.calib, d)).collect();
         obs.clear();
         for (i, (d, b)) in dets.iter().zip(&boxes).enumerate() {
             obs.push(Observation {

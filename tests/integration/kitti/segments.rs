@@ -147,6 +147,51 @@ fn metrics(out: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(out.join("metrics.json")).unwrap()).unwrap()
 }
 
+/// The box rule of `detection.txt` against the scores of the same run, two code paths that
+/// share no counting: each group's labelled objects are the scored ground-truth rows (every
+/// label of 0000 lies in the camera's view), and a row can only be matched where a detection
+/// lies within the gate, so the objects "in gate" are at least the matched rows (rows are
+/// written at their detection's box, whose centre the rule tests).
+fn check_box_rule(out: &Path, ours: &serde_json::Value, detector: &str) {
+    let text = std::fs::read_to_string(out.join("detection.txt")).unwrap();
+    let table = text
+        .split("box rule (")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no box rule table: {text}"));
+    assert!(table.starts_with(detector), "{table}");
+    for group in ["people", "vehicles"] {
+        let f: Vec<&str> = table
+            .lines()
+            .find(|l| l.starts_with(group) && l.split_whitespace().nth(1) == Some("all"))
+            .unwrap_or_else(|| panic!("no {group} row: {table}"))
+            .split_whitespace()
+            .collect();
+        let objects: u64 = f[2].parse().unwrap();
+        let count = |pct: &str| (pct.parse::<f64>().unwrap() * objects as f64 / 100.0).round();
+        let (covered, in_gate) = (count(f[3]), count(f[4]));
+        let m = &ours[group];
+        assert_eq!(objects, m["gt"].as_u64().unwrap(), "{group}: {table}");
+        assert!(in_gate >= m["tp"].as_f64().unwrap(), "{group}: {table} {m}");
+        assert!(
+            covered <= objects as f64 && in_gate <= objects as f64,
+            "{table}"
+        );
+    }
+    // Every detection of the frame is counted once, on an object, another label or none.
+    let per_frame = table
+        .lines()
+        .find(|l| l.starts_with("detections per frame"))
+        .unwrap();
+    let nums: Vec<f64> = per_frame
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    assert!(
+        (nums[0] - nums[1] - nums[2] - nums[3] - nums[4]).abs() <= 0.25,
+        "{per_frame}"
+    );
+}
+
 #[test]
 fn kitti_segments_slice_scored_by_kitti_agnostic() {
     let Some(data) = kitti_with_scans("kitti_segments") else {
@@ -165,7 +210,11 @@ fn kitti_segments_slice_scored_by_kitti_agnostic() {
         dir: dir.path(),
     };
     let out = dir.path().join("segments");
-    run_command(&data, &out, &["--detector", "segments"]);
+    run_command(
+        &data,
+        &out,
+        &["--detector", "segments", "--detection-report"],
+    );
 
     // The rows: every frame of the slice, moving rows a subset of all rows.
     let all = std::fs::read_to_string(out.join("data/0000.txt")).unwrap();
@@ -187,6 +236,7 @@ fn kitti_segments_slice_scored_by_kitti_agnostic() {
     }
 
     let ours = metrics(&out);
+    check_box_rule(&out, &ours, "segments");
     for (group, moving) in [
         ("people", false),
         ("people", true),
@@ -238,8 +288,13 @@ fn kitti_pointrcnn_merged_slice_scored_by_kitti_agnostic() {
         dir: dir.path(),
     };
     let out = dir.path().join("pointrcnn");
-    run_command(&data, &out, &["--detector", "pointrcnn-merged"]);
+    run_command(
+        &data,
+        &out,
+        &["--detector", "pointrcnn-merged", "--detection-report"],
+    );
     let ours = metrics(&out);
+    check_box_rule(&out, &ours, "PointRCNN");
     // People are scored on the run with the Pedestrian preset (data/), vehicles on the run
     // with the Car preset (data_vehicles/).
     for (group, moving, folder) in [
