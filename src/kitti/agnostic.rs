@@ -55,6 +55,14 @@ impl Group {
     /// Both groups, people first.
     pub const ALL: [Group; 2] = [Group::People, Group::Vehicles];
 
+    /// The group's position in [`Group::ALL`], for tables indexed by group.
+    pub fn index(self) -> usize {
+        match self {
+            Group::People => 0,
+            Group::Vehicles => 1,
+        }
+    }
+
     /// The group's name (`people`, `vehicles`).
     pub fn name(self) -> &'static str {
         match self {

@@ -17,8 +17,10 @@
 //!   beyond the gate from the labelled centre.
 //! - Range and range bins as in [`super::report`].
 
+use std::ops::AddAssign;
+
 use super::boxes::OrientedBox;
-use super::report::{in_view, range_bin, LabelBox, BOX_MARGIN_M, RANGE_BIN_NAMES};
+use super::report::{in_view, pct, range_bin, table_rows, total, LabelBox, BOX_MARGIN_M};
 use crate::kitti::agnostic::Group;
 
 /// Counts of one (group, range bin) cell, over labelled object-frames.
@@ -36,8 +38,8 @@ pub struct BoxCell {
     pub merged: usize,
 }
 
-impl BoxCell {
-    fn add(&mut self, o: &BoxCell) {
+impl AddAssign for BoxCell {
+    fn add_assign(&mut self, o: Self) {
         self.objects += o.objects;
         self.covered += o.covered;
         self.in_gate += o.in_gate;
@@ -65,14 +67,6 @@ pub struct BoxReport {
     pub unlabelled_in_view: usize,
     /// Unlabelled detections outside image 2.
     pub unlabelled_out_of_view: usize,
-}
-
-fn footprint_holds(b: &OrientedBox, p: [f64; 2], margin_m: f64) -> bool {
-    let (s, c) = b.heading_rad.sin_cos();
-    let (dx, dy) = (p[0] - b.centre_m[0], p[1] - b.centre_m[1]);
-    let u = c * dx + s * dy;
-    let v = -s * dx + c * dy;
-    u.abs() <= 0.5 * b.dims_hwl[2] + margin_m && v.abs() <= 0.5 * b.dims_hwl[1] + margin_m
 }
 
 fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -105,7 +99,7 @@ impl BoxReport {
             let owner = labels
                 .iter()
                 .enumerate()
-                .filter(|(_, l)| footprint_holds(&l.b, d.centre_m, BOX_MARGIN_M))
+                .filter(|(_, l)| l.b.footprint_holds(d.centre_m, BOX_MARGIN_M))
                 .min_by(|(_, a), (_, b)| {
                     distance(a.b.centre_m, d.centre_m)
                         .total_cmp(&distance(b.b.centre_m, d.centre_m))
@@ -116,12 +110,10 @@ impl BoxReport {
                     in_gate[k] |= distance(l.b.centre_m, d.centre_m) <= g.gate_m();
                 }
             }
-            let under: Vec<usize> = (0..labels.len())
-                .filter(|&k| footprint_holds(d, labels[k].b.centre_m, BOX_MARGIN_M))
-                .collect();
-            if under.len() >= 2 {
-                for &k in &under {
-                    merged[k] = true;
+            let under = |l: &LabelBox| d.footprint_holds(l.b.centre_m, BOX_MARGIN_M);
+            if labels.iter().filter(|l| under(l)).count() >= 2 {
+                for (k, l) in labels.iter().enumerate() {
+                    merged[k] |= under(l);
                 }
             }
             match owner {
@@ -149,8 +141,7 @@ impl BoxReport {
         }
         for (k, l) in labels.iter().enumerate() {
             let Some(group) = l.group else { continue };
-            let g = Group::ALL.iter().position(|x| *x == group).unwrap_or(0);
-            let cell = &mut self.coverage[g][range_bin(l.range_m())];
+            let cell = &mut self.coverage[group.index()][range_bin(l.range_m())];
             cell.objects += 1;
             cell.covered += usize::from(owners[k] >= 1);
             cell.in_gate += usize::from(in_gate[k]);
@@ -161,25 +152,13 @@ impl BoxReport {
 
     /// The cells of a group summed over the range bins.
     pub fn group_total(&self, group: Group) -> BoxCell {
-        let g = Group::ALL.iter().position(|x| *x == group).unwrap_or(0);
-        let mut t = BoxCell::default();
-        for c in &self.coverage[g] {
-            t.add(c);
-        }
-        t
+        total(&self.coverage[group.index()])
     }
 
     /// The report as a text table (part of what `lidartrack kitti --detection-report` prints).
     pub fn table(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let pct = |a: usize, b: usize| {
-            if b == 0 {
-                "    -".to_string()
-            } else {
-                format!("{:5.1}", 100.0 * a as f64 / b as f64)
-            }
-        };
         let _ = writeln!(
             s,
             "box rule ({}: a detection's centre inside a labelled box grown by {} m; in gate: \
@@ -191,29 +170,18 @@ impl BoxReport {
             "{:<9} {:<8} {:>7} {:>9} {:>9} {:>7} {:>7}",
             "group", "range", "objects", "covered %", "in gate %", "split %", "merge %"
         );
-        for group in Group::ALL {
-            let g = Group::ALL.iter().position(|x| *x == group).unwrap_or(0);
-            let rows = self.coverage[g]
-                .iter()
-                .zip(RANGE_BIN_NAMES)
-                .map(|(c, n)| (n, *c))
-                .chain(std::iter::once(("all", self.group_total(group))));
-            for (name, c) in rows {
-                if c.objects == 0 {
-                    continue;
-                }
-                let _ = writeln!(
-                    s,
-                    "{:<9} {:<8} {:>7} {:>9} {:>9} {:>7} {:>7}",
-                    group.name(),
-                    name,
-                    c.objects,
-                    pct(c.covered, c.objects),
-                    pct(c.in_gate, c.objects),
-                    pct(c.split, c.covered),
-                    pct(c.merged, c.covered),
-                );
-            }
+        for (group, name, c) in table_rows(&self.coverage, |c| c.objects) {
+            let _ = writeln!(
+                s,
+                "{:<9} {:<8} {:>7} {:>9} {:>9} {:>7} {:>7}",
+                group.name(),
+                name,
+                c.objects,
+                pct(c.covered, c.objects),
+                pct(c.in_gate, c.objects),
+                pct(c.split, c.covered),
+                pct(c.merged, c.covered),
+            );
         }
         let f = self.frames.max(1) as f64;
         let _ = writeln!(

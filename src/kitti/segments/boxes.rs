@@ -29,6 +29,18 @@ pub struct OrientedBox {
     pub heading_rad: f64,
 }
 
+impl OrientedBox {
+    /// Whether the ground-plane point `p_m` (velodyne frame) lies in the footprint grown by
+    /// `margin_m` on every side.
+    pub fn footprint_holds(&self, p_m: [f64; 2], margin_m: f64) -> bool {
+        let (s, c) = self.heading_rad.sin_cos();
+        let (dx, dy) = (p_m[0] - self.centre_m[0], p_m[1] - self.centre_m[1]);
+        let u = c * dx + s * dy;
+        let v = -s * dx + c * dy;
+        u.abs() <= 0.5 * self.dims_hwl[2] + margin_m && v.abs() <= 0.5 * self.dims_hwl[1] + margin_m
+    }
+}
+
 /// The box of the points `indices` of `points` (see the module docs); `None` without points.
 /// `prefer_heading_rad` (e.g. the direction of the track's velocity) picks which way along the
 /// length axis the heading points, and for a square footprint which side is the length.

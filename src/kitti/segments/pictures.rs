@@ -107,16 +107,8 @@ impl FrameViewSink {
         wanted: &[i64],
         detection: &crate::detect::DetectionConfig,
     ) -> Self {
-        let mut by_frame: HashMap<i64, Vec<LabelBox>> = HashMap::new();
-        for l in labels
-            .iter()
-            .filter(|o| wanted.contains(&o.frame))
-            .filter_map(|o| LabelBox::from_label(calib, o))
-        {
-            by_frame.entry(l.frame).or_default().push(l);
-        }
         Self {
-            labels: by_frame,
+            labels: LabelBox::by_frame(calib, labels.iter().filter(|o| wanted.contains(&o.frame))),
             first_frame,
             wanted: wanted.to_vec(),
             ground: GroundFilter::new(),

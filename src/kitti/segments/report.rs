@@ -22,6 +22,9 @@
 //! Labelled objects of neither group (Misc) count only for the unlabelled rule, not in the
 //! coverage table.
 
+use std::collections::HashMap;
+use std::ops::AddAssign;
+
 use nalgebra::Vector4;
 
 use super::boxes::OrientedBox;
@@ -78,6 +81,21 @@ impl LabelBox {
         })
     }
 
+    /// The boxes of label rows by frame (DontCare rows dropped).
+    pub fn by_frame<'a>(
+        calib: &Calib,
+        labels: impl IntoIterator<Item = &'a KittiObject>,
+    ) -> HashMap<i64, Vec<LabelBox>> {
+        let mut by_frame: HashMap<i64, Vec<LabelBox>> = HashMap::new();
+        for l in labels
+            .into_iter()
+            .filter_map(|o| LabelBox::from_label(calib, o))
+        {
+            by_frame.entry(l.frame).or_default().push(l);
+        }
+        by_frame
+    }
+
     /// Whether a velodyne-frame point lies inside the box grown by `margin_m`.
     pub fn contains(&self, p: &Point, margin_m: f64) -> bool {
         let b = &self.b;
@@ -85,14 +103,7 @@ impl LabelBox {
         if z < b.bottom_z_m - margin_m || z > b.bottom_z_m + b.dims_hwl[0] + margin_m {
             return false;
         }
-        let (s, c) = b.heading_rad.sin_cos();
-        let (dx, dy) = (
-            f64::from(p.x) - b.centre_m[0],
-            f64::from(p.y) - b.centre_m[1],
-        );
-        let u = c * dx + s * dy;
-        let v = -s * dx + c * dy;
-        u.abs() <= 0.5 * b.dims_hwl[2] + margin_m && v.abs() <= 0.5 * b.dims_hwl[1] + margin_m
+        b.footprint_holds([f64::from(p.x), f64::from(p.y)], margin_m)
     }
 
     /// Horizontal range of the box centre from the sensor, metres.
@@ -121,6 +132,57 @@ pub struct CoverageCell {
     pub split: usize,
     /// In a segment with another object.
     pub merged: usize,
+}
+
+impl AddAssign for CoverageCell {
+    fn add_assign(&mut self, o: Self) {
+        self.objects += o.objects;
+        self.visible += o.visible;
+        self.covered += o.covered;
+        self.visible_covered += o.visible_covered;
+        self.split += o.split;
+        self.merged += o.merged;
+    }
+}
+
+/// A row of range bins summed.
+pub(super) fn total<C: Copy + Default + AddAssign>(row: &[C; 5]) -> C {
+    let mut t = C::default();
+    for c in row {
+        t += *c;
+    }
+    t
+}
+
+/// The rows of a coverage table, as both reports print them: per group its range bins, then
+/// `all`, leaving out cells without objects (`objects` counts a cell's).
+pub(super) fn table_rows<C: Copy + Default + AddAssign>(
+    coverage: &[[C; 5]; 2],
+    objects: impl Fn(&C) -> usize,
+) -> Vec<(Group, &'static str, C)> {
+    let mut rows = Vec::new();
+    for group in Group::ALL {
+        let row = &coverage[group.index()];
+        for (name, c) in RANGE_BIN_NAMES
+            .into_iter()
+            .zip(row.iter().copied())
+            .chain(std::iter::once(("all", total(row))))
+        {
+            if objects(&c) > 0 {
+                rows.push((group, name, c));
+            }
+        }
+    }
+    rows
+}
+
+/// `a` of `b` in percent as the tables print it (`-` for none of none).
+pub(super) fn pct(a: usize, b: usize) -> String {
+    if b == 0 {
+        "    -".to_string()
+    } else {
+        format!("{:5.1}", 100.0 * a as f64 / b as f64)
+    }
 }
 
 /// The detection report of a run (see the module docs).
@@ -237,8 +299,7 @@ impl DetectionReport {
         }
         for (k, l) in labels.iter().enumerate() {
             let Some(group) = l.group else { continue };
-            let g = Group::ALL.iter().position(|x| *x == group).unwrap_or(0);
-            let cell = &mut self.coverage[g][range_bin(l.range_m())];
+            let cell = &mut self.coverage[group.index()][range_bin(l.range_m())];
             let covered = !belongs_to[k].is_empty();
             cell.objects += 1;
             cell.visible += usize::from(visible[k]);
@@ -251,30 +312,13 @@ impl DetectionReport {
 
     /// The cells of a group summed over the range bins.
     pub fn group_total(&self, group: Group) -> CoverageCell {
-        let g = Group::ALL.iter().position(|x| *x == group).unwrap_or(0);
-        let mut t = CoverageCell::default();
-        for c in &self.coverage[g] {
-            t.objects += c.objects;
-            t.visible += c.visible;
-            t.covered += c.covered;
-            t.visible_covered += c.visible_covered;
-            t.split += c.split;
-            t.merged += c.merged;
-        }
-        t
+        total(&self.coverage[group.index()])
     }
 
     /// The report as a text table (what `lidartrack kitti --detection-report` prints).
     pub fn table(&self) -> String {
         use std::fmt::Write;
         let mut s = String::new();
-        let pct = |a: usize, b: usize| {
-            if b == 0 {
-                "    -".to_string()
-            } else {
-                format!("{:5.1}", 100.0 * a as f64 / b as f64)
-            }
-        };
         let _ = writeln!(
             s,
             "point rule (segments: a segment belongs to the labelled object holding more than \
@@ -285,30 +329,19 @@ impl DetectionReport {
             "{:<9} {:<8} {:>7} {:>7} {:>9} {:>10} {:>7} {:>7}",
             "group", "range", "objects", "visible", "covered %", "vis.cov. %", "split %", "merge %"
         );
-        for group in Group::ALL {
-            let g = Group::ALL.iter().position(|x| *x == group).unwrap_or(0);
-            let rows = self.coverage[g]
-                .iter()
-                .zip(RANGE_BIN_NAMES)
-                .map(|(c, n)| (n, *c))
-                .chain(std::iter::once(("all", self.group_total(group))));
-            for (name, c) in rows {
-                if c.objects == 0 {
-                    continue;
-                }
-                let _ = writeln!(
-                    s,
-                    "{:<9} {:<8} {:>7} {:>7} {:>9} {:>10} {:>7} {:>7}",
-                    group.name(),
-                    name,
-                    c.objects,
-                    c.visible,
-                    pct(c.covered, c.objects),
-                    pct(c.visible_covered, c.visible),
-                    pct(c.split, c.covered),
-                    pct(c.merged, c.covered),
-                );
-            }
+        for (group, name, c) in table_rows(&self.coverage, |c| c.objects) {
+            let _ = writeln!(
+                s,
+                "{:<9} {:<8} {:>7} {:>7} {:>9} {:>10} {:>7} {:>7}",
+                group.name(),
+                name,
+                c.objects,
+                c.visible,
+                pct(c.covered, c.objects),
+                pct(c.visible_covered, c.visible),
+                pct(c.split, c.covered),
+                pct(c.merged, c.covered),
+            );
         }
         let f = self.frames.max(1) as f64;
         let _ = writeln!(

@@ -293,13 +293,9 @@ impl<'a> ReportSink<'a> {
         first_frame: i64,
         detection: &crate::detect::DetectionConfig,
     ) -> Self {
-        let mut by_frame: HashMap<i64, Vec<LabelBox>> = HashMap::new();
-        for l in labels.iter().filter_map(|o| LabelBox::from_label(calib, o)) {
-            by_frame.entry(l.frame).or_default().push(l);
-        }
         Self {
             calib,
-            labels: by_frame,
+            labels: LabelBox::by_frame(calib, labels),
             first_frame,
             ground: GroundFilter::new(),
             params: detection.ground_params(),
@@ -391,21 +387,21 @@ pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
             (vec![(None, rows)], points, boxes, frames, n)
         }
         DetectorKind::PointRcnn => {
+            // Read once: both groups' runs and the report take the same detections.
+            let merged = pointrcnn_merged(opts, &seq, &range)?;
             let mut out = Vec::new();
             let mut n = 0;
             for (group, class) in [
                 (Group::People, DetectionClass::Pedestrian),
                 (Group::Vehicles, DetectionClass::Car),
             ] {
-                let (rows, dets) = track_pointrcnn(opts, &seq, class, &range)?;
+                let (rows, dets) = track_pointrcnn(opts, &seq, class, &range, &merged)?;
                 n = dets;
                 out.push((Some(group), rows));
             }
-            let boxes = if opts.detection_report {
-                Some(pointrcnn_box_report(opts, &seq, &labels, &range)?)
-            } else {
-                None
-            };
+            let boxes = opts
+                .detection_report
+                .then(|| pointrcnn_box_report(&seq, &labels, &range, &merged));
             (out, None, boxes, (range.end - range.start) as usize, n)
         }
     };
@@ -589,29 +585,46 @@ fn close_mcap(_: Option<NoMcap>) -> Result<()> {
     Ok(())
 }
 
-/// PointRCNN's detections of all three classes in `range` scoring at least `min_score`, by
-/// frame, and their number.
+/// PointRCNN's detections of all three classes in `range`, by frame.
 fn pointrcnn_merged(
     opts: &SegmentsOptions,
     seq: &Sequence,
-    min_score: f64,
     range: &Range<i64>,
-) -> Result<(HashMap<i64, Vec<Detection>>, usize)> {
+) -> Result<HashMap<i64, Vec<Detection>>> {
     let mut by_frame: HashMap<i64, Vec<Detection>> = HashMap::new();
-    let mut n = 0;
     for c in [
         DetectionClass::Pedestrian,
         DetectionClass::Car,
         DetectionClass::Cyclist,
     ] {
         for d in seq.detections(&opts.data, c)? {
-            if d.score >= min_score && range.contains(&d.frame) {
-                n += 1;
+            if range.contains(&d.frame) {
                 by_frame.entry(d.frame).or_default().push(d);
             }
         }
     }
-    Ok((by_frame, n))
+    Ok(by_frame)
+}
+
+/// The detections of `merged` scoring at least `min_score`, by frame, and their number.
+fn scoring_at_least(
+    merged: &HashMap<i64, Vec<Detection>>,
+    min_score: f64,
+) -> (HashMap<i64, Vec<Detection>>, usize) {
+    let mut n = 0;
+    let kept = merged
+        .iter()
+        .map(|(&frame, dets)| {
+            let kept: Vec<Detection> = dets
+                .iter()
+                .filter(|d| d.score >= min_score)
+                .cloned()
+                .collect();
+            n += kept.len();
+            (frame, kept)
+        })
+        .collect();
+    (kept, n)
 }
 
 /// A detection's box in the velodyne frame.
@@ -628,22 +641,16 @@ fn velo_box(calib: &Calib, d: &Detection) -> OrientedBox {
 /// The box rule over PointRCNN's merged detections as the runs are fed them: every class,
 /// scores from the lower of the two online presets' `min_score` (both 0: every detection).
 fn pointrcnn_box_report(
-    opts: &SegmentsOptions,
     seq: &Sequence,
     labels: &[KittiObject],
     range: &Range<i64>,
-) -> Result<BoxReport> {
+    merged: &HashMap<i64, Vec<Detection>>,
+) -> BoxReport {
     let min_score = preset(DetectionClass::Pedestrian, Latency::Online)
         .min_score
         .min(preset(DetectionClass::Car, Latency::Online).min_score);
-    let (by_frame, _) = pointrcnn_merged(opts, seq, min_score, range)?;
-    let mut by_label: HashMap<i64, Vec<LabelBox>> = HashMap::new();
-    for l in labels
-        .iter()
-        .filter_map(|o| LabelBox::from_label(&seq.calib, o))
-    {
-        by_label.entry(l.frame).or_default().push(l);
-    }
+    let (by_frame, _) = scoring_at_least(merged, min_score);
+    let by_label = LabelBox::by_frame(&seq.calib, labels);
     let mut report = BoxReport::new("PointRCNN, all classes");
     let mut boxes = Vec::new();
     for frame in range.clone() {
@@ -654,7 +661,7 @@ fn pointrcnn_box_report(
         let frame_labels = by_label.get(&frame).map(Vec::as_slice).unwrap_or(&[]);
         report.add_frame(frame_labels, &boxes, &seq.calib);
     }
-    Ok(report)
+    report
 }
 
 /// PointRCNN's boxes of all classes, class dropped, tracked with the online preset of `class`
@@ -666,11 +673,12 @@ fn track_pointrcnn(
     seq: &Sequence,
     class: DetectionClass,
     range: &Range<i64>,
+    merged: &HashMap<i64, Vec<Detection>>,
 ) -> Result<(TrackRows, usize)> {
     let p = preset(class, Latency::Online);
     let mut cfg = p.tracking.clone();
     cfg.association = opts.config.tracking.association;
-    let (by_frame, n) = pointrcnn_merged(opts, seq, p.min_score, range)?;
+    let (by_frame, n) = scoring_at_least(merged, p.min_score);
     let mut pipeline = Pipeline::trackers_only(&cfg, &[cfg.association])?;
     let mut rows = TrackRows::default();
     let mut scores: HashMap<u64, (f64, u32)> = HashMap::new();
