@@ -46,6 +46,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
             pictures: args.pictures,
             amodal: args.amodal,
             mcap: args.mcap,
+            variant: None,
             out_dir: args.out,
         };
         if !args.variants.is_empty() {

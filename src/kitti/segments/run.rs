@@ -29,7 +29,7 @@ use crate::kitti::dataset::{self as kt, Calib, Detection, DetectionClass, KittiO
 use crate::kitti::presets::{preset, Latency};
 use crate::kitti::results;
 use crate::pipeline::{run_source, Frame, FrameSink, Pipeline, RunOptions};
-use crate::track::{Observation, Track};
+use crate::track::{AssociationMode, Observation, Track, TrackingConfig};
 use crate::types::{Pose, PoseTrack, SensorModel};
 
 /// Which detections are tracked.
@@ -81,8 +81,27 @@ pub struct SegmentsOptions {
     /// Segments: report each track's amodal box ([`ExtentMemory`]: the largest extent it has
     /// shown, grown away from the sensor) instead of its segment's box this frame.
     pub amodal: bool,
+    /// An association variant of [`crate::track::variants`] (or `conventional`) applied on top
+    /// of the run's tracking configuration, whichever that is: `config.tracking` for segments,
+    /// each group's preset for PointRCNN. Set it with [`SegmentsOptions::tracking_variant`].
+    pub variant: Option<String>,
     /// Output folder (created).
     pub out_dir: PathBuf,
+}
+
+impl SegmentsOptions {
+    /// The tracking configuration of this run on top of `base`: `base` itself without a
+    /// variant, plain GNN for `conventional`, else the variant's change in enhanced mode.
+    pub fn tracking_on(&self, base: &TrackingConfig) -> Result<TrackingConfig> {
+        match self.variant.as_deref() {
+            None => Ok(base.clone()),
+            Some("conventional") => Ok(TrackingConfig {
+                association: AssociationMode::Conventional,
+                ..base.clone()
+            }),
+            Some(name) => crate::track::variants::variant(name, base),
+        }
+    }
 }
 
 /// The configuration of the seed method on KITTI: the paper's detection and tracking
@@ -502,7 +521,11 @@ fn track_segments(
 ) -> Result<SegmentsRun> {
     let mut source = KittiScans::open(&opts.data, opts.seq, range.clone())?;
     let poses = PoseTrack::new(seq.poses.clone())?;
-    let mut pipeline = Pipeline::new(&opts.config)?;
+    let config = Config {
+        tracking: opts.tracking_on(&opts.config.tracking)?,
+        ..opts.config.clone()
+    };
+    let mut pipeline = Pipeline::new(&config)?;
     let mut rows = SegmentRowsSink::new(&seq.calib, range.start, 0, opts.amodal);
     let mut report = ReportSink::new(&seq.calib, labels, range.start, &opts.config.detection);
     let mut views = super::pictures::FrameViewSink::new(
@@ -676,8 +699,11 @@ fn track_pointrcnn(
     merged: &HashMap<i64, Vec<Detection>>,
 ) -> Result<(TrackRows, usize)> {
     let p = preset(class, Latency::Online);
-    let mut cfg = p.tracking.clone();
-    cfg.association = opts.config.tracking.association;
+    // The preset's kinematics with the configured association mode, then the variant, if any.
+    let cfg = opts.tracking_on(&TrackingConfig {
+        association: opts.config.tracking.association,
+        ..p.tracking.clone()
+    })?;
     let (by_frame, n) = scoring_at_least(merged, p.min_score);
     let mut pipeline = Pipeline::trackers_only(&cfg, &[cfg.association])?;
     let mut rows = TrackRows::default();

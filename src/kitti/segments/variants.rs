@@ -15,7 +15,7 @@ use std::fmt::{self, Display, Formatter};
 use super::run::{run_segments, SegmentsOptions, SegmentsReport};
 use crate::error::{Error, Result};
 use crate::kitti::agnostic::Group;
-use crate::track::{variants, AssociationMode};
+use crate::track::variants;
 
 /// A moving labelled object is listed when it moves in at least this many labelled frames, or
 /// in half the frames of a shorter run (shorter ones, a few frames of a parked car starting
@@ -75,14 +75,13 @@ pub fn run_variants(opts: &SegmentsOptions, names: &[String]) -> Result<Variants
 }
 
 impl SegmentsOptions {
-    /// Sets the tracking configuration to variant `name` of [`variants::VARIANTS`] on top of
-    /// the configured one, or to plain GNN for `conventional`.
+    /// Makes `name` (a variant of [`variants::VARIANTS`], or `conventional` for plain GNN) the
+    /// run's association variant ([`SegmentsOptions::variant`]); an unknown name is an error.
     pub fn tracking_variant(&mut self, name: &str) -> Result<()> {
-        if name == "conventional" {
-            self.config.tracking.association = AssociationMode::Conventional;
-        } else {
-            self.config.tracking = variants::variant(name, &self.config.tracking)?;
+        if name != "conventional" {
+            variants::variant(name, &self.config.tracking)?;
         }
+        self.variant = Some(name.to_string());
         Ok(())
     }
 }
@@ -148,6 +147,7 @@ impl Display for VariantsReport {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::track::{AssociationMode, TrackingConfig};
 
     #[test]
     fn all_is_plain_gnn_then_every_variant_and_names_are_checked() {
@@ -166,13 +166,27 @@ mod tests {
             pictures: false,
             amodal: false,
             mcap: None,
+            variant: None,
             out_dir: "nowhere".into(),
         };
+        let base = o.config.tracking.clone();
+        assert_eq!(o.tracking_on(&base).unwrap(), base);
         o.tracking_variant("floor-0.2").unwrap();
-        assert_eq!(o.config.tracking.feature_spread_floor, 0.2);
-        assert_eq!(o.config.tracking.association, AssociationMode::Enhanced);
+        let t = o.tracking_on(&base).unwrap();
+        assert_eq!(t.feature_spread_floor, 0.2);
+        assert_eq!(t.association, AssociationMode::Enhanced);
+        // On another base (a PointRCNN preset's), the variant changes only what it changes.
+        let preset = TrackingConfig {
+            gate_chi2: 40.0,
+            ..base.clone()
+        };
+        let t = o.tracking_on(&preset).unwrap();
+        assert_eq!((t.gate_chi2, t.feature_spread_floor), (40.0, 0.2));
         o.tracking_variant("conventional").unwrap();
-        assert_eq!(o.config.tracking.association, AssociationMode::Conventional);
+        assert_eq!(
+            o.tracking_on(&base).unwrap().association,
+            AssociationMode::Conventional
+        );
         let e = o.tracking_variant("no-such").unwrap_err().to_string();
         assert!(e.contains("no-such") && e.contains("floor-1"), "{e}");
     }
