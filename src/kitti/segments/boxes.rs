@@ -130,6 +130,22 @@ impl ExtentMemory {
         Self::default()
     }
 
+    /// Forgets every track for which `alive` is false (call it with the tracker's current
+    /// tracks, so that the memory of an hours-long run holds only living tracks).
+    pub fn retain(&mut self, mut alive: impl FnMut(u64) -> bool) {
+        self.by_track.retain(|&id, _| alive(id));
+    }
+
+    /// Number of tracks remembered.
+    pub fn len(&self) -> usize {
+        self.by_track.len()
+    }
+
+    /// Whether no track is remembered.
+    pub fn is_empty(&self) -> bool {
+        self.by_track.is_empty()
+    }
+
     /// `b`, track `track_id`'s segment box this frame, as the amodal box: turned so its length
     /// axis is the one nearer `heading_rad` (the track's direction of travel in the vehicle
     /// frame, when it moves), grown to the largest length and width the track has shown.
@@ -289,5 +305,11 @@ mod tests {
         };
         let d = m.amodal(7, &half, Some(0.0));
         assert!((d.centre_m[1] - 6.5).abs() < 1e-12 && (d.centre_m[0] - 15.0).abs() < 1e-12);
+        // Track 8 ends: forgotten, while 7 keeps its extent.
+        assert_eq!(m.len(), 2);
+        m.retain(|id| id == 7);
+        assert_eq!(m.len(), 1);
+        assert_eq!(m.amodal(7, &rear, Some(0.0)), b);
+        assert_eq!(m.amodal(8, &rear, Some(0.0)), c);
     }
 }

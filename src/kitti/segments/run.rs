@@ -283,6 +283,13 @@ impl FrameSink for SegmentRowsSink<'_> {
             let row = result_row(self.calib, kitti_frame, t.id as i64, &b, observed_share(t));
             self.rows.push(&frame.ego, t, &b, row);
         }
+        if let Some(m) = &mut self.memory {
+            // Track ids are never reused, so a deleted track's extent is never needed again.
+            // A tracker holds at most a few hundred tracks: a scan per remembered id is cheaper
+            // than building a set each frame.
+            let tracks = frame.tracks_of(self.tracker);
+            m.retain(|id| tracks.iter().any(|t| t.id == id));
+        }
         Ok(())
     }
 }
