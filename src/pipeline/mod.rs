@@ -91,7 +91,14 @@ impl Pipeline {
     /// Perception once and one tracker per mode, each given exactly the same observations:
     /// the paper's comparison of association modes.
     pub fn with_modes(cfg: &Config, modes: &[AssociationMode]) -> Result<Self> {
-        let mut p = Self::trackers_only(&cfg.tracking, modes)?;
+        Self::with_trackings(cfg, &Self::per_mode(&cfg.tracking, modes))
+    }
+
+    /// Perception once (with `cfg`'s sensor and detection settings) and one tracker per
+    /// tracking configuration, each given exactly the same observations: association variants
+    /// compared on one detection pass.
+    pub fn with_trackings(cfg: &Config, trackings: &[TrackingConfig]) -> Result<Self> {
+        let mut p = Self::trackers_for(trackings)?;
         p.perception = Some(Perception::new(cfg)?);
         Ok(p)
     }
@@ -99,17 +106,27 @@ impl Pipeline {
     /// Tracking only, for external observations ([`Pipeline::track`]): one tracker per mode,
     /// no detector.
     pub fn trackers_only(tracking: &TrackingConfig, modes: &[AssociationMode]) -> Result<Self> {
-        if modes.is_empty() {
-            return Err(Error::invalid("pipeline", "no association mode given"));
-        }
-        let trackers = modes
+        Self::trackers_for(&Self::per_mode(tracking, modes))
+    }
+
+    fn per_mode(tracking: &TrackingConfig, modes: &[AssociationMode]) -> Vec<TrackingConfig> {
+        modes
             .iter()
-            .map(|&mode| {
-                Tracker::new(TrackingConfig {
-                    association: mode,
-                    ..tracking.clone()
-                })
+            .map(|&mode| TrackingConfig {
+                association: mode,
+                ..tracking.clone()
             })
+            .collect()
+    }
+
+    /// Tracking only, one tracker per configuration.
+    pub fn trackers_for(trackings: &[TrackingConfig]) -> Result<Self> {
+        if trackings.is_empty() {
+            return Err(Error::invalid("pipeline", "no tracker configuration given"));
+        }
+        let trackers = trackings
+            .iter()
+            .map(|t| Tracker::new(t.clone()))
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             perception: None,

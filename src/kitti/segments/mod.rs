@@ -9,8 +9,9 @@
 //!   segments, object points lost to the ground);
 //! - [`box_report`]: detection quality by boxes alone, the same rule for segments and
 //!   PointRCNN's boxes (coverage, centre within the scoring gate, splits, merges, unlabelled);
-//! - [`run`]: the whole sequence ([`run_segments`]), also for PointRCNN's boxes of all classes
-//!   merged, the learned detector to compare with;
+//! - [`run`]: the whole sequence ([`run_segments`]; several trackers on one detection pass,
+//!   [`run::run_arms`]), also for PointRCNN's boxes of all classes merged, the learned detector
+//!   to compare with (`pointrcnn`); the frame sinks that collect rows and reports (`sinks`);
 //! - [`pictures`]: top view of the drive, per-frame views;
 //! - [`variants`]: the recorded-motion study's association variants, one run each, side by side.
 //!
@@ -19,8 +20,10 @@
 pub mod box_report;
 pub mod boxes;
 pub mod pictures;
+mod pointrcnn;
 pub mod report;
 pub mod run;
+mod sinks;
 pub mod source;
 pub mod variants;
 

@@ -95,6 +95,7 @@ pub struct FrameViewSink {
     params: crate::detect::GroundParams,
     mask: Vec<bool>,
     views: Vec<(i64, FrameView)>,
+    tracker: usize,
 }
 
 impl FrameViewSink {
@@ -115,7 +116,14 @@ impl FrameViewSink {
             params: detection.ground_params(),
             mask: Vec::new(),
             views: Vec::new(),
+            tracker: 0,
         }
+    }
+
+    /// Draws the tracks of the pipeline's tracker `i` (default 0).
+    pub fn for_tracker(mut self, i: usize) -> Self {
+        self.tracker = i;
+        self
     }
 
     /// Writes `frame_NNNNNN.svg` into `dir` for each kept frame.
@@ -154,7 +162,7 @@ impl FrameSink for FrameViewSink {
                 "frame {kitti_frame}: {} segments, {} confirmed tracks observed",
                 frame.segments.len(),
                 frame
-                    .tracks()
+                    .tracks_of(self.tracker)
                     .iter()
                     .filter(|t| t.is_confirmed() && t.last_observation.is_some())
                     .count()
@@ -181,7 +189,7 @@ impl FrameSink for FrameViewSink {
                 view.points.push(xy);
             }
         }
-        for t in frame.tracks() {
+        for t in frame.tracks_of(self.tracker) {
             let (true, Some(j)) = (t.is_confirmed(), t.last_observation) else {
                 continue;
             };

@@ -11,26 +11,27 @@
 //! track's frames in which it was observed (`hits / frames`, in (0, 1]); of a detection row,
 //! the detection's PointRCNN score.
 
-use std::collections::HashMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::box_report::BoxReport;
-use super::boxes::{fit_box, result_row, ExtentMemory, OrientedBox};
-use super::report::{DetectionReport, LabelBox};
+use super::pointrcnn::{pointrcnn_box_report, pointrcnn_merged, track_pointrcnn};
+use super::report::DetectionReport;
+use super::sinks::{ReportSink, SegmentRowsSink, TrackRows};
 use super::source::KittiScans;
 use crate::config::Config;
-use crate::detect::GroundFilter;
 use crate::error::{Error, Result};
 use crate::eval::{self, Metrics, Row};
 use crate::kitti::agnostic::{self, AgnosticCounts, Group};
-use crate::kitti::dataset::{self as kt, Calib, Detection, DetectionClass, KittiObject, Sequence};
+use crate::kitti::dataset::{self as kt, Calib, DetectionClass, KittiObject, Sequence};
 use crate::kitti::presets::{preset, Latency};
 use crate::kitti::results;
-use crate::pipeline::{run_source, Frame, FrameSink, Pipeline, RunOptions};
-use crate::track::{AssociationMode, Observation, Track, TrackingConfig};
-use crate::types::{Pose, PoseTrack, SensorModel};
+#[cfg(not(feature = "foxglove"))]
+use crate::pipeline::Frame;
+use crate::pipeline::{run_source, FrameSink, Pipeline, RunOptions};
+use crate::track::{AssociationMode, TrackingConfig};
+use crate::types::{PoseTrack, SensorModel};
 
 /// Which detections are tracked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -93,14 +94,19 @@ impl SegmentsOptions {
     /// The tracking configuration of this run on top of `base`: `base` itself without a
     /// variant, plain GNN for `conventional`, else the variant's change in enhanced mode.
     pub fn tracking_on(&self, base: &TrackingConfig) -> Result<TrackingConfig> {
-        match self.variant.as_deref() {
-            None => Ok(base.clone()),
-            Some("conventional") => Ok(TrackingConfig {
-                association: AssociationMode::Conventional,
-                ..base.clone()
-            }),
-            Some(name) => crate::track::variants::variant(name, base),
-        }
+        tracking_with(self.variant.as_deref(), base)
+    }
+}
+
+/// `base` with association variant `variant` (see [`SegmentsOptions::tracking_on`]).
+pub fn tracking_with(variant: Option<&str>, base: &TrackingConfig) -> Result<TrackingConfig> {
+    match variant {
+        None => Ok(base.clone()),
+        Some("conventional") => Ok(TrackingConfig {
+            association: AssociationMode::Conventional,
+            ..base.clone()
+        }),
+        Some(name) => crate::track::variants::variant(name, base),
     }
 }
 
@@ -190,185 +196,10 @@ pub struct SegmentsReport {
     pub frames: usize,
     /// Segments (or detections) over all frames.
     pub detections: usize,
-    /// Wall time of the frame loop, seconds.
+    /// Wall time of the frame loop, seconds (shared by every arm of one [`run_arms`]).
     pub loop_s: f64,
     /// What was tracked.
     pub detector: DetectorKind,
-}
-
-/// Result rows of one tracker: every confirmed, observed track's row and those flagged moving;
-/// and the world-frame rows (track id, box centre) for pictures.
-#[derive(Debug, Clone, Default)]
-pub struct TrackRows {
-    /// Every row.
-    pub all: Vec<KittiObject>,
-    /// Rows of tracks flagged moving in their frame.
-    pub moving: Vec<KittiObject>,
-    /// `frame,id,x,y` of every row, world frame, metres.
-    pub world: Vec<Row>,
-}
-
-impl TrackRows {
-    fn push(&mut self, pose: &Pose, track: &Track, b: &OrientedBox, row: KittiObject) {
-        let (x, y) = pose.vehicle_to_world(b.centre_m[0], b.centre_m[1]);
-        self.world.push(Row {
-            frame: row.frame,
-            id: row.track_id,
-            x_m: x,
-            y_m: y,
-        });
-        if track.moving {
-            self.moving.push(row.clone());
-        }
-        self.all.push(row);
-    }
-}
-
-/// The heading a track's velocity suggests in the vehicle frame of `pose`, when it moves faster
-/// than 0.5 m/s.
-fn velocity_heading(track: &Track, pose: &Pose) -> Option<f64> {
-    let [vx, vy] = track.velocity_mps();
-    (vx.hypot(vy) > 0.5).then(|| vy.atan2(vx) - pose.yaw_rad)
-}
-
-/// The share of a track's frames in which it was observed, in (0, 1].
-fn observed_share(track: &Track) -> f64 {
-    track.hits as f64 / (track.age_frames + 1) as f64
-}
-
-/// A [`FrameSink`] that writes the KITTI rows of one tracker's tracks from segment frames.
-pub struct SegmentRowsSink<'a> {
-    calib: &'a Calib,
-    first_frame: i64,
-    tracker: usize,
-    memory: Option<ExtentMemory>,
-    /// The rows so far.
-    pub rows: TrackRows,
-}
-
-impl<'a> SegmentRowsSink<'a> {
-    /// Rows of tracker `tracker` of a pipeline whose frame 0 is KITTI frame `first_frame`;
-    /// with `amodal`, each track's amodal box ([`ExtentMemory`]) instead of its segment's.
-    pub fn new(calib: &'a Calib, first_frame: i64, tracker: usize, amodal: bool) -> Self {
-        Self {
-            calib,
-            first_frame,
-            tracker,
-            memory: amodal.then(ExtentMemory::new),
-            rows: TrackRows::default(),
-        }
-    }
-}
-
-impl FrameSink for SegmentRowsSink<'_> {
-    fn frame(&mut self, frame: &Frame) -> Result<()> {
-        let scan = frame
-            .scan
-            .ok_or_else(|| Error::invalid("KITTI rows", "a segment frame without its scan"))?;
-        let kitti_frame = self.first_frame + frame.index as i64;
-        for t in frame.tracks_of(self.tracker) {
-            let (true, Some(j)) = (t.is_confirmed(), t.last_observation) else {
-                continue;
-            };
-            let seg = frame.segments.get(j).ok_or_else(|| {
-                Error::invalid("KITTI rows", format!("track {} names no segment {j}", t.id))
-            })?;
-            let heading = velocity_heading(t, &frame.ego);
-            let Some(mut b) = fit_box(&scan.points, &seg.point_indices, heading) else {
-                continue;
-            };
-            if let Some(m) = &mut self.memory {
-                b = m.amodal(t.id, &b, heading);
-            }
-            let row = result_row(self.calib, kitti_frame, t.id as i64, &b, observed_share(t));
-            self.rows.push(&frame.ego, t, &b, row);
-        }
-        if let Some(m) = &mut self.memory {
-            // Track ids are never reused, so a deleted track's extent is never needed again.
-            // A tracker holds at most a few hundred tracks: a scan per remembered id is cheaper
-            // than building a set each frame.
-            let tracks = frame.tracks_of(self.tracker);
-            m.retain(|id| tracks.iter().any(|t| t.id == id));
-        }
-        Ok(())
-    }
-}
-
-/// A [`FrameSink`] that adds every frame to a [`DetectionReport`]; it recomputes the ground
-/// flags with the detector's own filter and parameters (the frame does not carry them).
-pub struct ReportSink<'a> {
-    calib: &'a Calib,
-    labels: HashMap<i64, Vec<LabelBox>>,
-    first_frame: i64,
-    ground: GroundFilter,
-    params: crate::detect::GroundParams,
-    ground_removal: bool,
-    mask: Vec<bool>,
-    boxes: Vec<OrientedBox>,
-    /// The report so far.
-    pub report: DetectionReport,
-    /// The same segments by the box rule, so far.
-    pub box_report: BoxReport,
-}
-
-impl<'a> ReportSink<'a> {
-    /// A report against `labels` (label rows of the sequence) for frames from `first_frame`.
-    pub fn new(
-        calib: &'a Calib,
-        labels: &[KittiObject],
-        first_frame: i64,
-        detection: &crate::detect::DetectionConfig,
-    ) -> Self {
-        Self {
-            calib,
-            labels: LabelBox::by_frame(calib, labels),
-            first_frame,
-            ground: GroundFilter::new(),
-            params: detection.ground_params(),
-            ground_removal: detection.ground_removal,
-            mask: Vec::new(),
-            boxes: Vec::new(),
-            report: DetectionReport::default(),
-            box_report: BoxReport::new("segments"),
-        }
-    }
-}
-
-impl FrameSink for ReportSink<'_> {
-    fn frame(&mut self, frame: &Frame) -> Result<()> {
-        let Some(scan) = frame.scan else {
-            return Ok(());
-        };
-        if self.ground_removal {
-            self.ground
-                .set_bounded_descent(crate::detect::ground::bounded_descent_for(scan.sensor));
-            self.ground
-                .classify(&scan.points, &self.params, &mut self.mask);
-        } else {
-            self.mask.clear();
-            self.mask.resize(scan.points.len(), false);
-        }
-        let kitti_frame = self.first_frame + frame.index as i64;
-        let labels = self
-            .labels
-            .get(&kitti_frame)
-            .map(Vec::as_slice)
-            .unwrap_or(&[]);
-        let segs: Vec<&[u32]> = frame
-            .segments
-            .iter()
-            .map(|s| s.point_indices.as_slice())
-            .collect();
-        self.report
-            .add_frame(labels, &scan.points, &self.mask, &segs, self.calib);
-        self.boxes.clear();
-        self.boxes.extend(
-            segs.iter()
-                .filter_map(|idx| fit_box(&scan.points, idx, None)),
-        );
-        self.box_report.add_frame(labels, &self.boxes, self.calib);
-        Ok(())
-    }
 }
 
 /// The frames of a run: the asked range, checked against the oxts poses.
@@ -390,6 +221,35 @@ fn frame_range(seq: &Sequence, frames: &Option<Range<i64>>) -> Result<Range<i64>
 /// Runs the seed method (or PointRCNN's boxes) on one sequence, writes the rows and returns the
 /// scores (see the module docs).
 pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
+    let arm = Arm {
+        variant: opts.variant.clone(),
+        out_dir: opts.out_dir.clone(),
+        mcap: opts.mcap.clone(),
+    };
+    let mut reports = run_arms(opts, std::slice::from_ref(&arm))?;
+    Ok(reports.remove(0))
+}
+
+/// One tracker of a run over shared detections: its association variant (as
+/// [`SegmentsOptions::variant`]) and where its files go.
+#[derive(Debug, Clone)]
+pub struct Arm {
+    /// The variant, or `None` for the configured tracking.
+    pub variant: Option<String>,
+    /// Its output folder (created).
+    pub out_dir: PathBuf,
+    /// Its MCAP file, if any (segments).
+    pub mcap: Option<PathBuf>,
+}
+
+/// Runs `opts` with one tracker per arm on the same detections (the sequence is read and, for
+/// segments, detected once), writes each arm's rows into its folder and returns each arm's
+/// scores, in order. `opts.variant`, `opts.out_dir` and `opts.mcap` are the arms' business and
+/// not read here.
+pub fn run_arms(opts: &SegmentsOptions, arms: &[Arm]) -> Result<Vec<SegmentsReport>> {
+    if arms.is_empty() {
+        return Err(Error::invalid("KITTI run", "no tracker asked for"));
+    }
     let seq = Sequence::load(&opts.data, opts.seq)?;
     let name = format!("{:04}.txt", opts.seq);
     let oxts = kt::read_oxts(&opts.data.join("oxts").join(&name))?;
@@ -404,154 +264,222 @@ pub fn run_segments(opts: &SegmentsOptions) -> Result<SegmentsReport> {
         .into_iter()
         .filter(|o| range.contains(&o.frame))
         .collect();
-    std::fs::create_dir_all(&opts.out_dir).map_err(|e| Error::io(&opts.out_dir, e))?;
+    for arm in arms {
+        std::fs::create_dir_all(&arm.out_dir).map_err(|e| Error::io(&arm.out_dir, e))?;
+    }
     let started = Instant::now();
-    let (per_group, detection, detection_boxes, frames, detections) = match opts.detector {
+    // Per arm, the rows of each group's run (`None`: one run for both groups).
+    let (per_arm, detection, detection_boxes, frames, detections) = match opts.detector {
         DetectorKind::Segments => {
-            let (rows, detection, frames, n) = track_segments(opts, &seq, &labels, &range)?;
+            let (rows, detection, frames, n) = track_segments(opts, &seq, &labels, &range, arms)?;
             let (points, boxes) = detection.unzip();
-            (vec![(None, rows)], points, boxes, frames, n)
+            let per_arm = rows.into_iter().map(|r| vec![(None, r)]).collect();
+            (per_arm, points, boxes, frames, n)
         }
         DetectorKind::PointRcnn => {
-            // Read once: both groups' runs and the report take the same detections.
+            // Read once: every run and the report take the same detections.
             let merged = pointrcnn_merged(opts, &seq, &range)?;
-            let mut out = Vec::new();
+            let mut per_arm = Vec::new();
             let mut n = 0;
-            for (group, class) in [
-                (Group::People, DetectionClass::Pedestrian),
-                (Group::Vehicles, DetectionClass::Car),
-            ] {
-                let (rows, dets) = track_pointrcnn(opts, &seq, class, &range, &merged)?;
-                n = dets;
-                out.push((Some(group), rows));
+            for arm in arms {
+                let mut out = Vec::new();
+                for (group, class) in [
+                    (Group::People, DetectionClass::Pedestrian),
+                    (Group::Vehicles, DetectionClass::Car),
+                ] {
+                    let tracking = tracking_with(
+                        arm.variant.as_deref(),
+                        &TrackingConfig {
+                            association: opts.config.tracking.association,
+                            ..preset(class, Latency::Online).tracking
+                        },
+                    )?;
+                    let (rows, dets) = track_pointrcnn(&seq, class, &tracking, &range, &merged)?;
+                    n = dets;
+                    out.push((Some(group), rows));
+                }
+                per_arm.push(out);
             }
             let boxes = opts
                 .detection_report
                 .then(|| pointrcnn_box_report(&seq, &labels, &range, &merged));
-            (out, None, boxes, (range.end - range.start) as usize, n)
+            (per_arm, None, boxes, (range.end - range.start) as usize, n)
         }
     };
     let loop_s = started.elapsed().as_secs_f64();
-    // Write the rows (for PointRCNN, one file per group's run: data/SSSS.txt holds the people
-    // run's rows, data_vehicles/ the vehicles run's).
-    for (group, rows) in &per_group {
-        let suffix = match group {
-            Some(Group::Vehicles) => "_vehicles",
-            _ => "",
-        };
-        results::write_results(
-            &opts.out_dir.join(format!("data{suffix}")).join(&name),
-            &rows.all,
-        )?;
-        results::write_results(
-            &opts.out_dir.join(format!("moving{suffix}")).join(&name),
-            &rows.moving,
-        )?;
-        eval::csv::write_rows(
-            &opts
-                .out_dir
-                .join(format!("tracks{suffix}_{:04}.csv", opts.seq)),
-            &rows.world,
-        )?;
-    }
-    let rows_for = |g: Group| -> &TrackRows {
-        per_group
-            .iter()
-            .find(|(pg, _)| pg.is_none() || *pg == Some(g))
-            .map(|(_, r)| r)
-            .unwrap_or(&per_group[0].1)
+    let scored = Scored {
+        seq: &seq,
+        oxts: &oxts,
+        labels: &labels,
+        range: &range,
+        name: &name,
     };
-    let mut scores = Vec::new();
-    for group in Group::ALL {
-        for moving in [false, true] {
-            let rows = rows_for(group);
-            let hyp = if moving { &rows.moving } else { &rows.all };
-            let a = agnostic::agnostic_rows(&labels, &seq.calib, &oxts, hyp, group, moving)?;
-            let metrics = eval::evaluate(&a.gt, &a.hyp, &group.metrics_options())?;
-            scores.push(ScoreRow {
-                group,
-                moving,
-                metrics,
-                counts: a.counts,
-            });
-        }
-    }
-    let moving_objects = follow_moving_objects(&labels, &seq.calib, &oxts, &|g| rows_for(g))?;
-    write_metrics_json(&opts.out_dir.join("metrics.json"), &scores)?;
-    if detection.is_some() || detection_boxes.is_some() {
-        let text: String = detection
-            .iter()
-            .map(DetectionReport::table)
-            .chain(detection_boxes.iter().map(BoxReport::table))
-            .collect::<Vec<_>>()
-            .join("\n");
-        let p = opts.out_dir.join("detection.txt");
-        std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
-    }
-    if opts.pictures {
-        super::pictures::top_view(
-            &opts.out_dir.join(format!("tracks_{:04}.svg", opts.seq)),
-            &seq,
-            &labels,
-            &rows_for(Group::Vehicles).world,
-            &range,
-        )?;
-    }
-    Ok(SegmentsReport {
-        scores,
-        detection,
-        detection_boxes,
-        moving_objects,
-        frames,
-        detections,
-        loop_s,
-        detector: opts.detector,
-    })
+    arms.iter()
+        .zip(per_arm)
+        .map(|(arm, per_group)| {
+            let (scores, moving_objects) =
+                scored.write_and_score(opts, &arm.out_dir, &per_group)?;
+            if detection.is_some() || detection_boxes.is_some() {
+                let text: String = detection
+                    .iter()
+                    .map(DetectionReport::table)
+                    .chain(detection_boxes.iter().map(BoxReport::table))
+                    .collect::<Vec<_>>()
+                    .join("\n");
+                let p = arm.out_dir.join("detection.txt");
+                std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
+            }
+            Ok(SegmentsReport {
+                scores,
+                detection: detection.clone(),
+                detection_boxes: detection_boxes.clone(),
+                moving_objects,
+                frames,
+                detections,
+                loop_s,
+                detector: opts.detector,
+            })
+        })
+        .collect()
 }
 
-/// What [`track_segments`] returns: rows, the detection reports (by points, by boxes) if
-/// asked, frames and segments.
+/// What one arm's rows are written and scored against.
+struct Scored<'a> {
+    seq: &'a Sequence,
+    oxts: &'a [kt::OxtsRow],
+    labels: &'a [KittiObject],
+    range: &'a Range<i64>,
+    /// `SSSS.txt`.
+    name: &'a str,
+}
+
+impl Scored<'_> {
+    /// Writes one arm's rows into `out_dir` (for PointRCNN, one file per group's run:
+    /// data/SSSS.txt holds the people run's rows, data_vehicles/ the vehicles run's), its
+    /// metrics.json and top view; returns its scores and how it followed the moving objects.
+    fn write_and_score(
+        &self,
+        opts: &SegmentsOptions,
+        out_dir: &Path,
+        per_group: &[(Option<Group>, TrackRows)],
+    ) -> Result<(Vec<ScoreRow>, Vec<ObjectFollow>)> {
+        let (seq, labels) = (self.seq, self.labels);
+        for (group, rows) in per_group {
+            let suffix = match group {
+                Some(Group::Vehicles) => "_vehicles",
+                _ => "",
+            };
+            results::write_results(
+                &out_dir.join(format!("data{suffix}")).join(self.name),
+                &rows.all,
+            )?;
+            results::write_results(
+                &out_dir.join(format!("moving{suffix}")).join(self.name),
+                &rows.moving,
+            )?;
+            eval::csv::write_rows(
+                &out_dir.join(format!("tracks{suffix}_{:04}.csv", opts.seq)),
+                &rows.world,
+            )?;
+        }
+        let rows_for = |g: Group| -> &TrackRows {
+            per_group
+                .iter()
+                .find(|(pg, _)| pg.is_none() || *pg == Some(g))
+                .map(|(_, r)| r)
+                .unwrap_or(&per_group[0].1)
+        };
+        let mut scores = Vec::new();
+        for group in Group::ALL {
+            for moving in [false, true] {
+                let rows = rows_for(group);
+                let hyp = if moving { &rows.moving } else { &rows.all };
+                let a = agnostic::agnostic_rows(labels, &seq.calib, self.oxts, hyp, group, moving)?;
+                let metrics = eval::evaluate(&a.gt, &a.hyp, &group.metrics_options())?;
+                scores.push(ScoreRow {
+                    group,
+                    moving,
+                    metrics,
+                    counts: a.counts,
+                });
+            }
+        }
+        let moving_objects =
+            follow_moving_objects(labels, &seq.calib, self.oxts, &|g| rows_for(g))?;
+        write_metrics_json(&out_dir.join("metrics.json"), &scores)?;
+        if opts.pictures {
+            super::pictures::top_view(
+                &out_dir.join(format!("tracks_{:04}.svg", opts.seq)),
+                seq,
+                labels,
+                &rows_for(Group::Vehicles).world,
+                self.range,
+            )?;
+        }
+        Ok((scores, moving_objects))
+    }
+}
+
+/// What [`track_segments`] returns: each arm's rows, the detection reports (by points, by
+/// boxes) if asked, frames and segments.
 type SegmentsRun = (
-    TrackRows,
+    Vec<TrackRows>,
     Option<(DetectionReport, BoxReport)>,
     usize,
     usize,
 );
 
-/// The seed method over the scans of `range`: rows, the detection report if asked, frames and
-/// segments.
+/// The seed method over the scans of `range`, detected once, one tracker per arm: each arm's
+/// rows, the detection report if asked, frames and segments.
 fn track_segments(
     opts: &SegmentsOptions,
     seq: &Sequence,
     labels: &[KittiObject],
     range: &Range<i64>,
+    arms: &[Arm],
 ) -> Result<SegmentsRun> {
     let mut source = KittiScans::open(&opts.data, opts.seq, range.clone())?;
     let poses = PoseTrack::new(seq.poses.clone())?;
-    let config = Config {
-        tracking: opts.tracking_on(&opts.config.tracking)?,
-        ..opts.config.clone()
-    };
-    let mut pipeline = Pipeline::new(&config)?;
-    let mut rows = SegmentRowsSink::new(&seq.calib, range.start, 0, opts.amodal);
+    let trackings = arms
+        .iter()
+        .map(|a| tracking_with(a.variant.as_deref(), &opts.config.tracking))
+        .collect::<Result<Vec<_>>>()?;
+    let mut pipeline = Pipeline::with_trackings(&opts.config, &trackings)?;
+    let mut rows: Vec<SegmentRowsSink> = (0..arms.len())
+        .map(|i| SegmentRowsSink::new(&seq.calib, range.start, i, opts.amodal))
+        .collect();
     let mut report = ReportSink::new(&seq.calib, labels, range.start, &opts.config.detection);
-    let mut views = super::pictures::FrameViewSink::new(
-        &seq.calib,
-        labels,
-        range.start,
-        &opts.picture_frames,
-        &opts.config.detection,
-    );
-    let mut mcap = open_mcap(opts)?;
+    let mut views: Vec<super::pictures::FrameViewSink> = (0..arms.len())
+        .map(|i| {
+            super::pictures::FrameViewSink::new(
+                &seq.calib,
+                labels,
+                range.start,
+                &opts.picture_frames,
+                &opts.config.detection,
+            )
+            .for_tracker(i)
+        })
+        .collect();
+    let mut mcaps = arms
+        .iter()
+        .enumerate()
+        .map(|(i, a)| open_mcap(a.mcap.as_deref(), opts, i))
+        .collect::<Result<Vec<_>>>()?;
     let summary = {
-        let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut rows];
+        let mut sinks: Vec<&mut dyn FrameSink> = Vec::new();
+        for r in &mut rows {
+            sinks.push(r);
+        }
         if opts.detection_report {
             sinks.push(&mut report);
         }
         if !opts.picture_frames.is_empty() {
-            sinks.push(&mut views);
+            for v in &mut views {
+                sinks.push(v);
+            }
         }
-        if let Some(m) = &mut mcap {
+        for m in mcaps.iter_mut().flatten() {
             sinks.push(m);
         }
         run_source(
@@ -563,21 +491,35 @@ fn track_segments(
         )
         .map_err(|e| e.in_context(format_args!("sequence {:04}", opts.seq)))?
     };
-    views.write(&opts.out_dir)?;
-    close_mcap(mcap)?;
+    for (v, arm) in views.iter().zip(arms) {
+        v.write(&arm.out_dir)?;
+    }
+    for m in mcaps {
+        close_mcap(m)?;
+    }
     let detection = opts
         .detection_report
         .then_some((report.report, report.box_report));
-    Ok((rows.rows, detection, summary.frames, summary.segments))
+    Ok((
+        rows.into_iter().map(|r| r.rows).collect(),
+        detection,
+        summary.frames,
+        summary.segments,
+    ))
 }
 
-/// The MCAP sink `opts.mcap` asks for.
+/// The MCAP sink of file `path`, drawing tracker `tracker`.
 #[cfg(feature = "foxglove")]
-fn open_mcap(opts: &SegmentsOptions) -> Result<Option<crate::output::foxglove::FoxgloveSink>> {
-    opts.mcap
-        .as_deref()
-        .map(|p| crate::output::foxglove::FoxgloveSink::create(p, &opts.config.sensor))
-        .transpose()
+fn open_mcap(
+    path: Option<&Path>,
+    opts: &SegmentsOptions,
+    tracker: usize,
+) -> Result<Option<crate::output::foxglove::FoxgloveSink>> {
+    path.map(|p| {
+        crate::output::foxglove::FoxgloveSink::create(p, &opts.config.sensor)
+            .map(|s| s.for_tracker(tracker))
+    })
+    .transpose()
 }
 
 #[cfg(feature = "foxglove")]
@@ -590,8 +532,8 @@ fn close_mcap(sink: Option<crate::output::foxglove::FoxgloveSink>) -> Result<()>
 
 /// Without the `foxglove` feature there is no writer: asking for an MCAP is an error.
 #[cfg(not(feature = "foxglove"))]
-fn open_mcap(opts: &SegmentsOptions) -> Result<Option<NoMcap>> {
-    match &opts.mcap {
+fn open_mcap(path: Option<&Path>, _: &SegmentsOptions, _: usize) -> Result<Option<NoMcap>> {
+    match path {
         Some(p) => Err(Error::invalid(
             p.display().to_string(),
             "writing an MCAP needs lidartrack built with the foxglove feature",
@@ -613,145 +555,6 @@ impl FrameSink for NoMcap {
 #[cfg(not(feature = "foxglove"))]
 fn close_mcap(_: Option<NoMcap>) -> Result<()> {
     Ok(())
-}
-
-/// PointRCNN's detections of all three classes in `range`, by frame.
-fn pointrcnn_merged(
-    opts: &SegmentsOptions,
-    seq: &Sequence,
-    range: &Range<i64>,
-) -> Result<HashMap<i64, Vec<Detection>>> {
-    let mut by_frame: HashMap<i64, Vec<Detection>> = HashMap::new();
-    for c in [
-        DetectionClass::Pedestrian,
-        DetectionClass::Car,
-        DetectionClass::Cyclist,
-    ] {
-        for d in seq.detections(&opts.data, c)? {
-            if range.contains(&d.frame) {
-                by_frame.entry(d.frame).or_default().push(d);
-            }
-        }
-    }
-    Ok(by_frame)
-}
-
-/// The detections of `merged` scoring at least `min_score`, by frame, and their number.
-fn scoring_at_least(
-    merged: &HashMap<i64, Vec<Detection>>,
-    min_score: f64,
-) -> (HashMap<i64, Vec<Detection>>, usize) {
-    let mut n = 0;
-    let kept = merged
-        .iter()
-        .map(|(&frame, dets)| {
-            let kept: Vec<Detection> = dets
-                .iter()
-                .filter(|d| d.score >= min_score)
-                .cloned()
-                .collect();
-            n += kept.len();
-            (frame, kept)
-        })
-        .collect();
-    (kept, n)
-}
-
-/// A detection's box in the velodyne frame.
-fn velo_box(calib: &Calib, d: &Detection) -> OrientedBox {
-    let v = calib.point_cam_to_velo(d.loc_cam);
-    OrientedBox {
-        centre_m: [v[0], v[1]],
-        bottom_z_m: v[2],
-        dims_hwl: d.dims_hwl,
-        heading_rad: kt::rot_y_to_velo_yaw(d.rot_y),
-    }
-}
-
-/// The box rule over PointRCNN's merged detections as the runs are fed them: every class,
-/// scores from the lower of the two online presets' `min_score` (both 0: every detection).
-fn pointrcnn_box_report(
-    seq: &Sequence,
-    labels: &[KittiObject],
-    range: &Range<i64>,
-    merged: &HashMap<i64, Vec<Detection>>,
-) -> BoxReport {
-    let min_score = preset(DetectionClass::Pedestrian, Latency::Online)
-        .min_score
-        .min(preset(DetectionClass::Car, Latency::Online).min_score);
-    let (by_frame, _) = scoring_at_least(merged, min_score);
-    let by_label = LabelBox::by_frame(&seq.calib, labels);
-    let mut report = BoxReport::new("PointRCNN, all classes");
-    let mut boxes = Vec::new();
-    for frame in range.clone() {
-        boxes.clear();
-        if let Some(dets) = by_frame.get(&frame) {
-            boxes.extend(dets.iter().map(|d| velo_box(&seq.calib, d)));
-        }
-        let frame_labels = by_label.get(&frame).map(Vec::as_slice).unwrap_or(&[]);
-        report.add_frame(frame_labels, &boxes, &seq.calib);
-    }
-    report
-}
-
-/// PointRCNN's boxes of all classes, class dropped, tracked with the online preset of `class`
-/// and the configuration's association mode; rows by the preset's online rule (score filter,
-/// birth threshold, running mean score), written only in frames a track is updated, as for
-/// segments. Returns the rows and the number of detections tracked.
-fn track_pointrcnn(
-    opts: &SegmentsOptions,
-    seq: &Sequence,
-    class: DetectionClass,
-    range: &Range<i64>,
-    merged: &HashMap<i64, Vec<Detection>>,
-) -> Result<(TrackRows, usize)> {
-    let p = preset(class, Latency::Online);
-    // The preset's kinematics with the configured association mode, then the variant, if any.
-    let cfg = opts.tracking_on(&TrackingConfig {
-        association: opts.config.tracking.association,
-        ..p.tracking.clone()
-    })?;
-    let (by_frame, n) = scoring_at_least(merged, p.min_score);
-    let mut pipeline = Pipeline::trackers_only(&cfg, &[cfg.association])?;
-    let mut rows = TrackRows::default();
-    let mut scores: HashMap<u64, (f64, u32)> = HashMap::new();
-    let mut obs = Vec::new();
-    for frame in range.clone() {
-        let pose = *seq.pose(frame)?;
-        let dets = by_frame.get(&frame).map(Vec::as_slice).unwrap_or(&[]);
-        let boxes: Vec<OrientedBox> = dets.iter().map(|d| velo_box(&seq.calib, d)).collect();
-        obs.clear();
-        for (i, (d, b)) in dets.iter().zip(&boxes).enumerate() {
-            obs.push(Observation {
-                position_vehicle_m: b.centre_m,
-                features: None,
-                size_m: Some([d.dims_hwl[2], d.dims_hwl[1], d.dims_hwl[0]]),
-                score: Some(d.score),
-                yaw_rad: Some(b.heading_rad),
-                source_index: i,
-            });
-        }
-        let tracked = pipeline
-            .track(pose.time_s, &pose, &obs)
-            .map_err(|e| e.in_context(format_args!("sequence {:04} frame {frame}", seq.seq)))?;
-        for t in tracked.tracks() {
-            let Some(j) = t.last_observation else {
-                continue;
-            };
-            let e = scores.entry(t.id).or_insert((0.0, 0));
-            e.0 += dets[j].score;
-            e.1 += 1;
-            let mean = e.0 / f64::from(e.1);
-            if !t.is_confirmed() || mean < p.rule.min_confidence {
-                continue;
-            }
-            let mut row = result_row(&seq.calib, frame, t.id as i64, &boxes[j], dets[j].score);
-            // The detection's own camera-frame box, as the per-class path writes it.
-            row.bbox = dets[j].bbox;
-            rows.push(&pose, t, &boxes[j], row);
-        }
-    }
-    Ok((rows, n))
 }
 
 /// Every labelled person or vehicle that moves in some frame, scored alone against the moving

@@ -12,7 +12,7 @@
 
 use std::fmt::{self, Display, Formatter};
 
-use super::run::{run_segments, SegmentsOptions, SegmentsReport};
+use super::run::{run_arms, tracking_with, Arm, SegmentsOptions, SegmentsReport};
 use crate::error::{Error, Result};
 use crate::kitti::agnostic::Group;
 use crate::track::variants;
@@ -45,8 +45,9 @@ pub fn all_names() -> Vec<String> {
         .collect()
 }
 
-/// Runs `opts` once per variant in `names` (`all` expands to [`all_names`]), each into
-/// `opts.out_dir/variant-NAME/`.
+/// Runs `opts` with one tracker per variant in `names` (`all` expands to [`all_names`]) on one
+/// reading and detection of the sequence, each variant's files into `opts.out_dir/variant-NAME/`
+/// (its MCAP too, under `opts.mcap`'s file name).
 pub fn run_variants(opts: &SegmentsOptions, names: &[String]) -> Result<VariantsReport> {
     let mut expanded = Vec::new();
     for n in names {
@@ -59,19 +60,29 @@ pub fn run_variants(opts: &SegmentsOptions, names: &[String]) -> Result<Variants
     if expanded.is_empty() {
         return Err(Error::invalid("variants", "no variant named"));
     }
-    let mut runs = Vec::new();
-    for name in expanded {
-        let mut o = opts.clone();
-        o.tracking_variant(&name)?;
-        o.out_dir = opts.out_dir.join(format!("variant-{name}"));
-        // One MCAP per variant, in its folder.
-        if let Some(m) = &opts.mcap {
-            o.mcap = Some(o.out_dir.join(m.file_name().unwrap_or("run.mcap".as_ref())));
-        }
-        let report = run_segments(&o).map_err(|e| e.in_context(format!("variant {name}")))?;
-        runs.push(VariantRun { name, report });
+    let mut arms = Vec::new();
+    for name in &expanded {
+        // An unknown name fails here, before the sequence is read.
+        tracking_with(Some(name), &opts.config.tracking)?;
+        let out_dir = opts.out_dir.join(format!("variant-{name}"));
+        let mcap = opts
+            .mcap
+            .as_ref()
+            .map(|m| out_dir.join(m.file_name().unwrap_or("run.mcap".as_ref())));
+        arms.push(Arm {
+            variant: Some(name.clone()),
+            out_dir,
+            mcap,
+        });
     }
-    Ok(VariantsReport { runs })
+    let reports = run_arms(opts, &arms)?;
+    Ok(VariantsReport {
+        runs: expanded
+            .into_iter()
+            .zip(reports)
+            .map(|(name, report)| VariantRun { name, report })
+            .collect(),
+    })
 }
 
 impl SegmentsOptions {

@@ -1,5 +1,5 @@
-//! The pipeline's frames into Foxglove messages: each [`Frame`] (scan, segments, tracks of the
-//! first tracker, ego pose) in; one [`FoxgloveFrame`] written per frame, to the writer's MCAP
+//! The pipeline's frames into Foxglove messages: each [`Frame`] (scan, segments, tracks of one
+//! tracker, the first unless told, ego pose) in; one [`FoxgloveFrame`] written per frame, to the writer's MCAP
 //! file and/or live view, out.
 
 use super::{FoxgloveCounts, FoxgloveFrame, FoxgloveOptions, FoxgloveWriter, TrackBoxes};
@@ -14,6 +14,7 @@ pub struct FoxgloveSink {
     boxes: TrackBoxes,
     sensor_height_m: f64,
     labels: Vec<i32>,
+    tracker: usize,
 }
 
 impl FoxgloveSink {
@@ -39,7 +40,14 @@ impl FoxgloveSink {
             boxes: TrackBoxes::default(),
             sensor_height_m: sensor.height_m,
             labels: Vec::new(),
+            tracker: 0,
         }
+    }
+
+    /// Draws the tracks of the pipeline's tracker `i` (default 0).
+    pub fn for_tracker(mut self, i: usize) -> Self {
+        self.tracker = i;
+        self
     }
 
     /// The writer (its live address, its counts).
@@ -64,7 +72,7 @@ impl FrameSink for FoxgloveSink {
             }
         }
         let boxes = self.boxes.update(
-            frame.tracks(),
+            frame.tracks_of(self.tracker),
             frame.segments,
             &frame.ego,
             self.sensor_height_m,
