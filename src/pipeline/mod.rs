@@ -232,3 +232,30 @@ impl Pipeline {
         self.frames
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One tracker per configuration, in order, each with exactly its configuration; the
+    /// per-mode constructors are the special case; none is an error.
+    #[test]
+    fn one_tracker_per_tracking_configuration() {
+        let base = TrackingConfig::default();
+        let wide = TrackingConfig {
+            gate_chi2: 40.0,
+            association: AssociationMode::Conventional,
+            ..base.clone()
+        };
+        let p = Pipeline::trackers_for(&[base.clone(), wide.clone()]).unwrap();
+        let got: Vec<&TrackingConfig> = p.trackers().iter().map(|t| t.config()).collect();
+        assert_eq!(got, vec![&base, &wide]);
+        let p = Pipeline::trackers_only(&wide, &[AssociationMode::Enhanced]).unwrap();
+        assert_eq!(p.tracker().config().gate_chi2, 40.0);
+        assert_eq!(p.tracker().config().association, AssociationMode::Enhanced);
+        assert!(Pipeline::trackers_for(&[]).is_err());
+        let p = Pipeline::with_trackings(&Config::default(), std::slice::from_ref(&wide)).unwrap();
+        assert!(p.perception().is_some());
+        assert_eq!(p.tracker().config(), &wide);
+    }
+}
