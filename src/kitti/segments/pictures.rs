@@ -86,7 +86,8 @@ pub fn top_view(
     }
 }
 
-/// A [`FrameSink`] that keeps what the chosen frames' pictures show (tracker 0's tracks).
+/// A [`FrameSink`] that keeps what the chosen frames' pictures show (the tracks of one tracker,
+/// 0 unless [`FrameViewSink::for_tracker`] says otherwise).
 pub struct FrameViewSink {
     labels: HashMap<i64, Vec<LabelBox>>,
     first_frame: i64,
