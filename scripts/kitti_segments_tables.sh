@@ -12,7 +12,7 @@ data=${2:-$here/../shared/data/kitti-tracking}
 out=${3:-$(mktemp -d)}
 runs=(
   "segments|segments|"
-  "segments, HDL-64E profile|segments|--config $here/docs/kitti-hdl64e.toml"
+  "segments, HDL-64E profile|segments|--config $here/config/kitti-hdl64e.toml"
   "PointRCNN merged|pointrcnn-merged|"
 )
 mkdir -p "$out"

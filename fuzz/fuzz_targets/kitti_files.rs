@@ -16,10 +16,10 @@
 
 use libfuzzer_sys::fuzz_target;
 use lidartrack::formats::kitti_bin;
-use lidartrack::kitti::dataset::{
+use lidartrack_studies::kitti::dataset::{
     parse_calib, parse_detections, parse_labels, parse_oxts, parse_results, poses, KittiObject,
 };
-use lidartrack::kitti::results::format_line;
+use lidartrack_studies::kitti::results::format_line;
 
 const NAME: &str = "fuzz.txt";
 

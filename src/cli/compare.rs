@@ -2,7 +2,7 @@
 //! association modes and prints the mean and spread of each metric per scenario and mode.
 //! With `--trajectories`, the real-motion experiment instead: every window of each recording,
 //! both modes (and any variants) on the same detections, per-scene and pooled tables with
-//! bootstrap intervals and paired differences (`lidartrack::experiment::real_motion`).
+//! bootstrap intervals and paired differences (`lidartrack_studies::experiment::real_motion`).
 
 use super::progress::Progress;
 use std::path::PathBuf;
@@ -10,9 +10,9 @@ use std::path::PathBuf;
 use clap::Args;
 use lidartrack::config::Config;
 use lidartrack::eval::Metrics;
-use lidartrack::experiment::{run_experiment, ExperimentOptions};
 use lidartrack::sim::Scenario;
 use lidartrack::track::AssociationMode;
+use lidartrack_studies::experiment::{run_experiment, ExperimentOptions};
 
 const BUILTINS: [&str; 4] = ["paper-crossing", "side-by-side", "behind-pole", "crowd"];
 
@@ -182,10 +182,10 @@ fn real_motion(
     cfg: &Config,
     json: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
-    use lidartrack::experiment::real_motion::{run_real_motion, Arm};
-    use lidartrack::experiment::windows::{both_modes, RealMotionOptions, Recording};
     use lidartrack::sim::scenario::VehiclePlan;
     use lidartrack::track::variants;
+    use lidartrack_studies::experiment::real_motion::{run_real_motion, Arm};
+    use lidartrack_studies::experiment::windows::{both_modes, RealMotionOptions, Recording};
 
     if a.variants.iter().any(|v| v == "list") {
         for v in variants::VARIANTS {
@@ -281,7 +281,7 @@ fn real_motion(
             size_floor_m: cfg.tracking.size_spread_floor_m,
             size_prior_m: cfg.tracking.size_prior_spread_m,
         };
-        let rows = lidartrack::experiment::geometry_study::study(
+        let rows = lidartrack_studies::experiment::geometry_study::study(
             &windows,
             &cfg.detection.normaliser(),
             &geo,
@@ -356,11 +356,11 @@ fn real_motion(
 /// The per-window differences `arm − baseline` of `run` as an SVG.
 pub(super) fn write_differences_svg(
     path: &std::path::Path,
-    run: &lidartrack::experiment::real_motion::RealMotionRun,
+    run: &lidartrack_studies::experiment::real_motion::RealMotionRun,
     baseline: usize,
     arm: usize,
 ) -> anyhow::Result<()> {
-    use lidartrack::output::window_plots::{differences_svg, WindowDifference};
+    use lidartrack_studies::plots::windows::{differences_svg, WindowDifference};
     let scenes: Vec<(String, Vec<WindowDifference>)> = run
         .scenes
         .iter()
@@ -396,8 +396,10 @@ pub(super) fn write_differences_svg(
 }
 
 /// One comparison as a text table: a row per arm, then a row per paired difference.
-pub(super) fn real_motion_table(t: &lidartrack::experiment::real_motion::Comparison) -> String {
-    use lidartrack::experiment::stats::{Interval, Metric};
+pub(super) fn real_motion_table(
+    t: &lidartrack_studies::experiment::real_motion::Comparison,
+) -> String {
+    use lidartrack_studies::experiment::stats::{Interval, Metric};
     let cell = |m: Metric, i: &Interval, signed: bool| {
         let k = if m.is_ratio() { 100.0 } else { 1.0 };
         let d = if m.is_ratio() { 1 } else { 0 };

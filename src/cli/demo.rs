@@ -10,11 +10,12 @@ use anyhow::Context;
 use clap::Args;
 use lidartrack::config::Config;
 use lidartrack::eval::{self, Metrics};
-use lidartrack::experiment::{run_experiment, Experiment, ExperimentOptions};
-use lidartrack::output::{plots, tracks};
+use lidartrack::output::tracks;
 use lidartrack::sim::Scenario;
 use lidartrack::track::AssociationMode;
 use lidartrack::types::FEATURE_NAMES;
+use lidartrack_studies::experiment::{run_experiment, Experiment, ExperimentOptions};
+use lidartrack_studies::plots::paper as plots;
 
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  lidartrack demo\n  \
@@ -137,8 +138,8 @@ fn recording_path(args: &DemoArgs) -> Option<PathBuf> {
 /// scene, both modes on the same detections, the same tables and figure as `compare
 /// --trajectories`, and one window's identities.
 fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
-    use lidartrack::experiment::real_motion::{run_real_motion, Arm};
-    use lidartrack::experiment::windows::{both_modes, RealMotionOptions, Recording};
+    use lidartrack_studies::experiment::real_motion::{run_real_motion, Arm};
+    use lidartrack_studies::experiment::windows::{both_modes, RealMotionOptions, Recording};
 
     let Some(path) = recording_path(args) else {
         println!(

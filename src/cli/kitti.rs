@@ -1,13 +1,15 @@
-//! `lidartrack kitti`: flags (`kitti_args.rs`) to [`lidartrack::kitti::run_kitti`],
-//! [`lidartrack::kitti::run_cv`] or [`lidartrack::kitti::segments::run_segments`], and the
+//! `lidartrack kitti`: flags (`kitti_args.rs`) to [`lidartrack_studies::kitti::run_kitti`],
+//! [`lidartrack_studies::kitti::run_cv`] or [`lidartrack_studies::kitti::segments::run_segments`], and the
 //! report printed.
 
 use anyhow::Context;
 use lidartrack::config::Config;
-use lidartrack::kitti::overrides::{parse_frame_range, parse_knob_value};
-use lidartrack::kitti::segments::{self, DetectorKind, SegmentsOptions};
-use lidartrack::kitti::PresetOverrides;
-use lidartrack::kitti::{self, ConfidenceRule, CvOptions, DetectionClass, KittiOptions, Latency};
+use lidartrack_studies::kitti::overrides::{parse_frame_range, parse_knob_value};
+use lidartrack_studies::kitti::segments::{self, DetectorKind, SegmentsOptions};
+use lidartrack_studies::kitti::PresetOverrides;
+use lidartrack_studies::kitti::{
+    self, ConfidenceRule, CvOptions, DetectionClass, KittiOptions, Latency,
+};
 
 pub use super::kitti_args::KittiArgs;
 use super::kitti_args::{Class, ConfidenceArg, DetectorArg};

@@ -1,6 +1,11 @@
-//! The module layering drawn in `src/lib.rs` is true in the code: a module refers only to
-//! modules of the layers above its own row of the table, never to one of its own row or below.
-//! References are `crate::name` paths in code outside comments and unit-test modules.
+//! The layering drawn in the workspace is true in the code, at two levels:
+//! - **crates**: each crate depends only on the crates before it in the order of the root
+//!   `Cargo.toml` (core ← lidartrack ← studies ← the command), so the product never depends on
+//!   the studies and the core on nothing of the project's;
+//! - **modules**: inside each library crate, a module refers only to modules of the layers above
+//!   its own row of the table in that crate's `lib.rs`, never to one of its own row or below.
+//!   References are `crate::name` paths in code outside comments and unit-test modules; in
+//!   `lidartrack` the core's re-exported modules sit above every row.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -81,10 +86,16 @@ fn referenced(code: &str) -> Vec<String> {
     out
 }
 
-#[test]
-fn every_module_uses_only_the_layers_above_it() {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The module violations of one library crate (`crates/NAME`); `above` are names every module
+/// may use (the core's modules, re-exported by `lidartrack`).
+fn module_violations(crate_dir: &Path, above: &[&str]) -> Vec<String> {
+    let src = crate_dir.join("src");
     let layer = layers(&std::fs::read_to_string(src.join("lib.rs")).unwrap());
+    assert!(layer.len() >= 3, "{}: a table of modules", src.display());
     let mut files = Vec::new();
     rust_files(&src, &mut files);
     let mut violations = Vec::new();
@@ -97,43 +108,115 @@ fn every_module_uses_only_the_layers_above_it() {
             .as_os_str()
             .to_string_lossy();
         let top = top.trim_end_matches(".rs").to_string();
-        if top == "cli" || top == "main" || top == "lib" {
-            continue; // the binary and the crate root may use everything
+        if top == "lib" {
+            continue; // the crate root may use everything
         }
         let Some(&own) = layer.get(&top) else {
             violations.push(format!(
                 "{}: module `{top}` is not in lib.rs's table",
-                rel.display()
+                f.display()
             ));
             continue;
         };
         let code = code_of(&std::fs::read_to_string(&f).unwrap());
         for name in referenced(&code) {
-            // the crate root re-exports the error types
+            // the crate roots re-export the error types
             let name = match name.as_str() {
                 "Error" | "Result" => "error".to_string(),
                 _ => name,
             };
-            if name == top {
+            if name == top || above.contains(&name.as_str()) {
                 continue;
             }
             match layer.get(&name) {
                 Some(&l) if l < own => {}
                 Some(_) => violations.push(format!(
                     "{}: `{top}` (layer {own}) uses `crate::{name}` (layer {})",
-                    rel.display(),
+                    f.display(),
                     layer[&name]
                 )),
                 None => violations.push(format!(
                     "{}: `crate::{name}` is not a module of lib.rs's table",
-                    rel.display()
+                    f.display()
                 )),
             }
         }
     }
+    violations
+}
+
+#[test]
+fn every_module_uses_only_the_layers_above_it() {
+    let crates = workspace().join("crates");
+    let core = ["error", "text", "types", "detect", "track", "eval"];
+    let mut violations = module_violations(&crates.join("lidartrack-core"), &[]);
+    violations.extend(module_violations(&crates.join("lidartrack"), &core));
+    violations.extend(module_violations(&crates.join("lidartrack-studies"), &[]));
     violations.sort();
     violations.dedup();
     assert!(violations.is_empty(), "{}", violations.join("\n"));
+}
+
+/// The project's crates a manifest depends on (normal dependencies, not dev- or build-).
+fn project_dependencies(manifest: &Path, ours: &[&str]) -> Vec<String> {
+    let text = std::fs::read_to_string(manifest).unwrap();
+    let mut out = Vec::new();
+    let mut in_deps = false;
+    for line in text.lines() {
+        let line = line.trim();
+        if line.starts_with('[') {
+            in_deps = line == "[dependencies]";
+            continue;
+        }
+        if !in_deps {
+            continue;
+        }
+        let name = line
+            .split(['=', '.', ' '])
+            .next()
+            .unwrap_or_default()
+            .trim();
+        if ours.contains(&name) {
+            out.push(name.to_string());
+        }
+    }
+    out
+}
+
+#[test]
+fn every_crate_depends_only_on_the_crates_before_it() {
+    let root = workspace();
+    // The order of the root manifest's comment, lowest first; the Python package sits beside
+    // the command (it may use the product, never the studies).
+    let order = [
+        ("lidartrack-core", "crates/lidartrack-core/Cargo.toml"),
+        ("lidartrack", "crates/lidartrack/Cargo.toml"),
+        ("lidartrack-studies", "crates/lidartrack-studies/Cargo.toml"),
+        ("lidartrack-cli", "Cargo.toml"),
+    ];
+    let ours: Vec<&str> = order.iter().map(|(n, _)| *n).collect();
+    let mut violations = Vec::new();
+    for (i, (name, manifest)) in order.iter().enumerate() {
+        for dep in project_dependencies(&root.join(manifest), &ours) {
+            let j = ours.iter().position(|n| *n == dep).unwrap();
+            if j >= i {
+                violations.push(format!("{name} depends on {dep}, which comes after it"));
+            }
+        }
+    }
+    let py = project_dependencies(&root.join("python/Cargo.toml"), &ours);
+    if py
+        .iter()
+        .any(|d| d == "lidartrack-studies" || d == "lidartrack-cli")
+    {
+        violations.push(format!("the Python package depends on {py:?}"));
+    }
+    assert!(violations.is_empty(), "{}", violations.join("\n"));
+    // The checker reads what it should: the product depends on the core.
+    let product = project_dependencies(&root.join(order[1].1), &ours);
+    assert_eq!(product, ["lidartrack-core"]);
+    let cli = project_dependencies(&root.join("Cargo.toml"), &ours);
+    assert_eq!(cli, ["lidartrack", "lidartrack-studies"]);
 }
 
 #[test]

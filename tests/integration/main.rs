@@ -11,6 +11,7 @@ mod evaluation;
 mod hostile;
 mod kitti;
 mod layering;
+mod profiles;
 mod output;
 mod run;
 mod simulation;

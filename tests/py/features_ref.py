@@ -3,7 +3,7 @@
 Usage: features_ref.py ROOT UNIT_M OUT.csv
 Reads every ROOT/<Class>/*.csv (LiDARNet layout, columns origin_x, origin_y, origin_z), scales
 the coordinates by UNIT_M and writes `path,f1,...,f8` per file, sorted like lidartrack sorts.
-Definitions as in lidartrack's docs (src/detect/features.rs), computed the textbook way: scatter
+Definitions as in lidartrack's docs (crates/lidartrack-core/src/detect/features.rs), computed the textbook way: scatter
 of centred points, numpy.linalg.eigh, per-axis numpy.median, plane through the centroid with the
 smallest eigenvector as normal, evaluated as a*x + b*y + c*z + d.
 """

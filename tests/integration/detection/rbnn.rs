@@ -246,7 +246,7 @@ fn clouds_spanning_a_huge_box_use_wide_keys() {
 fn clouds_a_kilometre_wide_find_columns_by_cursor() {
     // Blobs a kilometre apart in x and y: more column keys than the occupancy bitmap takes,
     // but compact cell keys, so the columns around a column come from the sorted-key cursors
-    // (src/detect/rbnn/mod.rs checks which path runs).
+    // (crates/lidartrack-core/src/detect/rbnn/mod.rs checks which path runs).
     let pts = blobs(
         11,
         &[

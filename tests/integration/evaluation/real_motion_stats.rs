@@ -3,9 +3,9 @@
 //! difference against a hand computation, pooling, and the choice made by cross-validation.
 
 use lidartrack::eval::Metrics;
-use lidartrack::experiment::real_motion::{RealMotionRun, WindowResult};
-use lidartrack::experiment::stats::{bootstrap, percentile, sum_counts, Counts, Metric};
-use lidartrack::experiment::windows::{RealMotionOptions, WindowSpec};
+use lidartrack_studies::experiment::real_motion::{RealMotionRun, WindowResult};
+use lidartrack_studies::experiment::stats::{bootstrap, percentile, sum_counts, Counts, Metric};
+use lidartrack_studies::experiment::windows::{RealMotionOptions, WindowSpec};
 
 fn counts(gt: f64, fn_: f64, fp: f64, idsw: f64) -> Counts {
     Counts {

@@ -6,10 +6,11 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use lidartrack::kitti::dataset::{self as kt, KittiObject, Sequence};
-use lidartrack::kitti::results::{self, WorldBox};
+use lidartrack::eval;
 use lidartrack::types::wrap_angle;
-use lidartrack::{eval, kitti};
+use lidartrack_studies::kitti;
+use lidartrack_studies::kitti::dataset::{self as kt, KittiObject, Sequence};
+use lidartrack_studies::kitti::results::{self, WorldBox};
 
 fn tools(test: &str) -> Option<(PathBuf, PathBuf, PathBuf)> {
     let data = crate::common::data_file(test, "kitti-tracking")?;

@@ -5,8 +5,8 @@
 
 use std::path::PathBuf;
 
-use lidartrack::kitti::dataset::{self as kt, DetectionClass, Sequence};
 use lidartrack::types::wrap_angle;
+use lidartrack_studies::kitti::dataset::{self as kt, DetectionClass, Sequence};
 
 fn dir(test: &str) -> Option<PathBuf> {
     crate::common::data_file(test, "kitti-tracking")

@@ -7,9 +7,9 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use lidartrack::config::Config;
 use lidartrack::eval::{evaluate, MetricsOptions, Row};
-use lidartrack::experiment::{run_experiment, Experiment, ExperimentOptions, ModeResult};
 use lidartrack::sim::Scenario;
 use lidartrack::track::AssociationMode;
+use lidartrack_studies::experiment::{run_experiment, Experiment, ExperimentOptions, ModeResult};
 
 /// Frames in which the two people are more than 1.5 m apart (while they walk merged into one
 /// segment, one track near both of them is the right answer, so identity is judged apart).

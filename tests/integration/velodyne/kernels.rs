@@ -1,7 +1,7 @@
 //! Every decoding kernel this CPU has against the reference decoder on the real captures
 //! (HDL-32E drive, VLP-16 indoor, a VLP-16 capture with a wrong product byte), at two cut
 //! angles: same scans, same points, bit for bit. Random packets of every model and return mode
-//! are checked next to the kernels (`src/sensor/velodyne/kernel/mod.rs`).
+//! are checked next to the kernels (`crates/lidartrack/src/sensor/velodyne/kernel/mod.rs`).
 
 use std::path::Path;
 

@@ -1,0 +1,61 @@
+//! Tracking (docs/method.md §7–9, paper §2.2–2.3): one frame of observations (segment centroids in the
+//! vehicle frame, with their normalised geometric features or an external detection's size) plus
+//! the ego pose in, the current tracks out (world frame, stable ids, state and covariance,
+//! status, moving flag).
+//!
+//! As in Autoware's `multi_object_tracker`, three concerns are kept apart:
+//! - **motion model** ([`kalman`]): constant-velocity Kalman filter on `[x, y, ẋ, ẏ]` in the world
+//!   frame, white-acceleration process noise, Joseph-form update;
+//! - **association** (`gating`, `assignment`, [`geometric`]): χ² gate on the squared
+//!   Mahalanobis distance, a spatial grid for candidate pairs, independent gated groups
+//!   (connected components), optimal one-to-one assignment per group with `lsap`, and in
+//!   `enhanced` mode the paper's geometric model deciding inside ambiguous groups;
+//! - **life cycle** (`lifecycle`): tentative → confirmed (M of N), coasting, occluded,
+//!   deletion, duplicate merge, moving/stationary with hysteresis.
+//!
+//! [`Tracker`] puts them together; it owns no I/O. The method and every default are argued in
+//! `docs/tracking.md`.
+
+pub(crate) mod assignment;
+pub mod boxes;
+mod config;
+pub(crate) mod gating;
+pub mod geometric;
+pub mod kalman;
+pub(crate) mod lifecycle;
+mod tracker;
+pub mod variants;
+
+pub use config::{AssociationMode, TrackingConfig};
+pub use geometric::{GeometricKind, GeometricModel};
+pub use tracker::{Track, TrackStatus, Tracker};
+
+use crate::types::FeatureVector;
+
+/// One detected object in one frame, as the tracker sees it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Observation {
+    /// Centroid `(x_v, y_v)` in the vehicle frame, metres.
+    pub position_vehicle_m: [f64; 2],
+    /// The segment's eight features, already normalised with the detection stage's η.
+    pub features: Option<FeatureVector>,
+    /// Box size `(length, width, height)`, metres, for external detections without points.
+    pub size_m: Option<[f64; 3]>,
+    /// Detector confidence, if any (informational).
+    pub score: Option<f64>,
+    /// Heading of an external box in the vehicle frame, radians (informational).
+    pub yaw_rad: Option<f64>,
+    /// Index of this observation in the caller's list, reported back on the track.
+    pub source_index: usize,
+}
+
+impl Observation {
+    /// An observation at a vehicle-frame position with nothing else.
+    pub fn at(x_v: f64, y_v: f64, source_index: usize) -> Self {
+        Self {
+            position_vehicle_m: [x_v, y_v],
+            source_index,
+            ..Self::default()
+        }
+    }
+}
