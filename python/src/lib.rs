@@ -71,12 +71,7 @@ fn sensor_of(name: Option<&str>, cfg: &Config) -> PyResult<SensorModel> {
 fn mode_of(name: Option<&str>, cfg: &Config) -> PyResult<AssociationMode> {
     match name {
         None => Ok(cfg.tracking.association),
-        Some("enhanced") => Ok(AssociationMode::Enhanced),
-        Some("conventional") => Ok(AssociationMode::Conventional),
-        Some(other) => Err(invalid(
-            "mode",
-            format!("unknown association mode '{other}' (expected enhanced or conventional)"),
-        )),
+        Some(s) => s.parse().map_err(|m: String| invalid("mode", m)),
     }
 }
 
@@ -1051,14 +1046,7 @@ fn run_input<'py>(
 // Evaluation
 
 fn hota_of(name: &str) -> PyResult<HotaSimilarity> {
-    match name {
-        "half" => Ok(HotaSimilarity::Half),
-        "full" => Ok(HotaSimilarity::Full),
-        other => Err(invalid(
-            "hota_sim",
-            format!("unknown HOTA similarity '{other}' (expected half or full)"),
-        )),
-    }
+    name.parse().map_err(|m: String| invalid("hota_sim", m))
 }
 
 fn rows_of(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<Row>> {

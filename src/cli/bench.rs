@@ -9,7 +9,7 @@ use clap::{Args, Subcommand};
 use lidartrack::config::Config;
 use lidartrack::dataset::scan_file::{read_scan_file, resample};
 use lidartrack::detect::Detector;
-use lidartrack::types::{Scan, SensorModel};
+use lidartrack::types::Scan;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -34,12 +34,10 @@ struct BenchDetectArgs {
     /// Scan file (.pcd or KITTI .bin).
     #[arg(long, value_name = "SCAN")]
     input: PathBuf,
-    /// Sensor model, for ring inference.
-    #[arg(long, default_value = "hdl32e")]
-    sensor: SensorModel,
-    /// Configuration file ([detection] section); defaults otherwise.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    sensor: super::flags::SensorFlag,
+    #[command(flatten)]
+    config: super::flags::ConfigFlag,
     /// Timed runs per measurement (after 3 warm-up runs), at least 1.
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     repeat: u64,
@@ -95,11 +93,10 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
-    let cfg = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
-    let file = read_scan_file(&args.input, args.sensor)?;
+    let cfg = args
+        .config
+        .resolve(Config::default, Some(&args.sensor), None)?;
+    let file = read_scan_file(&args.input, cfg.sensor.model)?;
     let repeat = args.repeat as usize;
     println!(
         "{} ({} points, rings {}), median of {repeat} runs, milliseconds (stages: wall clock)",

@@ -29,9 +29,8 @@ pub struct CompareArgs {
     /// Number of seeds per scenario (seeds 1..=N).
     #[arg(long, default_value_t = 3)]
     seeds: u64,
-    /// Configuration file.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    config: super::flags::ConfigFlag,
     /// Stop each run after this many frames.
     #[arg(long)]
     frames: Option<usize>,
@@ -107,10 +106,7 @@ const COLUMNS: [(&str, Getter); 8] = [
 
 pub fn run(args: CompareArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.seeds >= 1, "--seeds must be at least 1");
-    let cfg = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
+    let cfg = args.config.load()?;
     if !args.real.trajectories.is_empty() || args.real.variants.iter().any(|v| v == "list") {
         return real_motion(&args.real, &cfg, args.json.as_deref());
     }

@@ -8,7 +8,6 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use lidartrack::config::Config;
 use lidartrack::sensor::pcap::{CaptureFilter, CaptureSource};
 use lidartrack::sensor::velodyne::{Calibration, DecodeOptions, ModelChoice};
 use lidartrack::source::ScanSource;
@@ -37,9 +36,8 @@ pub struct ConvertArgs {
     /// Output format.
     #[arg(long, value_enum, default_value = "pcd")]
     format: Format,
-    /// Configuration file ([sensor], [velodyne]).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    config: super::flags::ConfigFlag,
     /// Decode as this model, whatever the product byte says (hdl32e, vlp16, vlp32c).
     #[arg(long)]
     model: Option<SensorModel>,
@@ -49,10 +47,7 @@ pub struct ConvertArgs {
 }
 
 pub fn run(args: ConvertArgs) -> anyhow::Result<()> {
-    let config = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
+    let config = args.config.load()?;
     let mut options = DecodeOptions::from_config(&config.velodyne, &config.sensor)?;
     if let Some(m) = args.model {
         options.model = ModelChoice::Fixed(m);

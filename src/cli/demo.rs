@@ -44,9 +44,8 @@ pub struct DemoArgs {
     /// Random seed of the simulation.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Configuration file (default: the built-in defaults).
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    config: super::flags::ConfigFlag,
     /// Stop after this many frames.
     #[arg(long)]
     frames: Option<usize>,
@@ -62,10 +61,7 @@ pub struct DemoArgs {
 }
 
 pub fn run(args: DemoArgs) -> anyhow::Result<()> {
-    let cfg = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
+    let cfg = args.config.load()?;
     let scenario = Scenario::load(&args.scenario)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;

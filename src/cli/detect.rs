@@ -9,7 +9,7 @@ use clap::Args;
 use lidartrack::config::Config;
 use lidartrack::dataset::scan_file::read_scan_file;
 use lidartrack::detect::{Detector, Segment};
-use lidartrack::types::{SensorModel, FEATURE_NAMES};
+use lidartrack::types::FEATURE_NAMES;
 
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  \
@@ -22,12 +22,10 @@ pub struct DetectArgs {
     /// Scan file: .pcd (ascii, binary, binary_compressed) or KITTI .bin.
     #[arg(long, value_name = "SCAN")]
     input: PathBuf,
-    /// Sensor model, for ring inference when the file has no ring field.
-    #[arg(long, default_value = "hdl32e")]
-    sensor: SensorModel,
-    /// Configuration file (its [detection] section is used); defaults otherwise.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    sensor: super::flags::SensorFlag,
+    #[command(flatten)]
+    config: super::flags::ConfigFlag,
     /// Output folder for segments.csv and segment_points.csv.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -43,11 +41,10 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     if args.out.is_none() && args.labels.is_none() {
         anyhow::bail!("give --out DIR and/or --labels FILE (see lidartrack detect --help)");
     }
-    let cfg = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
-    let file = read_scan_file(&args.input, args.sensor)?;
+    let cfg = args
+        .config
+        .resolve(Config::default, Some(&args.sensor), None)?;
+    let file = read_scan_file(&args.input, cfg.sensor.model)?;
     let mut det = Detector::new(&cfg.detection)?;
     let mut record_labels = vec![-1i32; file.num_records];
     if args.clusters_only {
@@ -76,7 +73,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
             file.scan.points.len(),
             segs.len(),
             if file.rings_inferred {
-                format!(" (rings inferred for {})", args.sensor)
+                format!(" (rings inferred for {})", cfg.sensor.model)
             } else {
                 String::new()
             }

@@ -3,16 +3,9 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, ValueEnum};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::Args;
 use lidartrack::eval::{self, HotaSimilarity, Metrics, MetricsOptions};
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum Sim {
-    /// sim = max(0, 1 - d / (2·max_dist)) (default; TrackEval MOT-3D, kitti-score's CLI)
-    Half,
-    /// sim = max(0, 1 - d / max_dist)
-    Full,
-}
 
 #[derive(Debug, Args)]
 #[command(
@@ -33,9 +26,11 @@ pub struct EvalArgs {
     /// Matching distance on the ground plane, metres (pairs match iff d <= max-dist).
     #[arg(long, default_value_t = 1.0, value_name = "METRES")]
     max_dist: f64,
-    /// Scale of HOTA's similarity.
-    #[arg(long, value_enum, default_value = "half")]
-    hota_sim: Sim,
+    /// Scale of HOTA's similarity: half, sim = max(0, 1 - d / (2·max_dist)) (TrackEval MOT-3D,
+    /// kitti-score's CLI); full, sim = max(0, 1 - d / max_dist)
+    #[arg(long, default_value = "half", value_name = "SIM",
+          value_parser = PossibleValuesParser::new(HotaSimilarity::NAMES).try_map(|s| s.parse::<HotaSimilarity>()))]
+    hota_sim: HotaSimilarity,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -46,10 +41,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
     let tracks = eval::csv::read_rows(&args.tracks)?;
     let opts = MetricsOptions {
         max_dist_m: args.max_dist,
-        hota_similarity: match args.hota_sim {
-            Sim::Half => HotaSimilarity::Half,
-            Sim::Full => HotaSimilarity::Full,
-        },
+        hota_similarity: args.hota_sim,
     };
     let m = eval::evaluate(&gt, &tracks, &opts)?;
     if args.json {

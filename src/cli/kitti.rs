@@ -3,35 +3,25 @@
 //! report printed.
 
 use anyhow::Context;
-use lidartrack::config::Config;
 use lidartrack_studies::kitti::overrides::{parse_frame_range, parse_knob_value};
 use lidartrack_studies::kitti::segments::{self, DetectorKind, SegmentsOptions};
 use lidartrack_studies::kitti::PresetOverrides;
-use lidartrack_studies::kitti::{
-    self, ConfidenceRule, CvOptions, DetectionClass, KittiOptions, Latency,
-};
+use lidartrack_studies::kitti::{self, ConfidenceRule, CvOptions, KittiOptions, Latency};
 
 pub use super::kitti_args::KittiArgs;
-use super::kitti_args::{Class, ConfidenceArg, DetectorArg};
+use super::kitti_args::{ConfidenceArg, DetectorArg};
 use super::progress::Progress;
 
 pub fn run(args: KittiArgs) -> anyhow::Result<()> {
-    let mut tracking = None;
-    let mut config = None;
-    if let Some(p) = &args.config {
-        let c = Config::from_file(p)?;
-        tracking = Some(c.tracking.clone());
-        config = Some(c);
-    }
-    let association = args.mode.map(Into::into);
+    let association = args.mode.mode;
     if args.detector != DetectorArg::Pointrcnn {
         let [seq] = args.seq.as_slice() else {
             anyhow::bail!("--detector segments|pointrcnn-merged runs one sequence: give one --seq");
         };
-        let mut config = config.unwrap_or_else(segments::kitti_config);
-        if let Some(m) = association {
-            config.tracking.association = m;
-        }
+        // The command's default is the KITTI profile of the paper's values.
+        let config = args
+            .config
+            .resolve(segments::kitti_config, None, Some(&args.mode))?;
         let opts = SegmentsOptions {
             data: args.data,
             seq: seq
@@ -62,11 +52,8 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         print!("{}", segments::run_segments(&opts)?);
         return Ok(());
     }
-    let class = match args.class {
-        Some(Class::Pedestrian) => DetectionClass::Pedestrian,
-        Some(Class::Car) => DetectionClass::Car,
-        Some(Class::Cyclist) => DetectionClass::Cyclist,
-        None => anyhow::bail!("--class is required with --detector pointrcnn"),
+    let Some(class) = args.class else {
+        anyhow::bail!("--class is required with --detector pointrcnn");
     };
     let latency = match (args.online, args.offline) {
         (true, _) => Latency::Online,
@@ -74,6 +61,12 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
         _ => Latency::DEFAULT,
     };
     let max_mean_height_m = args.max_mean_height.as_deref().map(parse_knob_value);
+    // PointRCNN: the class preset is the default; a file's [tracking] replaces the preset's
+    // tracking values and --mode goes over both (PresetOverrides applies them in that order).
+    let tracking = match &args.config.path {
+        Some(_) => Some(args.config.load()?.tracking),
+        None => None,
+    };
     let overrides = PresetOverrides {
         tracking,
         association,

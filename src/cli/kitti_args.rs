@@ -2,15 +2,9 @@
 
 use std::path::PathBuf;
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, ValueEnum};
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-#[value(rename_all = "PascalCase")]
-pub(super) enum Class {
-    Pedestrian,
-    Car,
-    Cyclist,
-}
+use lidartrack_studies::kitti::DetectionClass;
 
 #[derive(Debug, Args)]
 #[command(
@@ -22,7 +16,9 @@ world frame) and OUT/metrics.json ({\"SSSS\": {...}, \"all\": {...}}, kitti-scor
 Pedestrian and Cyclist 1 m, Car 2 m, camera ground plane). The default output has a fixed lag of\n\
 10 frames (1 s); --online makes every row final at once, --offline post-processes whole tracks.\n\
 With --cv: leave-one-sequence-out cross-validation of the class's grid (OUT/cv.json and the\n\
-held-out rows in OUT/data/). See docs/evaluation.md."
+held-out rows in OUT/data/). With --config, the file's [tracking] section replaces the class\n\
+preset's tracking values (PointRCNN), or the whole file replaces the KITTI profile (segments);\n\
+--mode goes over both. See docs/evaluation.md."
 )]
 pub struct KittiArgs {
     /// A folder laid out like shared/data/kitti-tracking (calib/, oxts/, label_02/, detection/).
@@ -33,8 +29,9 @@ pub struct KittiArgs {
     pub(super) seq: Vec<String>,
     /// Object class to track and score (Pedestrian, Car or Cyclist; case-insensitive);
     /// PointRCNN's per-class path only.
-    #[arg(long, value_enum, ignore_case = true)]
-    pub(super) class: Option<Class>,
+    #[arg(long, value_name = "CLASS", ignore_case = true,
+          value_parser = PossibleValuesParser::new(DetectionClass::NAMES).try_map(|s| s.parse::<DetectionClass>()))]
+    pub(super) class: Option<DetectionClass>,
     /// Output folder.
     #[arg(long, value_name = "DIR")]
     pub(super) out: PathBuf,
@@ -106,12 +103,10 @@ pub struct KittiArgs {
     /// sequence with --offline].
     #[arg(long, value_name = "FRAMES")]
     pub(super) lag_frames: Option<u64>,
-    /// Configuration file; its [tracking] section replaces the class preset's tracking values.
-    #[arg(long, value_name = "FILE")]
-    pub(super) config: Option<PathBuf>,
-    /// Association mode (overrides the configuration).
-    #[arg(long, value_enum)]
-    pub(super) mode: Option<super::ModeArg>,
+    #[command(flatten)]
+    pub(super) config: super::flags::ConfigFlag,
+    #[command(flatten)]
+    pub(super) mode: super::flags::ModeFlag,
     /// What is tracked: PointRCNN's boxes of `--class` (kitti-score's per-class rule), the seed
     /// method on the raw scans (`segments`: velodyne/SSSS/*.bin), or PointRCNN's boxes of all
     /// three classes merged (`pointrcnn-merged`); the last two scored with the class-agnostic

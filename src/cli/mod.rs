@@ -9,6 +9,7 @@ mod demo;
 mod detect;
 mod eval;
 mod features;
+mod flags;
 mod info;
 mod kitti;
 mod kitti_args;
@@ -17,8 +18,7 @@ mod replay;
 mod run;
 mod simulate;
 
-use clap::{Parser, Subcommand, ValueEnum};
-use lidartrack::track::AssociationMode;
+use clap::{Parser, Subcommand};
 
 /// Multi-object tracking for a spinning 3D LiDAR on a moving ground vehicle.
 #[derive(Debug, Parser)]
@@ -78,24 +78,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Replay(args) => replay::run(args),
         Command::Info(args) => info::run(args),
         Command::Kitti(args) => kitti::run(args),
-    }
-}
-
-/// `--mode` of the commands that track: the command-line face of [`AssociationMode`].
-#[derive(Debug, Clone, Copy, ValueEnum)]
-enum ModeArg {
-    /// Plain GNN on the kinematic score.
-    Conventional,
-    /// The paper's: the geometric model decides ambiguous groups.
-    Enhanced,
-}
-
-impl From<ModeArg> for AssociationMode {
-    fn from(m: ModeArg) -> Self {
-        match m {
-            ModeArg::Conventional => AssociationMode::Conventional,
-            ModeArg::Enhanced => AssociationMode::Enhanced,
-        }
     }
 }
 

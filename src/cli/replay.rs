@@ -5,7 +5,6 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 
 use clap::Args;
-use lidartrack::config::Config;
 use lidartrack::sensor::pcap::CaptureFilter;
 
 #[derive(Debug, Args)]
@@ -33,16 +32,12 @@ pub struct ReplayArgs {
     /// Wait for every gap as recorded, however long.
     #[arg(long)]
     honour_gaps: bool,
-    /// Configuration file ([velodyne] data_port and source_address select the packets).
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    config: super::flags::ConfigFlag,
 }
 
 pub fn run(args: ReplayArgs) -> anyhow::Result<()> {
-    let config = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
+    let config = args.config.load()?;
     let filter = CaptureFilter::from_config(&config.velodyne)?;
     let max_gap_s = (!args.honour_gaps).then_some(args.max_gap);
     let bar = super::progress::Progress::new("replay", "packets", None);

@@ -12,7 +12,6 @@ use lidartrack::config::Config;
 use lidartrack::formats::rosbag::PoseSelector;
 use lidartrack::input::InputSpec;
 use lidartrack::job::{run_job_with_progress, JobOptions};
-use lidartrack::types::SensorModel;
 
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  \
@@ -94,15 +93,12 @@ pub struct RunArgs {
     /// Frame rate of a folder of scans without times, hertz.
     #[arg(long, default_value_t = 10.0, value_name = "HZ")]
     rate: f64,
-    /// Sensor model (ring inference for clouds without rings); default from the config.
-    #[arg(long, value_name = "MODEL")]
-    sensor: Option<SensorModel>,
-    /// Configuration file.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Association mode (default from the config: enhanced).
-    #[arg(long, value_enum)]
-    mode: Option<super::ModeArg>,
+    #[command(flatten)]
+    sensor: super::flags::SensorFlag,
+    #[command(flatten)]
+    config: super::flags::ConfigFlag,
+    #[command(flatten)]
+    mode: super::flags::ModeFlag,
     /// Ground truth CSV frame,id,x,y (world metres) to score against.
     #[arg(long, value_name = "GT.csv")]
     gt: Option<PathBuf>,
@@ -138,7 +134,7 @@ fn input_spec(args: &RunArgs) -> InputSpec {
         udp_position: args.gps_udp,
         poses: args.poses.clone(),
         rate_hz: args.rate,
-        sensor: args.sensor,
+        sensor: args.sensor.model,
         topic: args.topic.clone(),
         bag_poses: PoseSelector {
             topic: args.pose_topic.clone(),
@@ -151,16 +147,9 @@ fn input_spec(args: &RunArgs) -> InputSpec {
 }
 
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
-    let mut cfg = match &args.config {
-        Some(p) => Config::from_file(p)?,
-        None => Config::default(),
-    };
-    if let Some(m) = args.mode {
-        cfg.tracking.association = m.into();
-    }
-    if let Some(s) = args.sensor {
-        cfg.sensor.model = s;
-    }
+    let cfg = args
+        .config
+        .resolve(Config::default, Some(&args.sensor), Some(&args.mode))?;
     if args.input.is_none() == args.udp.is_none() {
         bail!("give exactly one of --input PATH and --udp ADDR");
     }

@@ -16,7 +16,8 @@ use crate::detect::DetectionConfig;
 use crate::error::{Error, Result};
 use crate::sensor::velodyne::VelodyneConfig;
 use crate::sensor::SensorConfig;
-use crate::track::TrackingConfig;
+use crate::track::{AssociationMode, TrackingConfig};
+use crate::types::SensorModel;
 
 /// The whole configuration. Unknown keys are an error, so a typo does not go unnoticed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default, DocumentedFields)]
@@ -34,7 +35,42 @@ pub struct Config {
     pub velodyne: VelodyneConfig,
 }
 
+/// What every command (and the Python package) lets a user set on top of a configuration file:
+/// `--sensor` and `--mode` (Python's `sensor=`, `mode=`). `None` leaves the file's value.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ConfigOverrides {
+    /// `[sensor] model`.
+    pub sensor: Option<SensorModel>,
+    /// `[tracking] association`.
+    pub association: Option<AssociationMode>,
+}
+
 impl Config {
+    /// The configuration a user asked for, by one rule everywhere: a flag over the file over the
+    /// default. `file` (validated, errors naming it) or, without one, `default()` (the command's
+    /// own starting point: the paper's values, or a dataset's profile); then `overrides`; then
+    /// the whole is validated again, since a sensor model decides which calibration fits.
+    pub fn resolve(
+        file: Option<&Path>,
+        default: impl FnOnce() -> Config,
+        overrides: ConfigOverrides,
+    ) -> Result<Self> {
+        let mut cfg = match file {
+            Some(p) => Self::from_file(p)?,
+            None => default(),
+        };
+        if let Some(s) = overrides.sensor {
+            cfg.sensor.model = s;
+        }
+        if let Some(m) = overrides.association {
+            cfg.tracking.association = m;
+        }
+        if overrides != ConfigOverrides::default() {
+            cfg.validate()?;
+        }
+        Ok(cfg)
+    }
+
     /// Reads a TOML configuration file; missing fields take their defaults. The result is
     /// [validated](Self::validate); errors name the file and the field.
     pub fn from_file(path: &Path) -> Result<Self> {
@@ -157,6 +193,41 @@ fn push_comment(out: &mut String, doc: &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resolve_puts_a_flag_over_the_file_over_the_default() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("c.toml");
+        std::fs::write(
+            &f,
+            "[sensor]\nmodel = \"vlp16\"\n[tracking]\nassociation = \"conventional\"\n",
+        )
+        .unwrap();
+        let none = ConfigOverrides::default();
+        // No file: the command's default, untouched.
+        let hdl64 = || {
+            let mut c = Config::default();
+            c.sensor.model = SensorModel::Hdl64e;
+            c
+        };
+        assert_eq!(Config::resolve(None, hdl64, none).unwrap(), hdl64());
+        // The file replaces the default as a whole.
+        let c = Config::resolve(Some(&f), hdl64, none).unwrap();
+        assert_eq!(c.sensor.model, SensorModel::Vlp16);
+        assert_eq!(c.tracking.association, AssociationMode::Conventional);
+        // Flags win over the file.
+        let flags = ConfigOverrides {
+            sensor: Some(SensorModel::Hdl32e),
+            association: Some(AssociationMode::Enhanced),
+        };
+        let c = Config::resolve(Some(&f), Config::default, flags).unwrap();
+        assert_eq!(c.sensor.model, SensorModel::Hdl32e);
+        assert_eq!(c.tracking.association, AssociationMode::Enhanced);
+        // A bad file is an error naming it, whatever the flags.
+        std::fs::write(&f, "[tracking]\nconfirm_hits = 0\n").unwrap();
+        let e = Config::resolve(Some(&f), Config::default, flags).unwrap_err();
+        assert!(e.to_string().contains("c.toml"), "{e}");
+    }
     use crate::types::SensorModel;
 
     /// Every `key = value` line of the documented TOML has a comment right above it.

@@ -135,3 +135,37 @@ fn shipped_normaliser_is_what_learning_on_lidarnet_gives() {
     let back = lidartrack::config::Config::from_file(&cfg).unwrap();
     assert_eq!(back.detection.normaliser(), n);
 }
+
+/// `--sensor` means the same in every command: a flag over the file over the default. Before
+/// the shared flag layer, `detect` ignored the configuration's `[sensor] model` (always hdl32e
+/// unless the flag was given) while `run` used it.
+#[test]
+fn detect_takes_the_sensor_from_the_flag_over_the_config_over_the_default() {
+    let Some(path) =
+        testing::data_file("detect_sensor_precedence", "pcd/kitti-drive/0000000000.pcd")
+    else {
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("kitti.toml");
+    std::fs::write(&cfg, "[sensor]\nmodel = \"hdl64e\"\n").unwrap();
+    let detect = |extra: &[&str]| {
+        let out = bin()
+            .args(["detect", "--input"])
+            .arg(&path)
+            .arg("--labels")
+            .arg(tmp.path().join("l.i32"))
+            .args(extra)
+            .output()
+            .unwrap();
+        // The summary line is on stderr (stdout stays for data).
+        let said = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{said}");
+        said
+    };
+    let c = cfg.to_str().unwrap();
+    let d = detect(&[]);
+    assert!(d.contains("rings inferred for hdl32e"), "{d}");
+    assert!(detect(&["--config", c]).contains("rings inferred for hdl64e"));
+    assert!(detect(&["--config", c, "--sensor", "vlp16"]).contains("rings inferred for vlp16"));
+}

@@ -46,7 +46,33 @@ pub enum HotaSimilarity {
     Full,
 }
 
+impl std::fmt::Display for HotaSimilarity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            HotaSimilarity::Half => "half",
+            HotaSimilarity::Full => "full",
+        })
+    }
+}
+
+/// `half` or `full` (case-insensitive), as `eval --hota-sim` and Python's `hota_sim=` take it.
+impl std::str::FromStr for HotaSimilarity {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "half" => Ok(HotaSimilarity::Half),
+            "full" => Ok(HotaSimilarity::Full),
+            _ => Err(format!(
+                "unknown HOTA similarity '{s}' (expected half or full)"
+            )),
+        }
+    }
+}
+
 impl HotaSimilarity {
+    /// Every similarity's name, as a user types it.
+    pub const NAMES: [&'static str; 2] = ["half", "full"];
+
     /// The distance `Z` (metres) at which the similarity reaches 0.
     pub fn zero_distance_m(self, max_dist_m: f64) -> f64 {
         match self {
@@ -577,6 +603,19 @@ fn hota(frames: &BTreeMap<i64, Frame>, zero_dist_m: f64, num_gt: usize, num_hyp:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hota_similarity_names_round_trip() {
+        for name in HotaSimilarity::NAMES {
+            let h: HotaSimilarity = name.parse().unwrap();
+            assert_eq!(h.to_string(), name);
+            assert_eq!(serde_json::to_string(&h).unwrap(), format!("\"{name}\""));
+        }
+        assert!("quarter"
+            .parse::<HotaSimilarity>()
+            .unwrap_err()
+            .contains("half or full"));
+    }
 
     fn r(frame: i64, id: i64, x_m: f64, y_m: f64) -> Row {
         Row {

@@ -19,11 +19,34 @@ pub enum AssociationMode {
 }
 
 impl AssociationMode {
+    /// Every mode's name, as a user types it (`--mode`, `association = ...`, Python's `mode=`).
+    pub const NAMES: [&'static str; 2] = ["conventional", "enhanced"];
+
     /// The mode's name as written in configuration files and reports.
     pub fn as_str(self) -> &'static str {
         match self {
             AssociationMode::Conventional => "conventional",
             AssociationMode::Enhanced => "enhanced",
+        }
+    }
+}
+
+impl std::fmt::Display for AssociationMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The names of [`AssociationMode::NAMES`], case-insensitive; the error says what is expected.
+impl std::str::FromStr for AssociationMode {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "conventional" => Ok(AssociationMode::Conventional),
+            "enhanced" => Ok(AssociationMode::Enhanced),
+            _ => Err(format!(
+                "unknown association mode '{s}' (expected conventional or enhanced)"
+            )),
         }
     }
 }
@@ -261,6 +284,26 @@ impl TrackingConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn association_mode_names_round_trip_through_from_str_and_display() {
+        for name in AssociationMode::NAMES {
+            let m: AssociationMode = name.parse().unwrap();
+            assert_eq!(m.to_string(), name);
+            // The configuration file spells it the same way.
+            let t: TrackingConfig = toml::from_str(&format!("association = \"{name}\"")).unwrap();
+            assert_eq!(t.association, m);
+        }
+        assert_eq!(
+            "Enhanced".parse::<AssociationMode>(),
+            Ok(AssociationMode::Enhanced)
+        );
+        let e = "greedy".parse::<AssociationMode>().unwrap_err();
+        assert!(
+            e.contains("'greedy'") && e.contains("conventional or enhanced"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn tracking_section_parses_and_validates() {

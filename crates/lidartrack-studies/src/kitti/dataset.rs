@@ -76,6 +76,9 @@ impl DetectionClass {
         }
     }
 
+    /// Every class's KITTI name.
+    pub const NAMES: [&'static str; 3] = ["Pedestrian", "Car", "Cyclist"];
+
     /// Parses a KITTI class name (case-insensitive).
     pub fn from_name(s: &str) -> Option<Self> {
         match s.to_ascii_lowercase().as_str() {
@@ -84,6 +87,21 @@ impl DetectionClass {
             "cyclist" => Some(DetectionClass::Cyclist),
             _ => None,
         }
+    }
+}
+
+impl std::fmt::Display for DetectionClass {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A KITTI class name, case-insensitive (`--class car`).
+impl std::str::FromStr for DetectionClass {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        Self::from_name(s.trim())
+            .ok_or_else(|| format!("unknown class '{s}' (expected Pedestrian, Car or Cyclist)"))
     }
 }
 
@@ -772,6 +790,17 @@ impl Sequence {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn class_names_round_trip_case_insensitive() {
+        for name in DetectionClass::NAMES {
+            let c: DetectionClass = name.parse().unwrap();
+            assert_eq!(c.to_string(), name);
+            assert_eq!(name.to_uppercase().parse::<DetectionClass>(), Ok(c));
+        }
+        let e = "Van".parse::<DetectionClass>().unwrap_err();
+        assert!(e.contains("'Van'") && e.contains("Cyclist"), "{e}");
+    }
 
     fn calib() -> Calib {
         let rz = nalgebra::Rotation3::from_euler_angles(0.01, -0.02, 0.03);
