@@ -20,11 +20,11 @@ use lidartrack::config::Config;
 use lidartrack::detect::{Detector, Segment};
 use lidartrack::eval::{self, HotaSimilarity, MetricsOptions, Row};
 use lidartrack::input::{open_input, InputKind, InputSpec, OpenedInput};
-use lidartrack::job::{run_job, JobOptions};
 use lidartrack::output::tracks::{status_str, TrackRow, TrackRowSink};
 use lidartrack::pipeline::{
-    observations_from_segments, run_source, FrameSink, Pipeline as RsPipeline, RunOptions,
+    observations_from_segments, process_source, FrameLoopOptions, FrameSink, Pipeline as RsPipeline,
 };
+use lidartrack::run::RunOptions;
 use lidartrack::sensor::rings;
 use lidartrack::track::{AssociationMode, Observation, TrackStatus};
 use lidartrack::types::{Point, Pose, PoseTrack, Scan as RsScan, SensorModel, FEATURE_NAMES};
@@ -942,12 +942,12 @@ impl Pipeline {
         let mut rows = TrackRowSink::new(0);
         let summary = {
             let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut rows];
-            run_source(
+            process_source(
                 input.inner.source.as_mut(),
                 &poses,
                 &mut self.inner,
                 &mut sinks,
-                RunOptions::default(),
+                FrameLoopOptions::default(),
             )
         };
         input.inner.poses = Some(poses);
@@ -989,7 +989,7 @@ fn run_input<'py>(
     if let Some(s) = sensor {
         cfg.sensor.model = s;
     }
-    let opts = JobOptions {
+    let opts = RunOptions {
         input: InputSpec {
             path: Some(input),
             poses,
@@ -1008,7 +1008,9 @@ fn run_input<'py>(
     };
     let mut notes = Vec::new();
     let report = py
-        .detach(|| run_job(&opts, &cfg, None, &mut |n| notes.push(n.to_string())))
+        .detach(|| {
+            lidartrack::run::run_input(&opts, &cfg, None, &mut |n| notes.push(n.to_string()))
+        })
         .map_err(err)?;
     if report.frames == 0 {
         return Err(invalid(

@@ -11,7 +11,7 @@ use clap::Args;
 use lidartrack::config::Config;
 use lidartrack::formats::rosbag::PoseSelector;
 use lidartrack::input::InputSpec;
-use lidartrack::job::{run_job_with_progress, JobOptions};
+use lidartrack::run::{run_input_with_progress, RunOptions};
 
 #[derive(Debug, Args)]
 #[command(after_help = "Examples:\n  \
@@ -167,7 +167,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         })
         .context("installing the Ctrl-C handler")?;
     }
-    let opts = JobOptions {
+    let opts = RunOptions {
         input: input_spec(&args),
         out_dir: args.out.clone(),
         mcap: args.mcap.clone(),
@@ -178,7 +178,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         max_dist_m: args.max_dist,
     };
     let bar = super::progress::Progress::new("lidartrack run", "frames", None);
-    let report = run_job_with_progress(
+    let report = run_input_with_progress(
         &opts,
         &cfg,
         Some(&stop),

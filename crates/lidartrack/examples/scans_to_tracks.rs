@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use lidartrack::config::Config;
 use lidartrack::dataset::folder::{FolderSource, FrameTiming};
 use lidartrack::output::tracks::TrackRowSink;
-use lidartrack::pipeline::{run_source, Pipeline, RunOptions};
+use lidartrack::pipeline::{process_source, FrameLoopOptions, Pipeline};
 use lidartrack::types::{Pose, PoseTrack, SensorModel};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -30,12 +30,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut pipeline = Pipeline::new(&cfg)?;
     let mut rows = TrackRowSink::new(0);
     let identity = PoseTrack::new(vec![Pose::default()])?;
-    let summary = run_source(
+    let summary = process_source(
         &mut source,
         &identity,
         &mut pipeline,
         &mut [&mut rows],
-        RunOptions::default(),
+        FrameLoopOptions::default(),
     )?;
     println!("frame,id,x_m,y_m,moving");
     for r in &rows.rows {

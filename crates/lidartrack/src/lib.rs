@@ -28,9 +28,9 @@
 //! # Ok::<(), lidartrack::Error>(())
 //! ```
 //!
-//! With raw scans, [`pipeline::Pipeline::new`] adds detection, and [`pipeline::run_source`]
+//! With raw scans, [`pipeline::Pipeline::new`] adds detection, and [`pipeline::process_source`]
 //! drives any [`source::ScanSource`] (capture, bag, scan folder, live sensor, simulator) through
-//! it into [`pipeline::FrameSink`]s; [`job::run_job`] is what `lidartrack run` does.
+//! it into [`pipeline::FrameSink`]s; [`run::run_input`] is what `lidartrack run` does.
 //!
 //! ## Modules, by layer
 //!
@@ -50,7 +50,7 @@
 //! | pipeline | [`pipeline`] | scan (or external boxes) + ego poses → segments, observations, tracks; the frame loop |
 //! | output | [`output`] | frames → track files, Foxglove MCAP and live view (WebSocket) |
 //! | inputs | [`input`] | whatever the user names (file, folder, bag, socket) → a scan source and its poses |
-//! | application | [`job`] | one input → track files (what `lidartrack run` does) |
+//! | application | [`run`] | one input → track files (what `lidartrack run` does) |
 //!
 
 pub use lidartrack_core::{detect, error, eval, text, track, types};
@@ -59,9 +59,9 @@ pub mod config;
 pub mod dataset;
 pub mod formats;
 pub mod input;
-pub mod job;
 pub mod output;
 pub mod pipeline;
+pub mod run;
 pub mod sensor;
 pub mod sim;
 pub mod source;

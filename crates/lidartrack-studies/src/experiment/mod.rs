@@ -31,7 +31,7 @@ use lidartrack::config::Config;
 use lidartrack::error::Result;
 use lidartrack::eval::{evaluate, Metrics, MetricsOptions, Row};
 use lidartrack::output::tracks::{TrackRow, TrackRowSink};
-use lidartrack::pipeline::{run_source, Frame, FrameSink, Pipeline, RunOptions};
+use lidartrack::pipeline::{process_source, Frame, FrameLoopOptions, FrameSink, Pipeline};
 use lidartrack::sim::source::SimSource;
 use lidartrack::sim::truth::people_truth;
 use lidartrack::sim::Scenario;
@@ -176,12 +176,12 @@ pub fn run_experiment(
     };
     // The simulator's own GPS/INS poses arrive as live poses; there is nothing to fall back on.
     let no_poses = PoseTrack::new(vec![Pose::default()])?;
-    run_source(
+    process_source(
         &mut source,
         &no_poses,
         &mut pipeline,
         &mut [&mut rec],
-        RunOptions {
+        FrameLoopOptions {
             require_live_poses: true,
             stop: None,
         },

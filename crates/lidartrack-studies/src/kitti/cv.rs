@@ -17,9 +17,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
+use super::benchmark::{to_json, SequenceInput};
 use super::dataset::DetectionClass;
 use super::presets::{Candidate, Grid};
-use super::run::{to_json, SequenceInput};
 use super::{results, score};
 use lidartrack::error::{Error, Result};
 use lidartrack::eval::{self, Metrics, Row};

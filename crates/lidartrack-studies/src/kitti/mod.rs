@@ -13,7 +13,7 @@
 //! - [`score`]: kitti-score's rule (ground-plane rows per class, the match gates);
 //! - [`agnostic`]: kitti-score's class-agnostic rule (people and vehicles, all or moving);
 //! - [`segments`]: the seed method on the raw scans (segments, not boxes), scored with it;
-//! - [`run`]: the whole command over many sequences ([`run_kitti`], with progress
+//! - [`benchmark`]: the whole command over many sequences ([`run_kitti`], with progress
 //!   [`run_kitti_with_progress`]);
 //! - [`cv`]: cross-validation across sequences ([`run_cv`]): each sequence scored with the
 //!   setting chosen without it;
@@ -22,6 +22,7 @@
 //! - `table`: the reports rendered as the command prints them (`Display`).
 
 pub mod agnostic;
+pub mod benchmark;
 pub mod cv;
 pub mod dataset;
 pub mod filter;
@@ -30,18 +31,17 @@ pub mod overrides;
 pub mod presets;
 pub mod results;
 pub mod rows;
-pub mod run;
 pub mod score;
 pub mod segments;
 mod table;
 pub mod tracking;
 
+pub use benchmark::{
+    list_sequences, run_kitti, run_kitti_with_progress, KittiOptions, KittiReport, SequenceInput,
+};
 pub use cv::{run_cv, run_cv_with_progress, CvOptions, CvReport};
 pub use dataset::{DetectionClass, Sequence};
 pub use overrides::PresetOverrides;
 pub use presets::{grid, knob, preset, Grid, Knob, Latency, Preset};
 pub use rows::{ConfidenceRule, OutputRule};
-pub use run::{
-    list_sequences, run_kitti, run_kitti_with_progress, KittiOptions, KittiReport, SequenceInput,
-};
 pub use tracking::{track_sequence, SequenceRun};

@@ -6,9 +6,9 @@
 use std::ops::Range;
 use std::path::Path;
 
+use super::benchmark::list_sequences;
 use super::presets::{knob, Grid, Knob, Preset};
 use super::rows::ConfidenceRule;
-use super::run::list_sequences;
 use lidartrack::error::{Error, Result};
 use lidartrack::track::{AssociationMode, TrackingConfig};
 

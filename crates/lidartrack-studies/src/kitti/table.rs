@@ -6,8 +6,8 @@
 
 use std::fmt::{self, Display, Formatter, Write};
 
+use super::benchmark::KittiReport;
 use super::cv::{criterion, CvReport};
-use super::run::KittiReport;
 use super::segments::{DetectorKind, SegmentsReport};
 use lidartrack::eval::Metrics;
 

@@ -8,17 +8,17 @@
 //! - [`Perception`] turns a scan into observations (rings, detection, deskewing, features);
 //! - [`Pipeline`] feeds them to one tracker, or to one tracker per association mode so that the
 //!   modes are compared on exactly the same detections ([`Pipeline::with_modes`]);
-//! - [`runner`] drives any [`crate::source::ScanSource`] through a pipeline into
+//! - [`frame_loop`] drives any [`crate::source::ScanSource`] through a pipeline into
 //!   [`FrameSink`]s (track rows, Foxglove, KITTI rows, your own).
 //!
 //! Every buffer is reused from frame to frame, so a stream of scans allocates next to nothing
 //! after the first frames.
 
+pub mod frame_loop;
 pub mod perception;
-pub mod runner;
 
+pub use frame_loop::{process_source, FrameLoopOptions, FrameLoopSummary, FrameSink};
 pub use perception::{observations_from_segments, Perceived, Perception};
-pub use runner::{run_source, FrameSink, RunOptions, RunSummary};
 
 use std::time::Instant;
 

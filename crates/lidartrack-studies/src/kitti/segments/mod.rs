@@ -1,5 +1,5 @@
 //! The seed method end to end on KITTI tracking: raw HDL-64E scans (`velodyne/SSSS/*.bin`) in,
-//! through the library's one frame loop ([`lidartrack::pipeline::run_source`]) — ground removal,
+//! through the library's one frame loop ([`lidartrack::pipeline::process_source`]) — ground removal,
 //! RBNN-2, segments, features, the tracker in the world frame of the OXTS poses — and KITTI
 //! result rows, detection quality against the labels, class-agnostic scores and pictures out.
 //!
@@ -9,9 +9,12 @@
 //!   segments, object points lost to the ground);
 //! - [`box_report`]: detection quality by boxes alone, the same rule for segments and
 //!   PointRCNN's boxes (coverage, centre within the scoring gate, splits, merges, unlabelled);
-//! - [`run`]: the whole sequence ([`run_segments`]; several trackers on one detection pass,
-//!   [`run::run_arms`]), also for PointRCNN's boxes of all classes merged, the learned detector
-//!   to compare with (`pointrcnn`); the frame sinks that collect rows and reports (`sinks`);
+//! - [`options`]: what a run is asked for, the association variant on top of a tracking
+//!   configuration, the KITTI configuration profiles;
+//! - [`sequence`]: the whole sequence ([`run_segments`]; several trackers on one detection pass,
+//!   [`sequence::run_arms`]), also for PointRCNN's boxes of all classes merged, the learned
+//!   detector to compare with (`pointrcnn`); the frame sinks that collect rows and reports
+//!   (`sinks`);
 //! - [`pictures`]: top view of the drive, per-frame views;
 //! - [`variants`]: the recorded-motion study's association variants, one run each, side by side.
 //!
@@ -19,19 +22,21 @@
 
 pub mod box_report;
 pub mod boxes;
+pub mod options;
 pub mod pictures;
 mod pointrcnn;
 pub mod report;
-pub mod run;
+pub mod sequence;
 mod sinks;
 pub mod source;
 pub mod variants;
 
 pub use box_report::BoxReport;
-pub use report::DetectionReport;
-pub use run::{
-    equivalent_min_layers, kitti_config, kitti_hdl64e_profile, run_segments, DetectorKind,
-    ObjectFollow, ScoreRow, SegmentsOptions, SegmentsReport,
+pub use options::{
+    equivalent_min_layers, kitti_config, kitti_hdl64e_profile, tracking_with, DetectorKind,
+    SegmentsOptions,
 };
+pub use report::DetectionReport;
+pub use sequence::{run_segments, ObjectFollow, ScoreRow, SegmentsReport};
 pub use source::KittiScans;
 pub use variants::{run_variants, VariantsReport};

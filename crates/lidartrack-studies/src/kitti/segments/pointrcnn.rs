@@ -1,15 +1,15 @@
 //! PointRCNN's boxes on a KITTI sequence: its three classes' detection files read once and
 //! merged with the class dropped, filtered per preset, tracked, and measured by the box rule.
 //! In: the sequence and a tracking configuration. Out: result rows ([`TrackRows`]) and a
-//! [`BoxReport`], read by [`super::run`].
+//! [`BoxReport`], read by [`super::sequence`].
 
 use std::collections::HashMap;
 use std::ops::Range;
 
 use super::box_report::BoxReport;
 use super::boxes::{result_row, OrientedBox};
+use super::options::SegmentsOptions;
 use super::report::LabelBox;
-use super::run::SegmentsOptions;
 use super::sinks::TrackRows;
 use crate::kitti::dataset::{self as kt, Calib, Detection, DetectionClass, KittiObject, Sequence};
 use crate::kitti::presets::{preset, Latency};

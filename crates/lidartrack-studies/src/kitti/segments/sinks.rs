@@ -1,7 +1,7 @@
 //! The frame sinks of a KITTI run: each tracker's result rows ([`SegmentRowsSink`] into
 //! [`TrackRows`]: KITTI rows of confirmed, observed tracks, those flagged moving, world-frame
 //! rows) and the detection reports against the labels ([`ReportSink`]: by points and by boxes).
-//! In: the pipeline's frames. Out: the rows and reports, read by [`super::run`].
+//! In: the pipeline's frames. Out: the rows and reports, read by [`super::sequence`].
 
 use std::collections::HashMap;
 

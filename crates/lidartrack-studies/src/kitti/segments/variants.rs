@@ -12,7 +12,8 @@
 
 use std::fmt::{self, Display, Formatter};
 
-use super::run::{run_arms, tracking_with, Arm, SegmentsOptions, SegmentsReport};
+use super::options::{tracking_with, SegmentsOptions};
+use super::sequence::{run_arms, Arm, SegmentsReport};
 use crate::kitti::agnostic::Group;
 use lidartrack::error::{Error, Result};
 use lidartrack::track::variants;

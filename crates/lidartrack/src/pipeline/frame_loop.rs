@@ -1,9 +1,9 @@
 //! The frame loop: any [`ScanSource`] in, every frame through a [`Pipeline`] and into the
-//! caller's [`FrameSink`]s, a [`RunSummary`] (frames, segments, what was skipped) out.
+//! caller's [`FrameSink`]s, a [`FrameLoopSummary`] (frames, segments, what was skipped) out.
 //!
 //! Ego poses: a source that receives its own (a live sensor's GPS, the simulator's GPS/INS)
 //! gives them through [`ScanSource::live_poses`] and they win; otherwise the poses the caller
-//! passes are used. With [`RunOptions::require_live_poses`] a scan that arrives before the
+//! passes are used. With [`FrameLoopOptions::require_live_poses`] a scan that arrives before the
 //! source's first pose is skipped and counted, since there is no world frame to track it in.
 //!
 //! Scans are handed back to the source after the sinks have seen them
@@ -22,9 +22,9 @@ pub trait FrameSink {
     fn frame(&mut self, frame: &Frame) -> Result<()>;
 }
 
-/// Options of [`run_source`].
+/// Options of [`process_source`].
 #[derive(Debug, Default, Clone, Copy)]
-pub struct RunOptions<'a> {
+pub struct FrameLoopOptions<'a> {
     /// Skip (and count) scans for which the source has no live pose yet.
     pub require_live_poses: bool,
     /// Checked after every frame, and by a live source while it waits for packets
@@ -34,7 +34,7 @@ pub struct RunOptions<'a> {
 
 /// What a run did.
 #[derive(Debug, Clone, Default)]
-pub struct RunSummary {
+pub struct FrameLoopSummary {
     /// Frames processed.
     pub frames: usize,
     /// Segments detected over all frames.
@@ -49,14 +49,14 @@ pub struct RunSummary {
 /// Runs every scan of `source` through `pipeline` and gives each frame to every sink, in order.
 /// `poses` are the ego poses (vehicle → world) for sources without live ones. An error names
 /// the frame it happened in.
-pub fn run_source(
+pub fn process_source(
     source: &mut dyn ScanSource,
     poses: &PoseTrack,
     pipeline: &mut Pipeline,
     sinks: &mut [&mut dyn FrameSink],
-    opts: RunOptions,
-) -> Result<RunSummary> {
-    let mut summary = RunSummary::default();
+    opts: FrameLoopOptions,
+) -> Result<FrameLoopSummary> {
+    let mut summary = FrameLoopSummary::default();
     // A live source watches the stop flag while it waits for packets, not only between scans.
     loop {
         let next = match opts.stop {

@@ -1,15 +1,15 @@
-//! A job: one input of any kind [`crate::input::open_input`] opens (simulation folder, scan
+//! `lidartrack run` as a library call: one input of any kind [`crate::input::open_input`] opens (simulation folder, scan
 //! folder, capture, ROS 2 bag, live sensor) through the whole pipeline; track files, an optional
 //! Foxglove MCAP and, where ground truth is known, metrics out. This is what `lidartrack run`
-//! does; a batch of recordings is a list of jobs.
+//! does; a batch of recordings is a list of runs.
 //!
-//! Files written into [`JobOptions::out_dir`]: `tracks.csv` and `tracks.jsonl` (every
+//! Files written into [`RunOptions::out_dir`]: `tracks.csv` and `tracks.jsonl` (every
 //! non-tentative track in every frame, world frame, see [`crate::output::tracks`]) and, with
 //! ground truth, `metrics.json` (as `lidartrack eval --json`).
 //!
-//! With [`JobOptions::foxglove_ws`] the frames are also served live over the Foxglove WebSocket
+//! With [`RunOptions::foxglove_ws`] the frames are also served live over the Foxglove WebSocket
 //! protocol (the MCAP's topics and schemas, [`crate::output::foxglove`]), optionally paced at
-//! the recording's own speed ([`JobOptions::realtime`]) so an offline input can be watched.
+//! the recording's own speed ([`RunOptions::realtime`]) so an offline input can be watched.
 
 use std::collections::BTreeSet;
 use std::net::SocketAddr;
@@ -24,13 +24,13 @@ use crate::input::{open_input, InputKind, InputSpec};
 #[cfg(feature = "foxglove")]
 use crate::output::foxglove::{FoxgloveCounts, FoxgloveSink, FoxgloveWriter};
 use crate::output::tracks::{self, TrackRow, TrackRowSink};
-use crate::pipeline::{run_source, Frame, FrameSink, Pipeline, RunOptions};
+use crate::pipeline::{process_source, Frame, FrameLoopOptions, FrameSink, Pipeline};
 use crate::source::SkipCounts;
 use crate::types::{Pose, PoseTrack};
 
 /// What to run and where to write it.
 #[derive(Debug, Clone, Default)]
-pub struct JobOptions {
+pub struct RunOptions {
     /// The input.
     pub input: InputSpec,
     /// Output folder (created).
@@ -38,7 +38,7 @@ pub struct JobOptions {
     /// Also write a Foxglove MCAP here.
     pub mcap: Option<PathBuf>,
     /// Also serve the frames live over the Foxglove WebSocket protocol on this address (port 0:
-    /// any free port; the `note` of [`run_job`] says which). Needs the `live-view` feature.
+    /// any free port; the `note` of [`run_input`] says which). Needs the `live-view` feature.
     pub foxglove_ws: Option<SocketAddr>,
     /// With `foxglove_ws`: hold the first frame until a client has subscribed, so it sees the
     /// whole run (Ctrl-C goes on without one).
@@ -54,9 +54,9 @@ pub struct JobOptions {
     pub max_dist_m: f64,
 }
 
-/// What a job did.
+/// What a run did.
 #[derive(Debug, Clone)]
-pub struct JobReport {
+pub struct RunReport {
     /// The kind of input found.
     pub kind: InputKind,
     /// Frames processed.
@@ -72,7 +72,7 @@ pub struct JobReport {
     /// The source's account of what it skipped (the file and why), see
     /// [`ScanSource::warnings`](crate::source::ScanSource::warnings).
     pub warnings: Vec<String>,
-    /// True when the job ended on the stop flag (Ctrl-C) rather than at the end of the input.
+    /// True when the run ended on the stop flag (Ctrl-C) rather than at the end of the input.
     pub interrupted: bool,
     /// What the MCAP (or the live view) was given, when there was one.
     #[cfg(feature = "foxglove")]
@@ -81,27 +81,27 @@ pub struct JobReport {
     pub metrics: Option<Metrics>,
 }
 
-/// Runs one job. `note` receives what the job chose or noticed (pose source, listening address,
-/// a missing ego pose), as soon as it is known. `stop` ends a live job cleanly when set; the
+/// Runs one input. `note` receives what the run chose or noticed (pose source, listening address,
+/// a missing ego pose), as soon as it is known. `stop` ends a live run cleanly when set; the
 /// files are still written.
-pub fn run_job(
-    opts: &JobOptions,
+pub fn run_input(
+    opts: &RunOptions,
     cfg: &Config,
     stop: Option<&AtomicBool>,
     note: &mut dyn FnMut(&str),
-) -> Result<JobReport> {
-    run_job_with_progress(opts, cfg, stop, note, &mut |_, _| {})
+) -> Result<RunReport> {
+    run_input_with_progress(opts, cfg, stop, note, &mut |_, _| {})
 }
 
-/// As [`run_job`], calling `progress(frames_done, frames_total)` after every frame; the total
+/// As [`run_input`], calling `progress(frames_done, frames_total)` after every frame; the total
 /// is known for folders of scans (and simulations), `None` for captures, bags and sockets.
-pub fn run_job_with_progress(
-    opts: &JobOptions,
+pub fn run_input_with_progress(
+    opts: &RunOptions,
     cfg: &Config,
     stop: Option<&AtomicBool>,
     note: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(usize, Option<usize>),
-) -> Result<JobReport> {
+) -> Result<RunReport> {
     let mut input = open_input(&opts.input, cfg)?;
     for n in &input.notes {
         note(n);
@@ -155,12 +155,12 @@ pub fn run_job_with_progress(
         if let Some(p) = pace.as_mut() {
             sinks.push(p);
         }
-        run_source(
+        process_source(
             input.source.as_mut(),
             &poses,
             &mut pipeline,
             &mut sinks,
-            RunOptions {
+            FrameLoopOptions {
                 require_live_poses: live_poses,
                 stop,
             },
@@ -200,7 +200,7 @@ pub fn run_job_with_progress(
         }
         None => None,
     };
-    Ok(JobReport {
+    Ok(RunReport {
         kind: input.kind,
         frames: summary.frames,
         segments: summary.segments,
@@ -215,11 +215,11 @@ pub fn run_job_with_progress(
     })
 }
 
-/// The Foxglove sink of a job: its MCAP file and/or live view, or `None` when neither is asked
+/// The Foxglove sink of a run: its MCAP file and/or live view, or `None` when neither is asked
 /// for. With a live view, says where it listens and, if asked, waits for a first subscriber.
 #[cfg(feature = "foxglove")]
 fn foxglove_sink(
-    opts: &JobOptions,
+    opts: &RunOptions,
     cfg: &Config,
     stop: Option<&AtomicBool>,
     note: &mut dyn FnMut(&str),
@@ -251,7 +251,7 @@ fn foxglove_sink(
     Ok(Some(FoxgloveSink::with_writer(writer, &cfg.sensor)))
 }
 
-/// Calls the progress callback of [`run_job_with_progress`] once per frame.
+/// Calls the progress callback of [`run_input_with_progress`] once per frame.
 struct Counter<'a> {
     done: usize,
     total: Option<usize>,
@@ -266,7 +266,7 @@ impl FrameSink for Counter<'_> {
     }
 }
 
-/// The longest pause [`JobOptions::realtime`] makes between two frames, seconds: a longer gap
+/// The longest pause [`RunOptions::realtime`] makes between two frames, seconds: a longer gap
 /// in the timestamps is a paused or joined recording, not something to wait for.
 pub const MAX_PACE_GAP_S: f64 = 1.0;
 
