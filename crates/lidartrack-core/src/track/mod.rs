@@ -6,7 +6,7 @@
 //! As in Autoware's `multi_object_tracker`, three concerns are kept apart:
 //! - **motion model** ([`kalman`]): constant-velocity Kalman filter on `[x, y, ẋ, ẏ]` in the world
 //!   frame, white-acceleration process noise, Joseph-form update;
-//! - **association** (`gating`, `assignment`, [`geometric`]): χ² gate on the squared
+//! - **association** (`gating`, `assignment`, [`bev`], [`geometric`]): χ² gate on the squared
 //!   Mahalanobis distance, a spatial grid for candidate pairs, independent gated groups
 //!   (connected components), optimal one-to-one assignment per group with `lsap`, and in
 //!   `enhanced` mode the paper's geometric model deciding inside ambiguous groups;
@@ -17,7 +17,7 @@
 //! `docs/tracking.md`.
 
 pub(crate) mod assignment;
-pub mod boxes;
+pub mod bev;
 mod config;
 pub(crate) mod gating;
 pub mod geometric;

@@ -11,7 +11,7 @@
 use nalgebra::Matrix2;
 
 use super::assignment::{AssociationStats, Associator, Edge};
-use super::boxes::{giou, OrientedBox};
+use super::bev::{giou, OrientedBox};
 use super::gating::{gate_pairs, GatedPair, Grid};
 use super::geometric::{GeometricKind, GeometricModel, GeometricParams};
 use super::kalman::{self, Covariance, Innovation, State};

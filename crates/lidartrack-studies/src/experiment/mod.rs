@@ -32,7 +32,7 @@ use lidartrack::error::Result;
 use lidartrack::eval::{evaluate, Metrics, MetricsOptions, Row};
 use lidartrack::output::tracks::{TrackRow, TrackRowSink};
 use lidartrack::pipeline::{process_source, Frame, FrameLoopOptions, FrameSink, Pipeline};
-use lidartrack::sim::source::SimSource;
+use lidartrack::sim::sim_source::SimSource;
 use lidartrack::sim::truth::people_truth;
 use lidartrack::sim::Scenario;
 use lidartrack::track::{AssociationMode, TrackStatus};

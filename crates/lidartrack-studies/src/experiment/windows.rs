@@ -32,7 +32,7 @@ use lidartrack::error::{Error, Result};
 use lidartrack::eval::{evaluate, Metrics, MetricsOptions, Row};
 use lidartrack::pipeline::{Perception, Pipeline};
 use lidartrack::sim::scenario::{window_scenario, Population, VehiclePlan, WindowOptions};
-use lidartrack::sim::source::SimSource;
+use lidartrack::sim::sim_source::SimSource;
 use lidartrack::sim::truth::people_truth;
 use lidartrack::sim::{Label, Scenario};
 use lidartrack::track::{AssociationMode, Observation, TrackStatus, TrackingConfig};

@@ -13,7 +13,7 @@ use std::path::Path;
 
 use super::dataset::{read_detections, Detection, DetectionClass, Sequence};
 use lidartrack::error::Result;
-use lidartrack::track::boxes::{intersection_m2, OrientedBox};
+use lidartrack::track::bev::{intersection_m2, OrientedBox};
 
 /// The bird's-eye-view box of a detection in the camera's ground plane (camera x, camera z),
 /// metres: KITTI's `rot_y` turns the box's length axis from camera +x towards −z.

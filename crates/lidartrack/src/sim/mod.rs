@@ -37,8 +37,8 @@ mod gps;
 pub mod hdl32e;
 mod occlusion;
 pub mod scenario;
+pub mod sim_source;
 mod simulator;
-pub mod source;
 pub mod truth;
 
 pub use folder::{read_folder, write_folder, SimFolder};

@@ -19,7 +19,7 @@
 
 use std::ops::AddAssign;
 
-use super::boxes::OrientedBox;
+use super::box_fit::FittedBox;
 use super::report::{in_view, pct, range_bin, table_rows, total, LabelBox, BOX_MARGIN_M};
 use crate::kitti::agnostic::Group;
 
@@ -87,7 +87,7 @@ impl BoxReport {
     pub fn add_frame(
         &mut self,
         labels: &[LabelBox],
-        detections: &[OrientedBox],
+        detections: &[FittedBox],
         calib: &crate::kitti::dataset::Calib,
     ) {
         self.frames += 1;
@@ -203,8 +203,8 @@ mod tests {
     use super::*;
     use crate::kitti::dataset::Calib;
 
-    fn boxed(x: f64, y: f64, l: f64, w: f64) -> OrientedBox {
-        OrientedBox {
+    fn boxed(x: f64, y: f64, l: f64, w: f64) -> FittedBox {
+        FittedBox {
             centre_m: [x, y],
             bottom_z_m: -1.7,
             dims_hwl: [1.6, w, l],
@@ -212,7 +212,7 @@ mod tests {
         }
     }
 
-    fn label(id: i64, b: OrientedBox, class: &str) -> LabelBox {
+    fn label(id: i64, b: FittedBox, class: &str) -> LabelBox {
         LabelBox {
             frame: 0,
             id,

@@ -3,8 +3,8 @@
 //! RBNN-2, segments, features, the tracker in the world frame of the OXTS poses — and KITTI
 //! result rows, detection quality against the labels, class-agnostic scores and pictures out.
 //!
-//! - [`source`]: the sequence's scans as a [`lidartrack::source::ScanSource`];
-//! - [`boxes`]: a segment's oriented box, and a box as a KITTI result row;
+//! - [`kitti_scans`]: the sequence's scans as a [`lidartrack::source::ScanSource`];
+//! - [`box_fit`]: a segment's oriented box, and a box as a KITTI result row;
 //! - [`report`]: detection quality (coverage by range and group, splits, merges, unlabelled
 //!   segments, object points lost to the ground);
 //! - [`box_report`]: detection quality by boxes alone, the same rule for segments and
@@ -20,23 +20,23 @@
 //!
 //! What it measures and what limits it: `docs/evaluation.md, "KITTI tracking 0000: the seed method on raw scans"`.
 
+pub mod box_fit;
 pub mod box_report;
-pub mod boxes;
+pub mod kitti_scans;
 pub mod options;
 pub mod pictures;
 mod pointrcnn;
 pub mod report;
 pub mod sequence;
 mod sinks;
-pub mod source;
 pub mod variants;
 
 pub use box_report::BoxReport;
+pub use kitti_scans::KittiScans;
 pub use options::{
     equivalent_min_layers, kitti_config, kitti_hdl64e_profile, tracking_with, DetectorKind,
     SegmentsOptions,
 };
 pub use report::DetectionReport;
 pub use sequence::{run_segments, ObjectFollow, ScoreRow, SegmentsReport};
-pub use source::KittiScans;
 pub use variants::{run_variants, VariantsReport};

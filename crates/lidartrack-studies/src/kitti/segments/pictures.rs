@@ -7,7 +7,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 use std::path::Path;
 
-use super::boxes::{fit_box, OrientedBox};
+use super::box_fit::{fit_box, FittedBox};
 use super::report::LabelBox;
 use crate::kitti::dataset::{cam_to_world, Calib, KittiObject, Sequence};
 use crate::plots::kitti::{FrameView, NamedPath};
@@ -19,7 +19,7 @@ use lidartrack::eval::Row;
 use lidartrack::pipeline::{Frame, FrameSink};
 
 /// The footprint corners of a box, in order round it.
-pub fn footprint(b: &OrientedBox) -> [(f64, f64); 4] {
+pub fn footprint(b: &FittedBox) -> [(f64, f64); 4] {
     let (s, c) = b.heading_rad.sin_cos();
     let (hl, hw) = (0.5 * b.dims_hwl[2], 0.5 * b.dims_hwl[1]);
     [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)]

@@ -6,8 +6,8 @@
 use std::collections::HashMap;
 use std::ops::Range;
 
+use super::box_fit::{result_row, FittedBox};
 use super::box_report::BoxReport;
-use super::boxes::{result_row, OrientedBox};
 use super::options::SegmentsOptions;
 use super::report::LabelBox;
 use super::sinks::TrackRows;
@@ -60,9 +60,9 @@ fn scoring_at_least(
 }
 
 /// A detection's box in the velodyne frame.
-fn velo_box(calib: &Calib, d: &Detection) -> OrientedBox {
+fn velo_box(calib: &Calib, d: &Detection) -> FittedBox {
     let v = calib.point_cam_to_velo(d.loc_cam);
-    OrientedBox {
+    FittedBox {
         centre_m: [v[0], v[1]],
         bottom_z_m: v[2],
         dims_hwl: d.dims_hwl,
@@ -116,7 +116,7 @@ pub(super) fn track_pointrcnn(
     for frame in range.clone() {
         let pose = *seq.pose(frame)?;
         let dets = by_frame.get(&frame).map(Vec::as_slice).unwrap_or(&[]);
-        let boxes: Vec<OrientedBox> = dets.iter().map(|d| velo_box(&seq.calib, d)).collect();
+        let boxes: Vec<FittedBox> = dets.iter().map(|d| velo_box(&seq.calib, d)).collect();
         obs.clear();
         for (i, (d, b)) in dets.iter().zip(&boxes).enumerate() {
             obs.push(Observation {

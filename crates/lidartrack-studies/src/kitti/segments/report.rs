@@ -27,7 +27,7 @@ use std::ops::AddAssign;
 
 use nalgebra::Vector4;
 
-use super::boxes::OrientedBox;
+use super::box_fit::FittedBox;
 use crate::kitti::agnostic::{Group, IMAGE_SIZE_PX, MIN_DEPTH_M};
 use crate::kitti::dataset::{self as kt, Calib, KittiObject};
 use lidartrack::types::Point;
@@ -57,7 +57,7 @@ pub struct LabelBox {
     /// Its group, if any.
     pub group: Option<Group>,
     /// The box.
-    pub b: OrientedBox,
+    pub b: FittedBox,
 }
 
 impl LabelBox {
@@ -72,7 +72,7 @@ impl LabelBox {
             id: o.track_id,
             class: o.class.clone(),
             group: Group::of_type(&o.class),
-            b: OrientedBox {
+            b: FittedBox {
                 centre_m: [v[0], v[1]],
                 bottom_z_m: v[2],
                 dims_hwl: o.dims_hwl,
@@ -393,7 +393,7 @@ mod tests {
                 Group::Vehicles => "Car".into(),
             },
             group: Some(group),
-            b: OrientedBox {
+            b: FittedBox {
                 centre_m: [x, y],
                 bottom_z_m: -1.7,
                 dims_hwl: [1.6, 1.0, 1.0],

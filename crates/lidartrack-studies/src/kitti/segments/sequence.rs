@@ -16,11 +16,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::box_report::BoxReport;
+use super::kitti_scans::KittiScans;
 use super::options::{tracking_with, DetectorKind, SegmentsOptions};
 use super::pointrcnn::{pointrcnn_box_report, pointrcnn_merged, track_pointrcnn};
 use super::report::DetectionReport;
 use super::sinks::{ReportSink, SegmentRowsSink, TrackRows};
-use super::source::KittiScans;
 use crate::kitti::agnostic::{self, AgnosticCounts, Group};
 use crate::kitti::dataset::{self as kt, Calib, DetectionClass, KittiObject, Sequence};
 use crate::kitti::presets::{preset, Latency};

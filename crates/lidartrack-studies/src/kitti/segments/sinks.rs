@@ -5,8 +5,8 @@
 
 use std::collections::HashMap;
 
+use super::box_fit::{fit_box, result_row, ExtentMemory, FittedBox};
 use super::box_report::BoxReport;
-use super::boxes::{fit_box, result_row, ExtentMemory, OrientedBox};
 use super::report::{DetectionReport, LabelBox};
 use crate::kitti::dataset::{Calib, KittiObject};
 use lidartrack::detect::GroundFilter;
@@ -29,7 +29,7 @@ pub struct TrackRows {
 }
 
 impl TrackRows {
-    pub(super) fn push(&mut self, pose: &Pose, track: &Track, b: &OrientedBox, row: KittiObject) {
+    pub(super) fn push(&mut self, pose: &Pose, track: &Track, b: &FittedBox, row: KittiObject) {
         let (x, y) = pose.vehicle_to_world(b.centre_m[0], b.centre_m[1]);
         self.world.push(Row {
             frame: row.frame,
@@ -124,7 +124,7 @@ pub struct ReportSink<'a> {
     params: lidartrack::detect::GroundParams,
     ground_removal: bool,
     mask: Vec<bool>,
-    boxes: Vec<OrientedBox>,
+    boxes: Vec<FittedBox>,
     /// The report so far.
     pub report: DetectionReport,
     /// The same segments by the box rule, so far.

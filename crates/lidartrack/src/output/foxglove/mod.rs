@@ -20,13 +20,13 @@
 //! `live-view` feature, a Foxglove WebSocket server ([`FoxgloveWriter::serve`]), which serves
 //! the same topics with the same schemas live.
 
-mod boxes;
 #[cfg(feature = "live-view")]
 mod live;
 mod sink;
+mod track_boxes;
 
-pub use boxes::TrackBoxes;
 pub use sink::FoxgloveSink;
+pub use track_boxes::TrackBoxes;
 
 use std::fs::File;
 use std::io::BufWriter;

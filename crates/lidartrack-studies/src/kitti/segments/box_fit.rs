@@ -18,7 +18,7 @@ pub const HEADING_STEP_DEG: f64 = 2.0;
 
 /// An oriented box, velodyne frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OrientedBox {
+pub struct FittedBox {
     /// Centre of the box's footprint, velodyne frame `(x, y)`, metres.
     pub centre_m: [f64; 2],
     /// Height of the box's bottom (the lowest point), velodyne frame, metres.
@@ -29,7 +29,7 @@ pub struct OrientedBox {
     pub heading_rad: f64,
 }
 
-impl OrientedBox {
+impl FittedBox {
     /// Whether the ground-plane point `p_m` (velodyne frame) lies in the footprint grown by
     /// `margin_m` on every side.
     pub fn footprint_holds(&self, p_m: [f64; 2], margin_m: f64) -> bool {
@@ -48,7 +48,7 @@ pub fn fit_box(
     points: &[Point],
     indices: &[u32],
     prefer_heading_rad: Option<f64>,
-) -> Option<OrientedBox> {
+) -> Option<FittedBox> {
     let first = points.get(*indices.first()? as usize)?;
     let (mut z_lo, mut z_hi) = (f64::from(first.z), f64::from(first.z));
     for &i in indices {
@@ -103,7 +103,7 @@ pub fn fit_box(
             heading += std::f64::consts::PI;
         }
     }
-    Some(OrientedBox {
+    Some(FittedBox {
         centre_m: centre,
         bottom_z_m: z_lo,
         dims_hwl: [z_hi - z_lo, width, length],
@@ -149,12 +149,7 @@ impl ExtentMemory {
     /// `b`, track `track_id`'s segment box this frame, as the amodal box: turned so its length
     /// axis is the one nearer `heading_rad` (the track's direction of travel in the vehicle
     /// frame, when it moves), grown to the largest length and width the track has shown.
-    pub fn amodal(
-        &mut self,
-        track_id: u64,
-        b: &OrientedBox,
-        heading_rad: Option<f64>,
-    ) -> OrientedBox {
+    pub fn amodal(&mut self, track_id: u64, b: &FittedBox, heading_rad: Option<f64>) -> FittedBox {
         let mut b = *b;
         if let Some(h) = heading_rad {
             // Which box axis is the direction of travel: a rear face is wider than deep, so its
@@ -196,7 +191,7 @@ pub fn result_row(
     calib: &Calib,
     frame: i64,
     track_id: i64,
-    b: &OrientedBox,
+    b: &FittedBox,
     score: f64,
 ) -> KittiObject {
     let loc_cam = calib.point_velo_to_cam([b.centre_m[0], b.centre_m[1], b.bottom_z_m]);
@@ -270,13 +265,13 @@ mod tests {
     /// of its 2.0 m width) grows across the motion away from the sensor, to y = 6.5.
     #[test]
     fn amodal_boxes_keep_the_near_faces_and_the_largest_extent() {
-        let side = OrientedBox {
+        let side = FittedBox {
             centre_m: [10.0, 5.0],
             bottom_z_m: -1.7,
             dims_hwl: [2.5, 2.0, 4.4],
             heading_rad: 0.0,
         };
-        let rear = OrientedBox {
+        let rear = FittedBox {
             centre_m: [20.0, 0.0],
             bottom_z_m: -1.7,
             dims_hwl: [2.5, 0.3, 2.0],
@@ -297,7 +292,7 @@ mod tests {
         let c = m.amodal(8, &rear, Some(0.0));
         assert_eq!(c.dims_hwl, [2.5, 2.0, 0.3]);
         assert_eq!(c.centre_m, rear.centre_m);
-        let half = OrientedBox {
+        let half = FittedBox {
             centre_m: [15.0, 6.0],
             dims_hwl: [2.5, 1.0, 4.4],
             heading_rad: 0.0,
