@@ -1,5 +1,6 @@
-"""Type stub of the native module (python/src/lib.rs). Use the package `lidartrack`, whose
-wrappers coerce arguments; these are the raw entry points."""
+"""Type stub of the native module (python/src/, one file per class: see its lib.rs).
+Use the package `lidartrack`, whose wrappers coerce arguments; these are the raw entry
+points."""
 
 from os import PathLike
 from typing import Any, Dict, Iterator, List, Optional, Tuple, Union
