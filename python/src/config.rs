@@ -1,14 +1,14 @@
 //! The configuration: TOML text in (validated by the library, as a file is), JSON or
-//! documented TOML out, and the field docs as a dict; `config_of` is how every other entry
-//! point takes its `config=` argument.
+//! documented TOML out, and the field docs as a dict; `config_of` (`config_with`, with
+//! `sensor=` / `mode=` over it) is how every other entry point takes its `config=` argument.
 
 use std::path::PathBuf;
 
-use lidartrack::config::Config;
+use lidartrack::config::{Config, ConfigOverrides};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{err, invalid};
+use crate::convert::{err, invalid, mode_named, sensor_named};
 
 /// The configuration from TOML text (`None`: the defaults), parsed and validated by the
 /// library, as a configuration file is. TOML, not JSON, crosses this way because the `toml`
@@ -19,6 +19,23 @@ pub(crate) fn config_of(toml_text: Option<&str>) -> PyResult<Config> {
         None => Ok(Config::default()),
         Some(text) => Config::from_toml_str(text).map_err(err),
     }
+}
+
+/// The configuration of `config=` with the `sensor=` and `mode=` arguments over it, by the
+/// library's one rule (`Config::resolve`, as `--sensor` and `--mode` over `--config` in the
+/// CLI). With either given, `resolve` validates again; no rule of `validate` depends on the
+/// model or the mode, so what parsed still passes.
+pub(crate) fn config_with(
+    toml_text: Option<&str>,
+    sensor: Option<&str>,
+    mode: Option<&str>,
+) -> PyResult<Config> {
+    let cfg = config_of(toml_text)?;
+    let overrides = ConfigOverrides {
+        sensor: sensor_named(sensor)?,
+        association: mode_named(mode)?,
+    };
+    Config::resolve(None, || cfg, overrides).map_err(err)
 }
 
 /// The default configuration as JSON.

@@ -28,18 +28,19 @@ pub(crate) fn invalid(what: &str, message: impl Into<String>) -> PyErr {
     err(lidartrack::Error::invalid(what, message))
 }
 
-/// A `sensor=` name as the library's model, or without one the configuration's.
-pub(crate) fn sensor_of(name: Option<&str>, cfg: &Config) -> PyResult<SensorModel> {
-    match name {
-        None => Ok(cfg.sensor.model),
-        Some(s) => s.parse().map_err(|m: String| invalid("sensor", m)),
-    }
+/// A `sensor=` name as the library's model; `None` stays `None`.
+pub(crate) fn sensor_named(name: Option<&str>) -> PyResult<Option<SensorModel>> {
+    name.map(|s| s.parse().map_err(|m: String| invalid("sensor", m)))
+        .transpose()
 }
 
-/// A `mode=` name as the library's association mode, or without one the configuration's.
-pub(crate) fn mode_of(name: Option<&str>, cfg: &Config) -> PyResult<AssociationMode> {
-    match name {
-        None => Ok(cfg.tracking.association),
-        Some(s) => s.parse().map_err(|m: String| invalid("mode", m)),
-    }
+/// A `sensor=` name as the library's model, or without one the configuration's.
+pub(crate) fn sensor_of(name: Option<&str>, cfg: &Config) -> PyResult<SensorModel> {
+    Ok(sensor_named(name)?.unwrap_or(cfg.sensor.model))
+}
+
+/// A `mode=` name as the library's association mode; `None` stays `None`.
+pub(crate) fn mode_named(name: Option<&str>) -> PyResult<Option<AssociationMode>> {
+    name.map(|s| s.parse().map_err(|m: String| invalid("mode", m)))
+        .transpose()
 }

@@ -10,8 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::{pose_track_of, rows_dict};
-use crate::config::config_of;
-use crate::convert::{err, mode_of};
+use crate::config::config_with;
+use crate::convert::err;
 use crate::scans::{Input, Scan};
 
 /// Scans (+ ego poses) → segments → tracks: the library's `Pipeline`, as `lidartrack run` uses it.
@@ -26,10 +26,9 @@ impl Pipeline {
     #[new]
     #[pyo3(signature = (config=None, mode=None))]
     fn new(config: Option<&str>, mode: Option<&str>) -> PyResult<Self> {
-        let cfg = config_of(config)?;
-        let mode = mode_of(mode, &cfg)?;
+        let cfg = config_with(config, None, mode)?;
         Ok(Self {
-            inner: RsPipeline::with_modes(&cfg, &[mode]).map_err(err)?,
+            inner: RsPipeline::with_modes(&cfg, &[cfg.tracking.association]).map_err(err)?,
             frame_rows: Vec::new(),
         })
     }

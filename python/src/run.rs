@@ -8,8 +8,8 @@ use lidartrack::run::RunOptions;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::config::config_of;
-use crate::convert::{err, invalid, sensor_of};
+use crate::config::config_with;
+use crate::convert::{err, invalid};
 use crate::scans::kind_name;
 
 /// `lidartrack run` on one input: writes `tracks.csv`, `tracks.jsonl` and (with ground truth)
@@ -30,15 +30,9 @@ pub(crate) fn run_input<'py>(
     sensor: Option<&str>,
     topic: Option<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let mut cfg = config_of(config)?;
-    let sensor = match sensor {
-        Some(_) => Some(sensor_of(sensor, &cfg)?),
-        None => None,
-    };
-    // As `lidartrack run --sensor`: the model also becomes the configuration's.
-    if let Some(s) = sensor {
-        cfg.sensor.model = s;
-    }
+    // As `lidartrack run --sensor`: the model becomes the configuration's, and the input's.
+    let cfg = config_with(config, sensor, None)?;
+    let sensor = sensor.map(|_| cfg.sensor.model);
     let opts = RunOptions {
         input: InputSpec {
             path: Some(input),

@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 
 use crate::arrays::{points_of, poses_array, set_rings};
 use crate::config::config_of;
-use crate::convert::{err, invalid, sensor_of};
+use crate::convert::{err, invalid, sensor_named, sensor_of};
 
 /// One scan: the library's scan, kept as it is (pipelines take it without conversion); the
 /// properties give numpy arrays.
@@ -158,10 +158,7 @@ pub(crate) fn open(
     topic: Option<String>,
 ) -> PyResult<Input> {
     let cfg = config_of(config)?;
-    let sensor = match sensor {
-        Some(_) => Some(sensor_of(sensor, &cfg)?),
-        None => None,
-    };
+    let sensor = sensor_named(sensor)?;
     let spec = InputSpec {
         path: Some(path.clone()),
         poses,

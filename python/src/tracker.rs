@@ -13,8 +13,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::rows_dict;
-use crate::config::config_of;
-use crate::convert::{err, invalid, mode_of};
+use crate::config::config_with;
+use crate::convert::{err, invalid};
 
 fn pose_of(time_s: f64, pose: Option<(f64, f64, f64)>) -> PyResult<Pose> {
     let (x_m, y_m, yaw_rad) = pose.unwrap_or((0.0, 0.0, 0.0));
@@ -82,10 +82,10 @@ impl Tracker {
     #[new]
     #[pyo3(signature = (config=None, mode=None))]
     fn new(config: Option<&str>, mode: Option<&str>) -> PyResult<Self> {
-        let cfg = config_of(config)?;
-        let mode = mode_of(mode, &cfg)?;
+        let cfg = config_with(config, None, mode)?;
         Ok(Self {
-            pipeline: RsPipeline::trackers_only(&cfg.tracking, &[mode]).map_err(err)?,
+            pipeline: RsPipeline::trackers_only(&cfg.tracking, &[cfg.tracking.association])
+                .map_err(err)?,
             cfg,
             rows: Vec::new(),
             all_rows: Vec::new(),
