@@ -6,29 +6,36 @@
 //! As in Autoware's `multi_object_tracker`, three concerns are kept apart:
 //! - **motion model** ([`kalman`]): constant-velocity Kalman filter on `[x, y, ẋ, ẏ]` in the world
 //!   frame, white-acceleration process noise, Joseph-form update;
-//! - **association** (`gating`, `assignment`, [`bev`], [`geometric`]): χ² gate on the squared
-//!   Mahalanobis distance, a spatial grid for candidate pairs, independent gated groups
-//!   (connected components), optimal one-to-one assignment per group with `lsap`, and in
-//!   `enhanced` mode the paper's geometric model deciding inside ambiguous groups;
+//! - **association**: `association` runs a frame's association and holds its rules (edge costs:
+//!   kinematic `L^m + ln det S`, the box term `w·(1 − GIoU)` of [`bev`], the geometric score of
+//!   [`geometric`]; the two-stage solve; merged segments), calling `gating` (spatial grid, χ²
+//!   gate on the squared Mahalanobis distance, union-find) and `assignment` (the solver:
+//!   independent gated groups, optimal one-to-one assignment per group with `lsap`, and in
+//!   `enhanced` mode the geometric score deciding inside ambiguous groups);
 //! - **life cycle** (`lifecycle`): tentative → confirmed (M of N), coasting, occluded,
-//!   deletion, duplicate merge, moving/stationary with hysteresis.
+//!   deletion, birth, duplicate merge, moving/stationary with hysteresis.
 //!
-//! [`Tracker`] puts them together; it owns no I/O. The method and every default are argued in
-//! `docs/tracking.md`.
+//! A track itself ([`Track`], `tracked_object`) holds its filter state and models and is born
+//! from or takes an observation. [`Tracker`] (`tracker`) puts them together, one named step per
+//! phase: predict, associate, update and coast, birth, duplicate merge, moving flags, prune; it
+//! owns no I/O. The method and every default are argued in `docs/tracking.md`.
 
 pub(crate) mod assignment;
+mod association;
 pub mod bev;
 mod config;
 pub(crate) mod gating;
 pub mod geometric;
 pub mod kalman;
 pub(crate) mod lifecycle;
+mod tracked_object;
 mod tracker;
 pub mod variants;
 
 pub use config::{AssociationMode, TrackingConfig};
 pub use geometric::{GeometricKind, GeometricModel};
-pub use tracker::{Track, TrackStatus, Tracker};
+pub use tracked_object::{Track, TrackStatus};
+pub use tracker::Tracker;
 
 use crate::types::FeatureVector;
 
