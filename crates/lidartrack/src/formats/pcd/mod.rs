@@ -1,6 +1,8 @@
 //! PCD (Point Cloud Library) files: [`read`] takes any PCD v0.7 (ascii, binary,
-//! binary_compressed) to points; [`mod@write`] writes lidartrack's own field set.
+//! binary_compressed) to points, its header read by `header`; [`mod@write`] writes lidartrack's
+//! own field set.
 
+mod header;
 pub mod read;
 pub mod write;
 

@@ -9,12 +9,17 @@
 //! holes of organised clouds) are dropped; [`PcdCloud::record_index`] maps every kept point back
 //! to its record so per-record outputs (label files) stay in input order.
 //!
+//! The header is read and checked against itself by the `header` module; here its record count
+//! is checked against the bytes present before anything is allocated, then one decoder per
+//! `DATA` kind turns the records into points.
+//!
 //! Written files use the Velodyne ROS driver's `PointXYZIRT` layout: `x y z intensity` (F4),
 //! `ring` (U2), `time` (F4, seconds after the scan start).
 
 use std::io::Write;
 use std::path::Path;
 
+use super::header::{line_end, DataKind, Field, FmtErr, PcdHeader, PointFields};
 use crate::error::{Error, Result};
 use crate::types::Point;
 
@@ -45,23 +50,6 @@ pub enum PcdEncoding {
     BinaryCompressed,
 }
 
-#[derive(Debug, Clone, Copy)]
-struct Field {
-    /// Byte offset of the field inside a record (binary) / column of its first value (ascii).
-    offset: usize,
-    column: usize,
-    size: usize,
-    kind: u8,
-    count: usize,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum DataKind {
-    Ascii,
-    Binary,
-    Compressed,
-}
-
 /// Reads a PCD file.
 pub fn read_pcd(path: &Path) -> Result<PcdCloud> {
     let bytes = crate::error::read_regular_file(path)?;
@@ -71,371 +59,186 @@ pub fn read_pcd(path: &Path) -> Result<PcdCloud> {
 /// Parses the bytes of a PCD file; `name` is used in error messages.
 pub fn parse_pcd(bytes: &[u8], name: &str) -> Result<PcdCloud> {
     let fmt_err = |offset: usize, msg: String| Error::format(format!("{name}: byte {offset}"), msg);
-    let mut pos = 0usize;
-    let mut names: Vec<String> = Vec::new();
-    let mut sizes: Vec<usize> = Vec::new();
-    let mut types: Vec<u8> = Vec::new();
-    let mut counts: Vec<usize> = Vec::new();
-    let mut width: Option<usize> = None;
-    let mut height: usize = 1;
-    let mut points: Option<usize> = None;
-    let data_kind;
-    loop {
-        if pos >= bytes.len() {
-            return Err(fmt_err(pos, "header ends before a DATA line".into()));
-        }
-        let end = bytes[pos..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map(|e| pos + e)
-            .unwrap_or(bytes.len());
-        let line_start = pos;
-        let line = std::str::from_utf8(&bytes[pos..end])
-            .map_err(|_| fmt_err(line_start, "header line is not UTF-8 text".into()))?
-            .trim();
-        pos = (end + 1).min(bytes.len());
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let mut it = line.split_whitespace();
-        let key = it.next().unwrap_or("").to_ascii_uppercase();
-        let vals: Vec<&str> = it.collect();
-        let parse_usize = |v: &str| {
-            v.parse::<usize>()
-                .map_err(|_| fmt_err(line_start, format!("{key}: '{v}' is not a whole number")))
-        };
-        match key.as_str() {
-            "VERSION" | "VIEWPOINT" => {}
-            "FIELDS" | "COLUMNS" => names = vals.iter().map(|s| s.to_string()).collect(),
-            "SIZE" => sizes = vals.iter().map(|v| parse_usize(v)).collect::<Result<_>>()?,
-            "TYPE" => {
-                types = vals
-                    .iter()
-                    .map(|v| match v.to_ascii_uppercase().as_str() {
-                        "F" => Ok(b'F'),
-                        "U" => Ok(b'U'),
-                        "I" => Ok(b'I'),
-                        _ => Err(fmt_err(line_start, format!("TYPE '{v}' is not F, U or I"))),
-                    })
-                    .collect::<Result<_>>()?
-            }
-            "COUNT" => counts = vals.iter().map(|v| parse_usize(v)).collect::<Result<_>>()?,
-            "WIDTH" => width = Some(parse_usize(vals.first().copied().unwrap_or(""))?),
-            "HEIGHT" => height = parse_usize(vals.first().copied().unwrap_or(""))?,
-            "POINTS" => points = Some(parse_usize(vals.first().copied().unwrap_or(""))?),
-            "DATA" => {
-                data_kind = match vals.first().map(|s| s.to_ascii_lowercase()).as_deref() {
-                    Some("ascii") => DataKind::Ascii,
-                    Some("binary") => DataKind::Binary,
-                    Some("binary_compressed") => DataKind::Compressed,
-                    other => {
-                        return Err(fmt_err(
-                            line_start,
-                            format!(
-                                "DATA '{}' is not ascii, binary or binary_compressed",
-                                other.unwrap_or("")
-                            ),
-                        ))
-                    }
-                };
-                break;
-            }
-            other => {
-                return Err(fmt_err(
-                    line_start,
-                    format!("unknown header keyword '{other}'"),
-                ))
-            }
-        }
-    }
-    let data_start = pos;
-    if counts.is_empty() {
-        counts = vec![1; names.len()];
-    }
-    if names.is_empty() || sizes.len() != names.len() || types.len() != names.len() {
-        return Err(fmt_err(
-            0,
-            format!(
-                "header declares {} FIELDS but {} SIZE and {} TYPE entries",
-                names.len(),
-                sizes.len(),
-                types.len()
-            ),
-        ));
-    }
-    if counts.len() != names.len() {
-        return Err(fmt_err(
-            0,
-            format!(
-                "header declares {} FIELDS but {} COUNT entries",
-                names.len(),
-                counts.len()
-            ),
-        ));
-    }
-    // WIDTH × HEIGHT must not wrap and must agree with POINTS: a header that contradicts itself
-    // is more likely corrupt than organised in some way we could guess.
-    let organised = match width {
-        Some(w) => Some(w.checked_mul(height).ok_or_else(|| {
-            fmt_err(
-                0,
-                format!("WIDTH {w} × HEIGHT {height} overflows a record count"),
-            )
-        })?),
-        None => None,
-    };
-    let num = match (points, organised) {
-        (Some(p), Some(wh)) if p != wh => {
-            return Err(fmt_err(
-                0,
-                format!(
-                    "POINTS {p} differs from WIDTH {} × HEIGHT {height} = {wh}",
-                    width.unwrap_or(0)
-                ),
-            ))
-        }
-        (Some(p), _) => p,
-        (None, Some(wh)) => wh,
-        (None, None) => return Err(fmt_err(0, "header has neither POINTS nor WIDTH".into())),
-    };
-    // Record indices are stored as u32.
-    if num > u32::MAX as usize {
-        return Err(fmt_err(
-            0,
-            format!("POINTS {num} exceeds the {} records supported", u32::MAX),
-        ));
-    }
-    let mut fields = Vec::with_capacity(names.len());
-    let (mut offset, mut column) = (0usize, 0usize);
-    for i in 0..names.len() {
-        let ok = matches!(
-            (types[i], sizes[i]),
-            (b'F', 4 | 8) | (b'U' | b'I', 1 | 2 | 4 | 8)
-        );
-        if !ok {
-            return Err(fmt_err(
-                0,
-                format!(
-                    "field '{}' has unsupported TYPE {} SIZE {}",
-                    names[i], types[i] as char, sizes[i]
-                ),
-            ));
-        }
-        if counts[i] == 0 {
-            return Err(fmt_err(
-                0,
-                format!("field '{}' has COUNT 0 (must be at least 1)", names[i]),
-            ));
-        }
-        fields.push(Field {
-            offset,
-            column,
-            size: sizes[i],
-            kind: types[i],
-            count: counts[i],
-        });
-        let too_big = || {
-            fmt_err(
-                0,
-                format!("COUNT {} of field '{}' is too large", counts[i], names[i]),
-            )
-        };
-        offset = sizes[i]
-            .checked_mul(counts[i])
-            .and_then(|b| offset.checked_add(b))
-            .ok_or_else(too_big)?;
-        column = column.checked_add(counts[i]).ok_or_else(too_big)?;
-    }
-    let record_bytes = offset;
-    let find = |n: &str| names.iter().position(|f| f == n).map(|i| fields[i]);
-    let (fx, fy, fz) = match (find("x"), find("y"), find("z")) {
-        (Some(x), Some(y), Some(z)) => (x, y, z),
-        _ => {
-            return Err(fmt_err(
-                0,
-                format!("FIELDS '{}' lack one of x, y, z", names.join(" ")),
-            ))
-        }
-    };
-    let fi = find("intensity");
-    let fr = find("ring");
-    let ft = find("time").or_else(|| find("t"));
-
-    check_data_size(
-        bytes,
-        data_start,
-        data_kind,
-        num,
-        record_bytes,
-        column,
-        &fmt_err,
-    )?;
+    let header = PcdHeader::parse(bytes, &fmt_err)?;
+    check_data_size(bytes, &header, &fmt_err)?;
     // Only now that the bytes present are known to hold `num` records is anything allocated.
+    let num = header.num_records;
     let mut cloud = PcdCloud {
         points: Vec::with_capacity(num),
         record_index: Vec::with_capacity(num),
         num_records: num,
-        has_ring: fr.is_some(),
-        has_time: ft.is_some(),
+        has_ring: header.fields.ring.is_some(),
+        has_time: header.fields.time.is_some(),
     };
-    let mut push = |rec: usize, x: f64, y: f64, z: f64, i: f64, r: f64, t: f64| {
+    match header.data_kind {
+        DataKind::Binary => decode_binary(bytes, &header, &mut cloud, &fmt_err)?,
+        DataKind::Compressed => decode_compressed(bytes, &header, &mut cloud, &fmt_err)?,
+        DataKind::Ascii => decode_ascii(bytes, &header, &mut cloud, &fmt_err)?,
+    }
+    Ok(cloud)
+}
+
+impl PcdCloud {
+    /// Adds record `rec`, whose field values `value` reads, unless its x, y or z is not finite.
+    #[inline]
+    fn push_record(&mut self, rec: usize, fields: &PointFields, value: impl Fn(Field) -> f64) {
+        let get = |f: Option<Field>| f.map_or(0.0, &value);
+        let (x, y, z) = (value(fields.x), value(fields.y), value(fields.z));
+        let (i, r, t) = (get(fields.intensity), get(fields.ring), get(fields.time));
         if !(x.is_finite() && y.is_finite() && z.is_finite()) {
             return;
         }
         let mut p = Point::from_xyz(x as f32, y as f32, z as f32, i as f32);
         p.ring = r.clamp(0.0, u16::MAX as f64) as u16;
         p.time_offset_s = t as f32;
-        cloud.points.push(p);
-        cloud.record_index.push(rec as u32);
-    };
-    match data_kind {
-        DataKind::Binary => {
-            let need = num.saturating_mul(record_bytes);
-            if bytes.len() - data_start < need {
-                return Err(fmt_err(
-                    bytes.len(),
-                    format!(
-                        "binary data holds {} bytes but POINTS {num} × {record_bytes}-byte records \
-                         need {need} (truncated file?)",
-                        bytes.len() - data_start
-                    ),
-                ));
-            }
-            let data = &bytes[data_start..data_start + need];
-            for (rec, r) in data.chunks_exact(record_bytes.max(1)).enumerate() {
-                let get = |f: Option<Field>| f.map_or(0.0, |f| read_value(&r[f.offset..], f));
-                push(
-                    rec,
-                    get(Some(fx)),
-                    get(Some(fy)),
-                    get(Some(fz)),
-                    get(fi),
-                    get(fr),
-                    get(ft),
-                );
-            }
-        }
-        DataKind::Compressed => {
-            if bytes.len() < data_start + 8 {
-                return Err(fmt_err(
-                    data_start,
-                    "binary_compressed data lacks its 8-byte size header".into(),
-                ));
-            }
-            let u32_at = |o: usize| {
-                u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]) as usize
-            };
-            let (csize, usize_) = (u32_at(data_start), u32_at(data_start + 4));
-            let need = num.saturating_mul(record_bytes);
-            if usize_ != need {
-                return Err(fmt_err(
-                    data_start + 4,
-                    format!(
-                        "uncompressed size {usize_} differs from POINTS {num} × {record_bytes} = {need}"
-                    ),
-                ));
-            }
-            let cstart = data_start + 8;
-            if bytes.len() - cstart < csize {
-                return Err(fmt_err(
-                    bytes.len(),
-                    format!(
-                        "compressed data holds {} bytes, header says {csize} (truncated file?)",
-                        bytes.len() - cstart
-                    ),
-                ));
-            }
-            let raw = if need == 0 {
-                Vec::new()
-            } else {
-                lzf::decompress(&bytes[cstart..cstart + csize], need)
-                    .map_err(|e| fmt_err(cstart, format!("LZF data is corrupt: {e}")))?
-            };
-            if raw.len() != need {
-                return Err(fmt_err(
-                    cstart,
-                    format!("LZF data expands to {} bytes, expected {need}", raw.len()),
-                ));
-            }
-            // Field-major layout: each field's values for all points, one field after another.
-            let base = |f: Field| f.offset * num;
-            let stride = |f: Field| f.size * f.count;
-            for rec in 0..num {
-                let get = |f: Option<Field>| {
-                    f.map_or(0.0, |f| read_value(&raw[base(f) + rec * stride(f)..], f))
-                };
-                push(
-                    rec,
-                    get(Some(fx)),
-                    get(Some(fy)),
-                    get(Some(fz)),
-                    get(fi),
-                    get(fr),
-                    get(ft),
-                );
-            }
-        }
-        DataKind::Ascii => {
-            let text = &bytes[data_start..];
-            let mut line_no = 0usize;
-            let mut rec = 0usize;
-            let mut off = 0usize;
-            let mut vals: Vec<f64> = Vec::with_capacity(column);
-            while rec < num {
-                if off >= text.len() {
-                    return Err(fmt_err(
-                        data_start + off,
-                        format!("ascii data ends after {rec} of POINTS {num} records"),
-                    ));
-                }
-                let end = text[off..]
-                    .iter()
-                    .position(|&b| b == b'\n')
-                    .map(|e| off + e)
-                    .unwrap_or(text.len());
-                let line_off = data_start + off;
-                let line = std::str::from_utf8(&text[off..end])
-                    .map_err(|_| fmt_err(line_off, "data line is not UTF-8 text".into()))?
-                    .trim();
-                off = end + 1;
-                line_no += 1;
-                if line.is_empty() {
-                    continue;
-                }
-                vals.clear();
-                for tok in line.split_whitespace() {
-                    let v = tok.parse::<f64>().map_err(|_| {
-                        fmt_err(
-                            line_off,
-                            format!("data line {line_no}: '{tok}' is not a number"),
-                        )
-                    })?;
-                    vals.push(v);
-                }
-                if vals.len() != column {
-                    return Err(fmt_err(
-                        line_off,
-                        format!(
-                            "data line {line_no} has {} values, the fields need {column}",
-                            vals.len()
-                        ),
-                    ));
-                }
-                let get = |f: Option<Field>| f.map_or(0.0, |f| vals[f.column]);
-                push(
-                    rec,
-                    get(Some(fx)),
-                    get(Some(fy)),
-                    get(Some(fz)),
-                    get(fi),
-                    get(fr),
-                    get(ft),
-                );
-                rec += 1;
-            }
-        }
+        self.points.push(p);
+        self.record_index.push(rec as u32);
     }
-    Ok(cloud)
+}
+
+/// `DATA binary`: the records one after another, each field at its offset in the record.
+fn decode_binary(
+    bytes: &[u8],
+    header: &PcdHeader,
+    cloud: &mut PcdCloud,
+    fmt_err: &FmtErr,
+) -> Result<()> {
+    let (data_start, num, record_bytes) =
+        (header.data_start, header.num_records, header.record_bytes);
+    let need = num.saturating_mul(record_bytes);
+    if bytes.len() - data_start < need {
+        return Err(fmt_err(
+            bytes.len(),
+            format!(
+                "binary data holds {} bytes but POINTS {num} × {record_bytes}-byte records \
+                 need {need} (truncated file?)",
+                bytes.len() - data_start
+            ),
+        ));
+    }
+    let data = &bytes[data_start..data_start + need];
+    for (rec, r) in data.chunks_exact(record_bytes.max(1)).enumerate() {
+        cloud.push_record(rec, &header.fields, |f| read_value(&r[f.offset..], f));
+    }
+    Ok(())
+}
+
+/// `DATA binary_compressed`: compressed and uncompressed sizes (u32 each), then the LZF data,
+/// which expands to every field's values for all records, one field after another.
+fn decode_compressed(
+    bytes: &[u8],
+    header: &PcdHeader,
+    cloud: &mut PcdCloud,
+    fmt_err: &FmtErr,
+) -> Result<()> {
+    let (data_start, num, record_bytes) =
+        (header.data_start, header.num_records, header.record_bytes);
+    if bytes.len() < data_start + 8 {
+        return Err(fmt_err(
+            data_start,
+            "binary_compressed data lacks its 8-byte size header".into(),
+        ));
+    }
+    let u32_at = |o: usize| {
+        u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]) as usize
+    };
+    let (csize, usize_) = (u32_at(data_start), u32_at(data_start + 4));
+    let need = num.saturating_mul(record_bytes);
+    if usize_ != need {
+        return Err(fmt_err(
+            data_start + 4,
+            format!(
+                "uncompressed size {usize_} differs from POINTS {num} × {record_bytes} = {need}"
+            ),
+        ));
+    }
+    let cstart = data_start + 8;
+    if bytes.len() - cstart < csize {
+        return Err(fmt_err(
+            bytes.len(),
+            format!(
+                "compressed data holds {} bytes, header says {csize} (truncated file?)",
+                bytes.len() - cstart
+            ),
+        ));
+    }
+    let raw = if need == 0 {
+        Vec::new()
+    } else {
+        lzf::decompress(&bytes[cstart..cstart + csize], need)
+            .map_err(|e| fmt_err(cstart, format!("LZF data is corrupt: {e}")))?
+    };
+    if raw.len() != need {
+        return Err(fmt_err(
+            cstart,
+            format!("LZF data expands to {} bytes, expected {need}", raw.len()),
+        ));
+    }
+    // Field-major layout: each field's values for all points, one field after another.
+    let base = |f: Field| f.offset * num;
+    let stride = |f: Field| f.size * f.count;
+    for rec in 0..num {
+        cloud.push_record(rec, &header.fields, |f| {
+            read_value(&raw[base(f) + rec * stride(f)..], f)
+        });
+    }
+    Ok(())
+}
+
+/// `DATA ascii`: one line of whitespace-separated values per record (blank lines skipped), each
+/// field at its column.
+fn decode_ascii(
+    bytes: &[u8],
+    header: &PcdHeader,
+    cloud: &mut PcdCloud,
+    fmt_err: &FmtErr,
+) -> Result<()> {
+    let (data_start, num, column) = (header.data_start, header.num_records, header.columns);
+    let text = &bytes[data_start..];
+    let mut line_no = 0usize;
+    let mut rec = 0usize;
+    let mut off = 0usize;
+    let mut vals: Vec<f64> = Vec::with_capacity(column);
+    while rec < num {
+        if off >= text.len() {
+            return Err(fmt_err(
+                data_start + off,
+                format!("ascii data ends after {rec} of POINTS {num} records"),
+            ));
+        }
+        let end = line_end(text, off);
+        let line_off = data_start + off;
+        let line = std::str::from_utf8(&text[off..end])
+            .map_err(|_| fmt_err(line_off, "data line is not UTF-8 text".into()))?
+            .trim();
+        off = end + 1;
+        line_no += 1;
+        if line.is_empty() {
+            continue;
+        }
+        vals.clear();
+        for tok in line.split_whitespace() {
+            let v = tok.parse::<f64>().map_err(|_| {
+                fmt_err(
+                    line_off,
+                    format!("data line {line_no}: '{tok}' is not a number"),
+                )
+            })?;
+            vals.push(v);
+        }
+        if vals.len() != column {
+            return Err(fmt_err(
+                line_off,
+                format!(
+                    "data line {line_no} has {} values, the fields need {column}",
+                    vals.len()
+                ),
+            ));
+        }
+        cloud.push_record(rec, &header.fields, |f| vals[f.column]);
+        rec += 1;
+    }
+    Ok(())
 }
 
 /// Most bytes one byte of LZF data expands to: a 3-byte back reference copies up to 264 bytes.
@@ -443,15 +246,15 @@ const LZF_MAX_EXPANSION: usize = 88;
 
 /// Checks the header's record count against the bytes after the header, before anything is
 /// allocated for the records, so a lying count is an error instead of an allocation failure.
-fn check_data_size(
-    bytes: &[u8],
-    data_start: usize,
-    kind: DataKind,
-    num: usize,
-    record_bytes: usize,
-    columns: usize,
-    fmt_err: &dyn Fn(usize, String) -> Error,
-) -> Result<()> {
+fn check_data_size(bytes: &[u8], header: &PcdHeader, fmt_err: &FmtErr) -> Result<()> {
+    let PcdHeader {
+        data_kind: kind,
+        data_start,
+        num_records: num,
+        record_bytes,
+        columns,
+        ..
+    } = *header;
     let available = bytes.len() - data_start;
     let need = num.checked_mul(record_bytes).ok_or_else(|| {
         fmt_err(
