@@ -95,112 +95,139 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+/// Refuses what cannot be a walk: no samples, a sample that is not finite, times that do not
+/// increase.
+fn check_samples(samples: &[(f64, f64, f64)], what: &str) -> Result<()> {
+    if samples.is_empty() {
+        return Err(Error::invalid(
+            what,
+            "a recorded walk needs at least one sample",
+        ));
+    }
+    if samples
+        .iter()
+        .any(|s| !(s.0.is_finite() && s.1.is_finite() && s.2.is_finite()))
+    {
+        return Err(Error::invalid(what, "a sample is not finite"));
+    }
+    if let Some(w) = samples.windows(2).find(|w| w[1].0 <= w[0].0) {
+        return Err(Error::invalid(
+            what,
+            format!("sample times must increase: {} s then {} s", w[0].0, w[1].0),
+        ));
+    }
+    Ok(())
+}
+
+/// Step 1, stops: moves every sample of a stop to the stop's per-axis median; true for the
+/// samples of a stop.
+fn hold_stops(t: &[f64], p: &mut [[f64; 2]]) -> Vec<bool> {
+    let n = t.len();
+    let mut stopped = vec![false; n];
+    let mut i = 0;
+    while i < n {
+        let mut j = i;
+        while j + 1 < n {
+            let q = p[j + 1];
+            if (q[0] - p[i][0]).hypot(q[1] - p[i][1]) > STOP_RADIUS_M {
+                break;
+            }
+            j += 1;
+        }
+        if j > i && t[j] - t[i] >= STOP_MIN_S - 1e-9 {
+            let mut xs: Vec<f64> = p[i..=j].iter().map(|q| q[0]).collect();
+            let mut ys: Vec<f64> = p[i..=j].iter().map(|q| q[1]).collect();
+            let at = [median(&mut xs), median(&mut ys)];
+            for k in i..=j {
+                p[k] = at;
+                stopped[k] = true;
+            }
+            i = j + 1;
+        } else {
+            i += 1;
+        }
+    }
+    stopped
+}
+
+/// Step 2, redundant samples: false for a sample the straight line between its neighbours
+/// already gives. Judged against the original neighbours, so the rule does not depend on the
+/// order in which samples are dropped.
+fn knots_to_keep(t: &[f64], p: &[[f64; 2]], stopped: &[bool]) -> Vec<bool> {
+    let n = t.len();
+    let mut keep = vec![true; n];
+    for k in 1..n.saturating_sub(1) {
+        if stopped[k] || stopped[k - 1] || stopped[k + 1] {
+            continue;
+        }
+        let f = (t[k] - t[k - 1]) / (t[k + 1] - t[k - 1]);
+        let lin = [
+            p[k - 1][0] + f * (p[k + 1][0] - p[k - 1][0]),
+            p[k - 1][1] + f * (p[k + 1][1] - p[k - 1][1]),
+        ];
+        if (p[k][0] - lin[0]).hypot(p[k][1] - lin[1]) <= LINEAR_TOLERANCE_M {
+            keep[k] = false;
+        }
+    }
+    keep
+}
+
+/// Keeps the elements of `v` whose `keep` is true.
+fn retain_kept<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut k = 0;
+    v.retain(|_| {
+        k += 1;
+        keep[k - 1]
+    });
+}
+
+/// Step 3, the slope of each axis at each knot: monotone cubic (module docs), zero at a stop.
+fn slopes(t: &[f64], p: &[[f64; 2]], stopped: &[bool]) -> Vec<[f64; 2]> {
+    let n = t.len();
+    let mut m = vec![[0.0; 2]; n];
+    if n == 2 {
+        let h = t[1] - t[0];
+        for a in 0..2 {
+            let d = (p[1][a] - p[0][a]) / h;
+            m[0][a] = d;
+            m[1][a] = d;
+        }
+    } else if n > 2 {
+        for a in 0..2 {
+            let h = |k: usize| t[k + 1] - t[k];
+            let d = |k: usize| (p[k + 1][a] - p[k][a]) / h(k);
+            m[0][a] = end_slope(h(0), h(1), d(0), d(1));
+            m[n - 1][a] = end_slope(h(n - 2), h(n - 3), d(n - 2), d(n - 3));
+            for (k, mk) in m.iter_mut().enumerate().take(n - 1).skip(1) {
+                mk[a] = interior_slope(h(k - 1), h(k), d(k - 1), d(k));
+            }
+        }
+    }
+    for (k, s) in stopped.iter().enumerate() {
+        if *s {
+            m[k] = [0.0; 2];
+        }
+    }
+    m
+}
+
 impl RecordedPath {
     /// Prepares a walk from `(t, x, y)` samples (seconds, metres) in strictly increasing time;
     /// `what` names the person in errors. The person exists from the first sample to the last.
     pub fn new(samples: &[(f64, f64, f64)], what: &str) -> Result<Self> {
-        if samples.is_empty() {
-            return Err(Error::invalid(
-                what,
-                "a recorded walk needs at least one sample",
-            ));
-        }
-        if samples
-            .iter()
-            .any(|s| !(s.0.is_finite() && s.1.is_finite() && s.2.is_finite()))
-        {
-            return Err(Error::invalid(what, "a sample is not finite"));
-        }
-        if let Some(w) = samples.windows(2).find(|w| w[1].0 <= w[0].0) {
-            return Err(Error::invalid(
-                what,
-                format!("sample times must increase: {} s then {} s", w[0].0, w[1].0),
-            ));
-        }
+        check_samples(samples, what)?;
         let n = samples.len();
         let mut t: Vec<f64> = samples.iter().map(|s| s.0).collect();
         let mut p: Vec<[f64; 2]> = samples.iter().map(|s| [s.1, s.2]).collect();
 
-        // 1. Stops.
-        let mut stopped = vec![false; n];
-        let mut i = 0;
-        while i < n {
-            let mut j = i;
-            while j + 1 < n {
-                let q = p[j + 1];
-                if (q[0] - p[i][0]).hypot(q[1] - p[i][1]) > STOP_RADIUS_M {
-                    break;
-                }
-                j += 1;
-            }
-            if j > i && t[j] - t[i] >= STOP_MIN_S - 1e-9 {
-                let mut xs: Vec<f64> = p[i..=j].iter().map(|q| q[0]).collect();
-                let mut ys: Vec<f64> = p[i..=j].iter().map(|q| q[1]).collect();
-                let at = [median(&mut xs), median(&mut ys)];
-                for k in i..=j {
-                    p[k] = at;
-                    stopped[k] = true;
-                }
-                i = j + 1;
-            } else {
-                i += 1;
-            }
-        }
-
-        // 2. Redundant samples (judged against the original neighbours, so the rule does not
-        // depend on the order in which samples are dropped).
-        let mut keep = vec![true; n];
-        for k in 1..n.saturating_sub(1) {
-            if stopped[k] || stopped[k - 1] || stopped[k + 1] {
-                continue;
-            }
-            let f = (t[k] - t[k - 1]) / (t[k + 1] - t[k - 1]);
-            let lin = [
-                p[k - 1][0] + f * (p[k + 1][0] - p[k - 1][0]),
-                p[k - 1][1] + f * (p[k + 1][1] - p[k - 1][1]),
-            ];
-            if (p[k][0] - lin[0]).hypot(p[k][1] - lin[1]) <= LINEAR_TOLERANCE_M {
-                keep[k] = false;
-            }
-        }
+        let stopped = hold_stops(&t, &mut p);
+        let keep = knots_to_keep(&t, &p, &stopped);
         let stopped: Vec<bool> = (0..n).filter(|&k| keep[k]).map(|k| stopped[k]).collect();
-        let mut k = 0;
-        t.retain(|_| {
-            k += 1;
-            keep[k - 1]
-        });
-        let mut k = 0;
-        p.retain(|_| {
-            k += 1;
-            keep[k - 1]
-        });
+        retain_kept(&mut t, &keep);
+        retain_kept(&mut p, &keep);
+        let m = slopes(&t, &p, &stopped);
 
-        // 3. Slopes, per axis.
         let n = t.len();
-        let mut m = vec![[0.0; 2]; n];
-        if n == 2 {
-            let h = t[1] - t[0];
-            for a in 0..2 {
-                let d = (p[1][a] - p[0][a]) / h;
-                m[0][a] = d;
-                m[1][a] = d;
-            }
-        } else if n > 2 {
-            for a in 0..2 {
-                let h = |k: usize| t[k + 1] - t[k];
-                let d = |k: usize| (p[k + 1][a] - p[k][a]) / h(k);
-                m[0][a] = end_slope(h(0), h(1), d(0), d(1));
-                m[n - 1][a] = end_slope(h(n - 2), h(n - 3), d(n - 2), d(n - 3));
-                for (k, mk) in m.iter_mut().enumerate().take(n - 1).skip(1) {
-                    mk[a] = interior_slope(h(k - 1), h(k), d(k - 1), d(k));
-                }
-            }
-        }
-        for (k, s) in stopped.iter().enumerate() {
-            if *s {
-                m[k] = [0.0; 2];
-            }
-        }
         let exists = (t[0], t[n - 1]);
         let mut path = Self {
             t,
@@ -210,18 +237,28 @@ impl RecordedPath {
             walked: vec![0.0; n],
             exists,
         };
+        path.fill_walked();
+        path.fill_headings();
+        Ok(path)
+    }
 
-        // Distance walked and headings at the knots.
-        for k in 1..n {
-            path.walked[k] = path.walked[k - 1] + path.arc(k - 1, path.t[k]);
+    /// The distance walked when reaching each knot.
+    fn fill_walked(&mut self) {
+        for k in 1..self.t.len() {
+            self.walked[k] = self.walked[k - 1] + self.arc(k - 1, self.t[k]);
         }
+    }
+
+    /// The heading at each knot: of the motion while fast enough, else held (module docs).
+    fn fill_headings(&mut self) {
+        let n = self.t.len();
         let mut held: Option<f64> = None;
         for k in 0..n {
-            let v = path.m[k];
+            let v = self.m[k];
             let chord = (k + 1 < n).then(|| {
                 [
-                    path.p[k + 1][0] - path.p[k][0],
-                    path.p[k + 1][1] - path.p[k][1],
+                    self.p[k + 1][0] - self.p[k][0],
+                    self.p[k + 1][1] - self.p[k][1],
                 ]
             });
             let heading = if v[0].hypot(v[1]) >= TURN_MIN_SPEED_MPS {
@@ -236,23 +273,22 @@ impl RecordedPath {
             if let Some(h) = heading {
                 held = Some(h);
             }
-            path.yaw[k] = held.unwrap_or(f64::NAN);
+            self.yaw[k] = held.unwrap_or(f64::NAN);
         }
         // Before the first heading is known, face the first one found (or +x if never moving).
-        let first = path
+        let first = self
             .yaw
             .iter()
             .copied()
             .find(|y| y.is_finite())
             .unwrap_or(0.0);
-        for y in path.yaw.iter_mut() {
+        for y in self.yaw.iter_mut() {
             if !y.is_finite() {
                 *y = first;
             } else {
                 break;
             }
         }
-        Ok(path)
     }
 
     /// The knot interval holding `t` (clamped to the first and last), and `t` clamped.
