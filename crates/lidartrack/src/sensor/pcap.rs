@@ -46,13 +46,20 @@ struct Interface {
     offset: u64,
 }
 
+/// What the blocks read so far say about the records to come: the link type and timestamp
+/// precision of a legacy capture, the interfaces of the current pcapng section.
+#[derive(Default)]
+struct LinkLayers {
+    legacy_link: Option<Linktype>,
+    legacy_ns: bool,
+    interfaces: Vec<Interface>,
+}
+
 /// Reads IPv4 UDP datagrams from a pcap or pcapng stream.
 pub struct PcapReader {
     name: String,
     reader: Box<dyn PcapReaderIterator + Send>,
-    legacy_link: Option<Linktype>,
-    legacy_ns: bool,
-    interfaces: Vec<Interface>,
+    links: LinkLayers,
     skipped: SkipCounts,
     warnings: Vec<String>,
     done: bool,
@@ -144,9 +151,7 @@ impl PcapReader {
         Ok(Self {
             name: name.to_string(),
             reader,
-            legacy_link: None,
-            legacy_ns: false,
-            interfaces: Vec::new(),
+            links: LinkLayers::default(),
             skipped: SkipCounts::default(),
             warnings: Vec::new(),
             done: false,
@@ -183,86 +188,21 @@ impl PcapReader {
             self.unconsumed = 0;
         }
         let mut grown = false;
-        // Address of the returned record's data: the payload is found again in the reader's
-        // buffer from it, without parsing the record a second time.
-        let mut data_at = 0usize;
-        let (t, src, dst, start, end) = loop {
+        // `data_at`, the address of the returned record's data: the payload is found again in
+        // the reader's buffer from it, without parsing the record a second time.
+        let (t, src, dst, start, end, data_at) = loop {
             if self.done {
                 return None;
             }
-            let frame = match self.reader.next() {
+            let (frame, data_at) = match self.reader.next() {
                 Ok((offset, block)) => {
-                    let f = match block {
-                        PcapBlockOwned::LegacyHeader(h) => {
-                            self.legacy_link = Some(h.network);
-                            self.legacy_ns = h.is_nanosecond_precision();
-                            Frame::Other
-                        }
-                        PcapBlockOwned::Legacy(b) => {
-                            let t = b.ts_sec as f64
-                                + b.ts_usec as f64 * if self.legacy_ns { 1e-9 } else { 1e-6 };
-                            let link = self.legacy_link.unwrap_or(Linktype::ETHERNET);
-                            // The fraction is below one second; a larger one (0xFFFFFFFF µs is
-                            // 71 minutes) would shift the scan times silently.
-                            let frac_limit = if self.legacy_ns {
-                                1_000_000_000
-                            } else {
-                                1_000_000
-                            };
-                            if b.ts_usec >= frac_limit {
-                                Frame::Skip("record timestamp fraction of a second or more")
-                            } else if b.caplen < b.origlen {
-                                Frame::Skip("truncated record (snap length)")
-                            } else {
-                                let len = (b.caplen as usize).min(b.data.len());
-                                data_at = b.data.as_ptr() as usize;
-                                parse_frame(link, &b.data[..len], t)
-                            }
-                        }
-                        PcapBlockOwned::NG(Block::SectionHeader(_)) => {
-                            self.interfaces.clear();
-                            Frame::Other
-                        }
-                        PcapBlockOwned::NG(Block::InterfaceDescription(idb)) => {
-                            self.interfaces.push(Interface {
-                                linktype: idb.linktype,
-                                resolution: idb.ts_resolution().unwrap_or(1_000_000),
-                                offset: idb.ts_offset().max(0) as u64,
-                            });
-                            Frame::Other
-                        }
-                        PcapBlockOwned::NG(Block::EnhancedPacket(epb)) => {
-                            match self.interfaces.get(epb.if_id as usize) {
-                                None => Frame::Skip("packet on an undeclared interface"),
-                                Some(_) if epb.caplen < epb.origlen => {
-                                    Frame::Skip("truncated record (snap length)")
-                                }
-                                Some(i) => {
-                                    let t = epb.decode_ts_f64(i.offset, i.resolution.max(1));
-                                    let len = (epb.caplen as usize).min(epb.data.len());
-                                    data_at = epb.data.as_ptr() as usize;
-                                    parse_frame(i.linktype, &epb.data[..len], t)
-                                }
-                            }
-                        }
-                        PcapBlockOwned::NG(Block::SimplePacket(spb)) => {
-                            match self.interfaces.first() {
-                                None => Frame::Skip("packet on an undeclared interface"),
-                                Some(i) => {
-                                    let len = (spb.origlen as usize).min(spb.data.len());
-                                    data_at = spb.data.as_ptr() as usize;
-                                    parse_frame(i.linktype, &spb.data[..len], f64::NAN)
-                                }
-                            }
-                        }
-                        PcapBlockOwned::NG(_) => Frame::Other,
-                    };
+                    let (f, data_at) = self.links.frame(block);
                     if matches!(f, Frame::Udp(..)) {
                         self.unconsumed = offset;
                     } else {
                         self.reader.consume(offset);
                     }
-                    f
+                    (f, data_at)
                 }
                 Err(PcapError::Eof) => {
                     self.done = true;
@@ -299,7 +239,7 @@ impl PcapReader {
                 }
             };
             match frame {
-                Frame::Udp(t, src, dst, start, end) => break (t, src, dst, start, end),
+                Frame::Udp(t, src, dst, start, end) => break (t, src, dst, start, end, data_at),
                 Frame::Skip(reason) => self.skipped.add(reason),
                 Frame::Other => {}
             }
@@ -322,6 +262,78 @@ impl PcapReader {
             dst,
             payload: payload.unwrap_or_default(),
         })
+    }
+}
+
+impl LinkLayers {
+    /// What `block` holds, learning the link layers it declares, and the address of its data
+    /// (0 when it has none).
+    fn frame(&mut self, block: PcapBlockOwned<'_>) -> (Frame, usize) {
+        let mut data_at = 0usize;
+        let frame = match block {
+            PcapBlockOwned::LegacyHeader(h) => {
+                self.legacy_link = Some(h.network);
+                self.legacy_ns = h.is_nanosecond_precision();
+                Frame::Other
+            }
+            PcapBlockOwned::Legacy(b) => {
+                let t =
+                    b.ts_sec as f64 + b.ts_usec as f64 * if self.legacy_ns { 1e-9 } else { 1e-6 };
+                let link = self.legacy_link.unwrap_or(Linktype::ETHERNET);
+                // The fraction is below one second; a larger one (0xFFFFFFFF µs is 71 minutes)
+                // would shift the scan times silently.
+                let frac_limit = if self.legacy_ns {
+                    1_000_000_000
+                } else {
+                    1_000_000
+                };
+                if b.ts_usec >= frac_limit {
+                    Frame::Skip("record timestamp fraction of a second or more")
+                } else if b.caplen < b.origlen {
+                    Frame::Skip("truncated record (snap length)")
+                } else {
+                    let len = (b.caplen as usize).min(b.data.len());
+                    data_at = b.data.as_ptr() as usize;
+                    parse_frame(link, &b.data[..len], t)
+                }
+            }
+            PcapBlockOwned::NG(Block::SectionHeader(_)) => {
+                self.interfaces.clear();
+                Frame::Other
+            }
+            PcapBlockOwned::NG(Block::InterfaceDescription(idb)) => {
+                self.interfaces.push(Interface {
+                    linktype: idb.linktype,
+                    resolution: idb.ts_resolution().unwrap_or(1_000_000),
+                    offset: idb.ts_offset().max(0) as u64,
+                });
+                Frame::Other
+            }
+            PcapBlockOwned::NG(Block::EnhancedPacket(epb)) => {
+                match self.interfaces.get(epb.if_id as usize) {
+                    None => Frame::Skip("packet on an undeclared interface"),
+                    Some(_) if epb.caplen < epb.origlen => {
+                        Frame::Skip("truncated record (snap length)")
+                    }
+                    Some(i) => {
+                        let t = epb.decode_ts_f64(i.offset, i.resolution.max(1));
+                        let len = (epb.caplen as usize).min(epb.data.len());
+                        data_at = epb.data.as_ptr() as usize;
+                        parse_frame(i.linktype, &epb.data[..len], t)
+                    }
+                }
+            }
+            PcapBlockOwned::NG(Block::SimplePacket(spb)) => match self.interfaces.first() {
+                None => Frame::Skip("packet on an undeclared interface"),
+                Some(i) => {
+                    let len = (spb.origlen as usize).min(spb.data.len());
+                    data_at = spb.data.as_ptr() as usize;
+                    parse_frame(i.linktype, &spb.data[..len], f64::NAN)
+                }
+            },
+            PcapBlockOwned::NG(_) => Frame::Other,
+        };
+        (frame, data_at)
     }
 }
 
