@@ -130,35 +130,8 @@ fn capture_gps(
 /// `[detection]` settings. Errors name the path and what is wrong with it.
 pub fn open_input(spec: &InputSpec, cfg: &Config) -> Result<OpenedInput> {
     let sensor = spec.sensor.unwrap_or(cfg.sensor.model);
-    let mut notes = Vec::new();
     if let Some(addr) = spec.udp {
-        let mut options = DecodeOptions::from_config(&cfg.velodyne, &cfg.sensor)?;
-        if spec.sensor.is_some() {
-            options.model = crate::sensor::velodyne::ModelChoice::Fixed(sensor);
-        }
-        let mut src = UdpSource::bind(addr, options)?
-            .with_filter(&CaptureFilter::from_config(&cfg.velodyne)?);
-        if let Some(t) = spec.idle_timeout {
-            src = src.with_idle_timeout(t);
-        }
-        notes.push(format!("listening on udp {}", src.local_addr()?));
-        if let Some(p) = spec.udp_position {
-            src = src.with_position_socket(p)?;
-            if let Some(a) = src.position_addr() {
-                notes.push(format!(
-                    "position packets on udp {a}: ego poses from their $GPRMC fixes"
-                ));
-            }
-        }
-        return Ok(OpenedInput {
-            kind: InputKind::Udp,
-            source: Box::new(src),
-            poses: poses_file(spec, None)?,
-            truth: None,
-            moving_only: false,
-            pose_skipped: SkipCounts::default(),
-            notes,
-        });
+        return open_udp(addr, spec, cfg, sensor);
     }
     let Some(path) = spec.path.as_deref() else {
         return Err(Error::invalid(
@@ -173,49 +146,13 @@ pub fn open_input(spec: &InputSpec, cfg: &Config) -> Result<OpenedInput> {
         ));
     }
     if path.is_dir() && path.join("scenario.toml").is_file() {
-        let folder = sim::read_folder(path)?;
-        let truth = people_truth(&folder.ground_truth, cfg.detection.min_points as u32);
-        let poses = if folder.gps_poses.is_empty() {
-            notes.push("ego poses: the simulation's true poses (GPS off)".into());
-            PoseTrack::new(folder.true_poses.clone())?
-        } else {
-            notes.push("ego poses: the simulation's GPS/INS".into());
-            PoseTrack::new(folder.gps_poses.clone())?
-        };
-        return Ok(OpenedInput {
-            kind: InputKind::Simulation,
-            source: Box::new(folder.scans()?),
-            poses: Some(poses),
-            truth: Some(truth),
-            moving_only: true,
-            pose_skipped: SkipCounts::default(),
-            notes,
-        });
+        return open_simulation(path, cfg);
     }
     if path.is_dir() && path.join("metadata.yaml").exists() {
-        return open_bag(path, spec, cfg, sensor, notes);
+        return open_bag(path, spec, cfg, sensor);
     }
     if path.is_dir() {
-        let timing = FrameTiming::Rate {
-            start_s: 0.0,
-            rate_hz: spec.rate_hz,
-        };
-        let source = FolderSource::open(path, timing.clone())?.with_sensor(sensor);
-        if source.files().is_empty() {
-            return Err(Error::invalid(
-                path.display().to_string(),
-                "no .pcd or .bin scans, metadata.yaml or scenario.toml in this folder",
-            ));
-        }
-        return Ok(OpenedInput {
-            kind: InputKind::ScanFolder,
-            source: Box::new(source),
-            poses: poses_file(spec, Some(&timing))?,
-            truth: None,
-            moving_only: false,
-            pose_skipped: SkipCounts::default(),
-            notes,
-        });
+        return open_scan_folder(path, spec, sensor);
     }
     // A file named as a capture goes to the capture reader even without a capture's magic
     // number, so that an empty or foreign `.pcap` is told what is wrong with it.
@@ -224,42 +161,141 @@ pub fn open_input(spec: &InputSpec, cfg: &Config) -> Result<OpenedInput> {
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("pcap") || e.eq_ignore_ascii_case("pcapng"));
     if is_capture(path)? || named_capture {
-        let mut options = DecodeOptions::from_config(&cfg.velodyne, &cfg.sensor)?;
-        if spec.sensor.is_some() {
-            options.model = crate::sensor::velodyne::ModelChoice::Fixed(sensor);
-        }
-        let filter = CaptureFilter::from_config(&cfg.velodyne)?;
-        let (gps, n_fixes, pose_skipped) = capture_gps(path, &filter)?;
-        let poses = match gps {
-            Some(track) => {
-                notes.push(format!("ego poses: {n_fixes} GPRMC fixes of the capture"));
-                Some(track)
-            }
-            None => {
-                if n_fixes > 0 {
-                    notes.push(format!(
-                        "{n_fixes} position packets without a valid GPRMC fix"
-                    ));
-                }
-                poses_file(spec, None)?
-            }
-        };
-        let source = CaptureSource::open(path, options, filter)?;
-        return Ok(OpenedInput {
-            kind: InputKind::Capture,
-            source: Box::new(source),
-            poses,
-            truth: None,
-            moving_only: false,
-            pose_skipped,
-            notes,
-        });
+        return open_capture(path, spec, cfg, sensor);
     }
     Err(Error::invalid(
         path.display().to_string(),
         "not a supported input (a simulation folder, a folder of .pcd/.bin scans, a rosbag2 \
          folder with metadata.yaml, or a pcap/pcapng capture)",
     ))
+}
+
+/// The configuration's Velodyne decoding, with the model fixed to `sensor` when the spec names
+/// one.
+fn decode_options(spec: &InputSpec, cfg: &Config, sensor: SensorModel) -> Result<DecodeOptions> {
+    let mut options = DecodeOptions::from_config(&cfg.velodyne, &cfg.sensor)?;
+    if spec.sensor.is_some() {
+        options.model = crate::sensor::velodyne::ModelChoice::Fixed(sensor);
+    }
+    Ok(options)
+}
+
+/// A live sensor on `addr`, its position packets on the spec's second address if given.
+fn open_udp(
+    addr: SocketAddr,
+    spec: &InputSpec,
+    cfg: &Config,
+    sensor: SensorModel,
+) -> Result<OpenedInput> {
+    let mut notes = Vec::new();
+    let options = decode_options(spec, cfg, sensor)?;
+    let mut src =
+        UdpSource::bind(addr, options)?.with_filter(&CaptureFilter::from_config(&cfg.velodyne)?);
+    if let Some(t) = spec.idle_timeout {
+        src = src.with_idle_timeout(t);
+    }
+    notes.push(format!("listening on udp {}", src.local_addr()?));
+    if let Some(p) = spec.udp_position {
+        src = src.with_position_socket(p)?;
+        if let Some(a) = src.position_addr() {
+            notes.push(format!(
+                "position packets on udp {a}: ego poses from their $GPRMC fixes"
+            ));
+        }
+    }
+    Ok(OpenedInput {
+        kind: InputKind::Udp,
+        source: Box::new(src),
+        poses: poses_file(spec, None)?,
+        truth: None,
+        moving_only: false,
+        pose_skipped: SkipCounts::default(),
+        notes,
+    })
+}
+
+/// A folder written by `lidartrack simulate`: its scans, poses and people as truth.
+fn open_simulation(path: &Path, cfg: &Config) -> Result<OpenedInput> {
+    let mut notes = Vec::new();
+    let folder = sim::read_folder(path)?;
+    let truth = people_truth(&folder.ground_truth, cfg.detection.min_points as u32);
+    let poses = if folder.gps_poses.is_empty() {
+        notes.push("ego poses: the simulation's true poses (GPS off)".into());
+        PoseTrack::new(folder.true_poses.clone())?
+    } else {
+        notes.push("ego poses: the simulation's GPS/INS".into());
+        PoseTrack::new(folder.gps_poses.clone())?
+    };
+    Ok(OpenedInput {
+        kind: InputKind::Simulation,
+        source: Box::new(folder.scans()?),
+        poses: Some(poses),
+        truth: Some(truth),
+        moving_only: true,
+        pose_skipped: SkipCounts::default(),
+        notes,
+    })
+}
+
+/// A folder of `.pcd` / `.bin` scans at the spec's frame rate, with the poses file if given.
+fn open_scan_folder(path: &Path, spec: &InputSpec, sensor: SensorModel) -> Result<OpenedInput> {
+    let timing = FrameTiming::Rate {
+        start_s: 0.0,
+        rate_hz: spec.rate_hz,
+    };
+    let source = FolderSource::open(path, timing.clone())?.with_sensor(sensor);
+    if source.files().is_empty() {
+        return Err(Error::invalid(
+            path.display().to_string(),
+            "no .pcd or .bin scans, metadata.yaml or scenario.toml in this folder",
+        ));
+    }
+    Ok(OpenedInput {
+        kind: InputKind::ScanFolder,
+        source: Box::new(source),
+        poses: poses_file(spec, Some(&timing))?,
+        truth: None,
+        moving_only: false,
+        pose_skipped: SkipCounts::default(),
+        notes: Vec::new(),
+    })
+}
+
+/// A capture: its scans, and its `$GPRMC` fixes as ego poses, else the poses file.
+fn open_capture(
+    path: &Path,
+    spec: &InputSpec,
+    cfg: &Config,
+    sensor: SensorModel,
+) -> Result<OpenedInput> {
+    let mut notes = Vec::new();
+    let options = decode_options(spec, cfg, sensor)?;
+    let filter = CaptureFilter::from_config(&cfg.velodyne)?;
+    let (gps, n_fixes, pose_skipped) = capture_gps(path, &filter)?;
+    let poses = match gps {
+        Some(track) => {
+            notes.push(format!("ego poses: {n_fixes} GPRMC fixes of the capture"));
+            Some(track)
+        }
+        None => {
+            if n_fixes > 0 {
+                notes.push(format!(
+                    "{n_fixes} position packets without a valid GPRMC fix"
+                ));
+            }
+            poses_file(spec, None)?
+        }
+    };
+    let source = CaptureSource::open(path, options, filter)?;
+    Ok(OpenedInput {
+        kind: InputKind::Capture,
+        source: Box::new(source),
+        poses,
+        truth: None,
+        moving_only: false,
+        pose_skipped,
+        notes,
+    })
 }
 
 /// A rosbag2 folder: its LiDAR topic as scans, its ego pose as chosen (see the module doc).
@@ -269,8 +305,8 @@ fn open_bag(
     spec: &InputSpec,
     cfg: &Config,
     sensor: SensorModel,
-    mut notes: Vec<String>,
 ) -> Result<OpenedInput> {
+    let mut notes = Vec::new();
     let bag = Bag::open(path)?;
     let options = DecodeOptions::from_config(&cfg.velodyne, &cfg.sensor)?;
     let source = bag.scan_source(spec.topic.as_deref(), sensor, options)?;
@@ -303,7 +339,6 @@ fn open_bag(
     _spec: &InputSpec,
     _cfg: &Config,
     _sensor: SensorModel,
-    _notes: Vec<String>,
 ) -> Result<OpenedInput> {
     Err(Error::invalid(
         path.display().to_string(),
