@@ -231,119 +231,158 @@ pub fn read_poses(path: &Path, timing: Option<&FrameTiming>) -> Result<Vec<Pose>
 
 /// As [`read_poses`], from the file's text; `name` (the file) is used in errors.
 pub fn parse_poses(text: &str, name: &str, timing: Option<&FrameTiming>) -> Result<Vec<Pose>> {
-    let loc = |line: usize| format!("{name}: line {line}");
     let mut lines = text
         .lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'))
         .peekable();
-    let split = |l: &str| -> Vec<String> {
-        if l.contains(',') {
-            l.split(',').map(|s| s.trim().to_string()).collect()
-        } else {
-            l.split_whitespace().map(str::to_string).collect()
-        }
-    };
     let Some(&(first_no, first)) = lines.peek() else {
         return Err(Error::format(name, "no poses in file"));
     };
-    let first_fields = split(first);
+    let first_fields = split_fields(first);
     let numeric = first_fields.iter().all(|f| f.parse::<f64>().is_ok());
-    let mut out = Vec::new();
     if numeric && first_fields.len() == 12 {
         let timing = timing.ok_or_else(|| {
             Error::format(
-                loc(first_no),
+                loc(name, first_no),
                 "KITTI pose rows carry no time: give a frame rate or frame times",
             )
         })?;
-        for (i, (no, line)) in lines.enumerate() {
-            let v: Vec<f64> = split(line)
-                .iter()
-                .map(|f| f.parse::<f64>())
-                .collect::<std::result::Result<_, _>>()
-                .map_err(|_| Error::format(loc(no), "a field is not a number"))?;
-            if v.len() != 12 {
-                return Err(Error::format(
-                    loc(no),
-                    format!("expected 12 numbers of a 3×4 pose, got {}", v.len()),
-                ));
-            }
-            // `parse` reads "nan" and "inf" as numbers.
-            if let Some(f) = v.iter().find(|f| !f.is_finite()) {
-                return Err(Error::format(loc(no), format!("'{f}' is not finite")));
-            }
-            let time_s = timing
-                .time_s(i)
-                .ok_or_else(|| Error::format(loc(no), "more pose rows than frame times"))?;
-            out.push(Pose {
-                time_s,
-                x_m: v[11],
-                y_m: -v[3],
-                z_m: -v[7],
-                yaw_rad: (-v[2]).atan2(v[10]),
-            });
-        }
-        return Ok(out);
+        return kitti_rows(lines, name, timing);
     }
     // CSV: columns from the header or positional.
-    let (cols, scales): (Vec<Col>, Vec<f64>) = if numeric {
-        let cols = match first_fields.len() {
-            4 => vec![Col::Time, Col::X, Col::Y, Col::Yaw],
-            5 => vec![Col::Time, Col::X, Col::Y, Col::Z, Col::Yaw],
-            n => {
-                return Err(Error::format(
-                    loc(first_no),
-                    format!(
-                        "{n} columns without a header: expected time,x,y,yaw (4), \
-                         time,x,y,z,yaw (5) or a 3×4 KITTI pose (12)"
-                    ),
-                ))
-            }
-        };
+    let (cols, scales) = if numeric {
+        let cols = positional_columns(first_fields.len(), name, first_no)?;
         let n = cols.len();
         (cols, vec![1.0; n])
     } else {
         lines.next();
-        let mut cols = Vec::new();
-        let mut scales = Vec::new();
-        for f in &first_fields {
-            let (c, s) = parse_header_field(f).ok_or_else(|| {
-                Error::format(
-                    loc(first_no),
-                    format!("unknown column '{f}' (expected time, x, y, z, yaw with units s/ms/us/ns, m, rad/deg)"),
-                )
-            })?;
-            cols.push(c);
-            scales.push(s);
-        }
-        for (name, want) in [("time", 0), ("x", 1), ("y", 2), ("yaw", 4)] {
-            let has = cols.iter().any(|c| *c as usize == want);
-            if !has {
-                return Err(Error::format(
-                    loc(first_no),
-                    format!("header has no {name} column"),
-                ));
-            }
-        }
-        (cols, scales)
+        header_columns(&first_fields, name, first_no)?
     };
+    let out = csv_rows(lines, name, &cols, &scales)?;
+    if out.is_empty() {
+        return Err(Error::format(name, "no poses in file"));
+    }
+    Ok(out)
+}
+
+/// Where line `line` of file `name` is, for errors.
+fn loc(name: &str, line: usize) -> String {
+    format!("{name}: line {line}")
+}
+
+/// The fields of a pose line: comma separated if it has a comma, else whitespace separated.
+fn split_fields(l: &str) -> Vec<String> {
+    if l.contains(',') {
+        l.split(',').map(|s| s.trim().to_string()).collect()
+    } else {
+        l.split_whitespace().map(str::to_string).collect()
+    }
+}
+
+/// KITTI odometry rows (numbered lines), the `i`-th at frame time `i` of `timing`.
+fn kitti_rows<'a>(
+    lines: impl Iterator<Item = (usize, &'a str)>,
+    name: &str,
+    timing: &FrameTiming,
+) -> Result<Vec<Pose>> {
+    let mut out = Vec::new();
+    for (i, (no, line)) in lines.enumerate() {
+        let v: Vec<f64> = split_fields(line)
+            .iter()
+            .map(|f| f.parse::<f64>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| Error::format(loc(name, no), "a field is not a number"))?;
+        if v.len() != 12 {
+            return Err(Error::format(
+                loc(name, no),
+                format!("expected 12 numbers of a 3×4 pose, got {}", v.len()),
+            ));
+        }
+        // `parse` reads "nan" and "inf" as numbers.
+        if let Some(f) = v.iter().find(|f| !f.is_finite()) {
+            return Err(Error::format(loc(name, no), format!("'{f}' is not finite")));
+        }
+        let time_s = timing
+            .time_s(i)
+            .ok_or_else(|| Error::format(loc(name, no), "more pose rows than frame times"))?;
+        out.push(Pose {
+            time_s,
+            x_m: v[11],
+            y_m: -v[3],
+            z_m: -v[7],
+            yaw_rad: (-v[2]).atan2(v[10]),
+        });
+    }
+    Ok(out)
+}
+
+/// The columns of a CSV without a header, from its first line's `n` fields (line `first_no`).
+fn positional_columns(n: usize, name: &str, first_no: usize) -> Result<Vec<Col>> {
+    match n {
+        4 => Ok(vec![Col::Time, Col::X, Col::Y, Col::Yaw]),
+        5 => Ok(vec![Col::Time, Col::X, Col::Y, Col::Z, Col::Yaw]),
+        n => Err(Error::format(
+            loc(name, first_no),
+            format!(
+                "{n} columns without a header: expected time,x,y,yaw (4), \
+                 time,x,y,z,yaw (5) or a 3×4 KITTI pose (12)"
+            ),
+        )),
+    }
+}
+
+/// The columns a CSV header (line `first_no`) names, with the scale of each to seconds, metres
+/// and radians; time, x, y and yaw must be among them.
+fn header_columns(fields: &[String], name: &str, first_no: usize) -> Result<(Vec<Col>, Vec<f64>)> {
+    let mut cols = Vec::new();
+    let mut scales = Vec::new();
+    for f in fields {
+        let (c, s) = parse_header_field(f).ok_or_else(|| {
+            Error::format(
+                loc(name, first_no),
+                format!("unknown column '{f}' (expected time, x, y, z, yaw with units s/ms/us/ns, m, rad/deg)"),
+            )
+        })?;
+        cols.push(c);
+        scales.push(s);
+    }
+    for (col_name, want) in [("time", 0), ("x", 1), ("y", 2), ("yaw", 4)] {
+        let has = cols.iter().any(|c| *c as usize == want);
+        if !has {
+            return Err(Error::format(
+                loc(name, first_no),
+                format!("header has no {col_name} column"),
+            ));
+        }
+    }
+    Ok((cols, scales))
+}
+
+/// The CSV's data rows (numbered lines), each value scaled by its column's scale.
+fn csv_rows<'a>(
+    lines: impl Iterator<Item = (usize, &'a str)>,
+    name: &str,
+    cols: &[Col],
+    scales: &[f64],
+) -> Result<Vec<Pose>> {
+    let mut out = Vec::new();
     for (no, line) in lines {
-        let fields = split(line);
+        let fields = split_fields(line);
         if fields.len() != cols.len() {
             return Err(Error::format(
-                loc(no),
+                loc(name, no),
                 format!("expected {} fields, got {}", cols.len(), fields.len()),
             ));
         }
         let mut p = Pose::default();
-        for ((f, c), s) in fields.iter().zip(&cols).zip(&scales) {
+        for ((f, c), s) in fields.iter().zip(cols).zip(scales) {
             let v: f64 = f
                 .parse()
-                .map_err(|_| Error::format(loc(no), format!("'{f}' is not a number")))?;
+                .map_err(|_| Error::format(loc(name, no), format!("'{f}' is not a number")))?;
             if !v.is_finite() {
-                return Err(Error::format(loc(no), format!("'{f}' is not finite")));
+                return Err(Error::format(loc(name, no), format!("'{f}' is not finite")));
             }
             let v = v * s;
             match c {
@@ -355,9 +394,6 @@ pub fn parse_poses(text: &str, name: &str, timing: Option<&FrameTiming>) -> Resu
             }
         }
         out.push(p);
-    }
-    if out.is_empty() {
-        return Err(Error::format(name, "no poses in file"));
     }
     Ok(out)
 }
