@@ -149,17 +149,7 @@ impl Simulator {
         let sensor = self.scene.scenario.sensor.clone();
         let pose = self.scene.ego_pose(t);
         let origin = [pose.x_m, pose.y_m, pose.z_m + sensor.height_m];
-        // Rolling shutter: the origin and heading of every column, and how far they stray from
-        // the frame's, which widens the culling.
-        self.column_origins.clear();
-        let (mut travel_m, mut turn_rad) = (0.0f64, 0.0f64);
-        for col in 0..self.columns {
-            let p = self.column_pose(index, col);
-            let o = [p.x_m, p.y_m, p.z_m + sensor.height_m];
-            travel_m = travel_m.max((o[0] - origin[0]).hypot(o[1] - origin[1]));
-            turn_rad = turn_rad.max(crate::types::wrap_angle(p.yaw_rad - pose.yaw_rad).abs());
-            self.column_origins.push((o, p.yaw_rad.sin_cos()));
-        }
+        let (travel_m, turn_rad) = self.place_columns(index, &pose, origin, sensor.height_m);
         self.bin_primitives(t, &pose, origin, sensor.max_range_m, travel_m, turn_rad);
 
         out.index = index;
@@ -248,13 +238,48 @@ impl Simulator {
             }
         }
 
-        out.ground_truth.clear();
-        for (i, o) in objects.iter().enumerate() {
+        self.ground_truth_into(index, t, &mut out.ground_truth);
+        out.gps_pose = gps::frame_samples(
+            &self.scene,
+            self.seed,
+            t,
+            self.frame_time_s(index + 1),
+            &mut out.gps_samples,
+        );
+    }
+
+    /// Rolling shutter: the origin and heading of every firing column of frame `index` (sensor
+    /// `height_m` above the vehicle), and how far they stray from the frame's `pose` and
+    /// `origin` (distance, heading), which widens the culling.
+    fn place_columns(
+        &mut self,
+        index: usize,
+        pose: &Pose,
+        origin: [f64; 3],
+        height_m: f64,
+    ) -> (f64, f64) {
+        self.column_origins.clear();
+        let (mut travel_m, mut turn_rad) = (0.0f64, 0.0f64);
+        for col in 0..self.columns {
+            let p = self.column_pose(index, col);
+            let o = [p.x_m, p.y_m, p.z_m + height_m];
+            travel_m = travel_m.max((o[0] - origin[0]).hypot(o[1] - origin[1]));
+            turn_rad = turn_rad.max(crate::types::wrap_angle(p.yaw_rad - pose.yaw_rad).abs());
+            self.column_origins.push((o, p.yaw_rad.sin_cos()));
+        }
+        (travel_m, turn_rad)
+    }
+
+    /// The ground truth of frame `index` at `t`: every object present, with the points of the
+    /// frame just cast that hit it.
+    fn ground_truth_into(&self, index: usize, t: f64, out: &mut Vec<GroundTruth>) {
+        out.clear();
+        for (i, o) in self.scene.objects.iter().enumerate() {
             if !self.placed[i].present {
                 continue; // a recorded person before their first or after their last sample
             }
             let c = self.placed[i].centre;
-            out.ground_truth.push(GroundTruth {
+            out.push(GroundTruth {
                 frame: index,
                 time_s: t,
                 id: o.id,
@@ -265,13 +290,6 @@ impl Simulator {
                 visible_points: self.counts[i],
             });
         }
-        out.gps_pose = gps::frame_samples(
-            &self.scene,
-            self.seed,
-            t,
-            self.frame_time_s(index + 1),
-            &mut out.gps_samples,
-        );
     }
 
     /// Places every object at `t`, drops what is out of range and puts each primitive into the
