@@ -178,26 +178,7 @@ pub fn run_input_with_progress(
     tracks::write_jsonl(&opts.out_dir.join("tracks.jsonl"), &rows)?;
     let confirmed_tracks = rows.iter().map(|r| r.id).collect::<BTreeSet<u64>>().len();
     let metrics = match &input.truth {
-        Some(truth) => {
-            let hyp: Vec<Row> = rows
-                .iter()
-                .filter(|r| !input.moving_only || r.moving)
-                .map(TrackRow::eval_row)
-                .collect();
-            let m = eval::evaluate(
-                truth,
-                &hyp,
-                &MetricsOptions {
-                    max_dist_m: opts.max_dist_m,
-                    ..MetricsOptions::default()
-                },
-            )?;
-            let path = opts.out_dir.join("metrics.json");
-            let json = serde_json::to_string_pretty(&m)
-                .map_err(|e| Error::invalid("metrics", e.to_string()))?;
-            std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
-            Some(m)
-        }
+        Some(truth) => Some(write_metrics(truth, &rows, input.moving_only, opts)?),
         None => None,
     };
     Ok(RunReport {
@@ -213,6 +194,34 @@ pub fn run_input_with_progress(
         mcap,
         metrics,
     })
+}
+
+/// Scores the run's `rows` against the ground truth `truth` (only the moving tracks when
+/// `moving_only`) and writes the scores to `metrics.json` in the output folder.
+fn write_metrics(
+    truth: &[Row],
+    rows: &[TrackRow],
+    moving_only: bool,
+    opts: &RunOptions,
+) -> Result<Metrics> {
+    let hyp: Vec<Row> = rows
+        .iter()
+        .filter(|r| !moving_only || r.moving)
+        .map(TrackRow::eval_row)
+        .collect();
+    let m = eval::evaluate(
+        truth,
+        &hyp,
+        &MetricsOptions {
+            max_dist_m: opts.max_dist_m,
+            ..MetricsOptions::default()
+        },
+    )?;
+    let path = opts.out_dir.join("metrics.json");
+    let json =
+        serde_json::to_string_pretty(&m).map_err(|e| Error::invalid("metrics", e.to_string()))?;
+    std::fs::write(&path, json + "\n").map_err(|e| Error::io(&path, e))?;
+    Ok(m)
 }
 
 /// The Foxglove sink of a run: its MCAP file and/or live view, or `None` when neither is asked
