@@ -172,7 +172,7 @@ pub fn run(args: CompareArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The real-motion experiment: runs, prints the tables, writes JSON and the figure.
+/// The real-motion experiment: runs, prints the report, writes JSON and the figure.
 fn real_motion(
     a: &RealMotionArgs,
     cfg: &Config,
@@ -180,8 +180,9 @@ fn real_motion(
 ) -> anyhow::Result<()> {
     use lidartrack::sim::scenario::VehiclePlan;
     use lidartrack::track::variants;
-    use lidartrack_studies::experiment::real_motion::{run_real_motion, Arm};
-    use lidartrack_studies::experiment::windows::{both_modes, RealMotionOptions, Recording};
+    use lidartrack_studies::experiment::figures::write_differences_svg;
+    use lidartrack_studies::experiment::report::{run_report, ReportOptions};
+    use lidartrack_studies::experiment::windows::{RealMotionOptions, Recording};
 
     if a.variants.iter().any(|v| v == "list") {
         for v in variants::VARIANTS {
@@ -189,261 +190,48 @@ fn real_motion(
         }
         return Ok(());
     }
-    let opts = RealMotionOptions {
-        window_s: a.window_s,
-        min_people: a.min_people,
-        max_windows: a.max_windows,
-        vehicle: VehiclePlan::parse(&a.vehicle)?,
-        seed: a.seed,
-        resamples: a.resamples,
-        jobs: a.jobs,
-        cache: a.cache.clone(),
-        ..RealMotionOptions::default()
+    let opts = ReportOptions {
+        run: RealMotionOptions {
+            window_s: a.window_s,
+            min_people: a.min_people,
+            max_windows: a.max_windows,
+            vehicle: VehiclePlan::parse(&a.vehicle)?,
+            seed: a.seed,
+            resamples: a.resamples,
+            jobs: a.jobs,
+            cache: a.cache.clone(),
+            ..RealMotionOptions::default()
+        },
+        variants: a.variants.clone(),
+        descriptor_study: a.study,
+        cross_validate: a.cross_validate,
+        keep_windows: false,
     };
     let recordings = a
         .trajectories
         .iter()
         .map(|p| Recording::read(p))
         .collect::<lidartrack::Result<Vec<_>>>()?;
-    let [conventional, enhanced] = both_modes(&cfg.tracking);
-    let mut arms = vec![
-        Arm {
-            name: "conventional".into(),
-            tracking: conventional,
-        },
-        Arm {
-            name: "enhanced".into(),
-            tracking: enhanced.clone(),
-        },
-    ];
-    let wanted: Vec<&str> = if a.variants.iter().any(|v| v == "all") {
-        variants::VARIANTS.iter().map(|v| v.name).collect()
-    } else {
-        a.variants.iter().map(String::as_str).collect()
-    };
-    for name in wanted {
-        if name == "paper" {
-            continue; // the paper's model is the `enhanced` arm
-        }
-        arms.push(Arm {
-            name: name.to_string(),
-            tracking: variants::variant(name, &enhanced)?,
-        });
-    }
-    let started = std::time::Instant::now();
     let bar = Progress::new("compare: real motion", "windows", None);
-    let run = run_real_motion(
-        &recordings,
-        cfg,
-        &arms,
-        &opts,
-        // The study reads every window's detections again.
-        |_| a.study,
-        |done, total| bar.set(done, total),
-    )?;
+    let report = run_report(&recordings, cfg, &opts, |done, total| bar.set(done, total))?;
     drop(bar);
     eprintln!(
         "compare: {} windows in {:.0} s",
-        run.windows.len(),
-        started.elapsed().as_secs_f64()
+        report.run.windows.len(),
+        report.run_s
     );
-    let others: Vec<usize> = (1..arms.len()).collect();
-    let mut tables = Vec::new();
-    for scene in &run.scenes {
-        tables.push(run.compare(scene, &[scene.as_str()], 0, &others));
-    }
-    if run.scenes.len() > 1 {
-        let all: Vec<&str> = run.scenes.iter().map(String::as_str).collect();
-        tables.push(run.compare("pooled", &all, 0, &others));
-    }
-    println!(
-        "real motion: {} windows of {} s, vehicle {}, seed {}; intervals: {:.0} % bootstrap over windows ({} resamples); \
-         differences paired on the same windows",
-        run.windows.len(),
-        opts.window_s,
-        opts.vehicle.label(),
-        opts.seed,
-        100.0 * opts.level,
-        opts.resamples
-    );
-    for t in &tables {
-        print!("{}", real_motion_table(t));
-    }
-    let mut study = serde_json::Value::Null;
-    if a.study {
-        let windows: Vec<_> = run.kept.iter().map(|(w, _)| w.clone()).collect();
-        let geo = lidartrack::track::geometric::GeometricParams {
-            feature_floor: cfg.tracking.feature_spread_floor,
-            size_floor_m: cfg.tracking.size_spread_floor_m,
-            size_prior_m: cfg.tracking.size_prior_spread_m,
-        };
-        let rows = lidartrack_studies::experiment::geometry_study::study(
-            &windows,
-            &cfg.detection.normaliser(),
-            &geo,
-        );
-        println!("\nswap accuracy of each descriptor (two people within 1.5 m, both with ≥ 5 observations; models: mean of the last 20):");
-        print!("{:<40}{:>8}", "descriptor", "norm");
-        for s in &run.scenes {
-            print!("{:>16}", s);
-        }
-        println!("{:>16}{:>8}", "pooled", "ICC");
-        for r in &rows {
-            print!("{:<40}{:>8}", r.name, r.normalisation);
-            for s in &run.scenes {
-                match r.per_scene.get(s) {
-                    Some(acc) => print!(
-                        "{:>16}",
-                        format!("{:.1} % ({})", 100.0 * acc.accuracy, acc.tests)
-                    ),
-                    None => print!("{:>16}", "-"),
-                }
-            }
-            println!(
-                "{:>16}{:>8.2}",
-                format!("{:.1} %", 100.0 * r.pooled.accuracy),
-                r.icc
-            );
-        }
-        study = serde_json::to_value(&rows)?;
-    }
-    let mut cv = serde_json::Value::Null;
-    if a.cross_validate {
-        let candidates: Vec<usize> = (1..arms.len()).collect();
-        let folds = run.cross_validate(0, &candidates);
-        println!("\ncross-validation (choose on the other scenes, report on the one left out):");
-        for f in &folds {
-            let why: Vec<String> = f
-                .training
-                .iter()
-                .map(|(n, d, m)| format!("{n} ΔIDSW {d:+.0} ΔMOTA {:+.2}", 100.0 * m))
-                .collect();
-            println!(
-                "  {:<10} chosen {:<16} ({})",
-                f.held_out,
-                f.chosen,
-                why.join("; ")
-            );
-        }
-        let held = run.held_out(0, &folds);
-        for t in &held {
-            print!("{}", real_motion_table(t));
-        }
-        cv = serde_json::json!({ "folds": folds, "held_out": held });
-    }
+    print!("{report}");
     if let Some(path) = json {
-        let doc = serde_json::json!({
-            "options": run.options,
-            "arms": run.arms,
-            "tables": tables,
-            "cross_validation": cv,
-            "descriptor_study": study,
-            "windows": run.windows,
-        });
-        std::fs::write(path, serde_json::to_string_pretty(&doc)? + "\n")
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        std::fs::write(
+            path,
+            serde_json::to_string_pretty(&report.to_json()?)? + "\n",
+        )
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     }
     if let Some(path) = &a.svg {
-        write_differences_svg(path, &run, 0, 1)?;
+        write_differences_svg(path, &report.run, 0, 1)?;
     }
     Ok(())
-}
-
-/// The per-window differences `arm − baseline` of `run` as an SVG.
-pub(super) fn write_differences_svg(
-    path: &std::path::Path,
-    run: &lidartrack_studies::experiment::real_motion::RealMotionRun,
-    baseline: usize,
-    arm: usize,
-) -> anyhow::Result<()> {
-    use lidartrack_studies::plots::windows::{differences_svg, WindowDifference};
-    let scenes: Vec<(String, Vec<WindowDifference>)> = run
-        .scenes
-        .iter()
-        .map(|s| {
-            let w = run
-                .windows
-                .iter()
-                .filter(|w| &w.spec.scene == s)
-                .map(|w| {
-                    let (a, b) = (&w.metrics[arm], &w.metrics[baseline]);
-                    WindowDifference {
-                        start_s: w.spec.start_s,
-                        idsw: a.idsw as f64 - b.idsw as f64,
-                        mota_pp: 100.0 * (a.mota - b.mota),
-                    }
-                })
-                .collect();
-            (s.clone(), w)
-        })
-        .collect();
-    differences_svg(
-        path,
-        &format!(
-            "Per-window paired differences, {} windows of {} s (vehicle {})",
-            run.windows.len(),
-            run.options.window_s,
-            run.options.vehicle.label()
-        ),
-        &format!("{} − {}", run.arms[arm], run.arms[baseline]),
-        &scenes,
-    )?;
-    Ok(())
-}
-
-/// One comparison as a text table: a row per arm, then a row per paired difference.
-pub(super) fn real_motion_table(
-    t: &lidartrack_studies::experiment::real_motion::Comparison,
-) -> String {
-    use lidartrack_studies::experiment::stats::{Interval, Metric};
-    let cell = |m: Metric, i: &Interval, signed: bool| {
-        let k = if m.is_ratio() { 100.0 } else { 1.0 };
-        let d = if m.is_ratio() { 1 } else { 0 };
-        if signed {
-            format!(
-                "{:+.d$} [{:+.d$}, {:+.d$}]",
-                k * i.value,
-                k * i.lo,
-                k * i.hi
-            )
-        } else {
-            format!("{:.d$} [{:.d$}, {:.d$}]", k * i.value, k * i.lo, k * i.hi)
-        }
-    };
-    let mut out = format!(
-        "\n{}: {} windows, {} frames, {} truth rows; events: {}\n",
-        t.scene,
-        t.windows,
-        t.frames,
-        t.truth_rows,
-        t.events
-            .iter()
-            .map(|(k, v)| format!("{k} {v}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
-    out.push_str(&format!("{:<28}", "arm"));
-    for m in Metric::ALL {
-        let unit = if m.is_ratio() { " %" } else { "" };
-        out.push_str(&format!("{:>24}", format!("{}{unit}", m.as_str())));
-    }
-    out.push_str("   switches at close/merged/occluded\n");
-    for a in &t.arms {
-        out.push_str(&format!("{:<28}", a.arm));
-        for m in Metric::ALL {
-            out.push_str(&format!("{:>24}", cell(m, &a.metrics[m.as_str()], false)));
-        }
-        let at: Vec<String> = a.switches_at.values().map(|v| v.to_string()).collect();
-        out.push_str(&format!("   {}\n", at.join("/")));
-    }
-    for d in &t.differences {
-        out.push_str(&format!("{:<28}", format!("Δ {} − {}", d.arm, d.baseline)));
-        for m in Metric::ALL {
-            out.push_str(&format!("{:>24}", cell(m, &d.metrics[m.as_str()], true)));
-        }
-        out.push('\n');
-    }
-    out
 }
 
 /// Mean and sample standard deviation (0 for a single value); NaNs (undefined ratios) skipped.

@@ -134,8 +134,9 @@ fn recording_path(args: &DemoArgs) -> Option<PathBuf> {
 /// scene, both modes on the same detections, the same tables and figure as `compare
 /// --trajectories`, and one window's identities.
 fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
-    use lidartrack_studies::experiment::real_motion::{run_real_motion, Arm};
-    use lidartrack_studies::experiment::windows::{both_modes, RealMotionOptions, Recording};
+    use lidartrack_studies::experiment::figures::{write_differences_svg, write_window_tracks_svg};
+    use lidartrack_studies::experiment::report::{run_report, ReportOptions};
+    use lidartrack_studies::experiment::windows::{RealMotionOptions, Recording};
 
     let Some(path) = recording_path(args) else {
         println!(
@@ -145,35 +146,26 @@ fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
         return Ok(());
     };
     let recording = Recording::read(&path)?;
-    let opts = RealMotionOptions {
-        max_windows: Some(args.real_windows),
-        seed: args.seed,
-        jobs: 2,
-        ..RealMotionOptions::default()
+    let opts = ReportOptions {
+        run: RealMotionOptions {
+            max_windows: Some(args.real_windows),
+            seed: args.seed,
+            jobs: 2,
+            ..RealMotionOptions::default()
+        },
+        keep_windows: true,
+        ..ReportOptions::default()
     };
-    let [conventional, enhanced] = both_modes(&cfg.tracking);
-    let arms = [
-        Arm {
-            name: "conventional".into(),
-            tracking: conventional,
-        },
-        Arm {
-            name: "enhanced".into(),
-            tracking: enhanced,
-        },
-    ];
-    let started = std::time::Instant::now();
     let bar = Progress::new("demo: real motion", "windows", None);
-    let run = run_real_motion(
+    let report = run_report(
         std::slice::from_ref(&recording),
         cfg,
-        &arms,
         &opts,
-        |_| true,
         |done, total| bar.set(done, total),
     )?;
     drop(bar);
-    let Some(scene) = run.scenes.first().cloned() else {
+    let (run, o) = (&report.run, &opts.run);
+    let Some(table) = report.tables.first() else {
         println!("\nreal motion: {} has no window to score", path.display());
         return Ok(());
     };
@@ -181,14 +173,13 @@ fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
         "\nreal motion: {} windows of {} s of '{}' ({}), vehicle {}, in {:.1} s; 95 % bootstrap \
          intervals over windows, differences paired on the same windows",
         run.windows.len(),
-        opts.window_s,
-        scene,
+        o.window_s,
+        table.scene,
         path.display(),
-        opts.vehicle.label(),
-        started.elapsed().as_secs_f64()
+        o.vehicle.label(),
+        report.run_s
     );
-    let table = run.compare(&scene, &[scene.as_str()], 0, &[1]);
-    print!("{}", super::compare::real_motion_table(&table));
+    print!("{table}");
     println!(
         "(a few windows only: `lidartrack compare --trajectories …` runs whole recordings; \
          README, Real motion)"
@@ -204,57 +195,14 @@ fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
     let json = args.out.join("real_motion.json");
     std::fs::write(&json, serde_json::to_string_pretty(&doc)? + "\n")
         .with_context(|| format!("writing {}", json.display()))?;
-    super::compare::write_differences_svg(
-        &args.out.join("real_motion_differences.svg"),
-        &run,
-        0,
-        1,
-    )?;
-
-    // The window where the two modes' identity switches differ most (the first on a tie).
-    if let Some((w, tracked)) = run
-        .kept
-        .iter()
-        .enumerate()
-        .max_by_key(|(i, (_, t))| {
-            let d = t[1].metrics.idsw as i64 - t[0].metrics.idsw as i64;
-            (d.abs(), std::cmp::Reverse(*i))
-        })
-        .map(|(_, k)| k)
-    {
-        let time_of: BTreeMap<i64, f64> = w.frames.iter().map(|f| (f.frame, f.time_s)).collect();
-        let paths = |rows: &[eval::Row]| {
-            let mut m: BTreeMap<i64, plots::Path2> = BTreeMap::new();
-            for r in rows {
-                let t = time_of.get(&r.frame).copied().unwrap_or(0.0);
-                m.entry(r.id).or_default().push((t, r.x_m, r.y_m));
-            }
-            m
-        };
-        let truth = paths(&w.truth);
-        let modes: Vec<BTreeMap<i64, plots::Path2>> =
-            tracked.iter().map(|t| paths(&t.rows)).collect();
-        let labels: Vec<String> = tracked
-            .iter()
-            .zip(&run.arms)
-            .map(|(t, a)| format!("{a}: {} IDSW", t.metrics.idsw))
-            .collect();
-        let mut panels: Vec<(&str, &BTreeMap<i64, plots::Path2>)> = vec![("ground truth", &truth)];
-        for (l, m) in labels.iter().zip(&modes) {
-            panels.push((l.as_str(), m));
-        }
-        let vehicle: Vec<(f64, f64)> = w.true_poses.iter().map(|p| (p.x_m, p.y_m)).collect();
-        plots::tracks_svg(
+    write_differences_svg(&args.out.join("real_motion_differences.svg"), run, 0, 1)?;
+    if let Some((w, tracked)) = run.most_different_window(0, 1) {
+        write_window_tracks_svg(
             &args.out.join("real_motion_tracks.svg"),
-            &format!(
-                "{} window {} ({:.0}–{:.0} s): identities over time (one colour per identity)",
-                w.spec.scene,
-                w.spec.index,
-                w.spec.start_s,
-                w.spec.start_s + opts.window_s
-            ),
-            &panels,
-            &vehicle,
+            w,
+            tracked,
+            &run.arms,
+            o.window_s,
         )?;
     }
     Ok(())

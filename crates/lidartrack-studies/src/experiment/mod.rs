@@ -5,7 +5,10 @@
 //! a recording simulated, detected once, tracked by any configuration), [`events`] (ambiguous
 //! events from the truth and the identity switches at them), [`stats`] (pooling and bootstrap
 //! intervals over windows) and [`real_motion`] (every window of every recording, per-scene and
-//! pooled tables, cross-validation across scenes).
+//! pooled tables, cross-validation across scenes). [`report`] runs it as the command does (the
+//! arms, the tables, the descriptor study of [`geometry_study`], the cross-validation),
+//! [`table`] renders the report as the command prints it, and `figures` (feature `plots`)
+//! turns a run into the numbers and paths its figures draw.
 //!
 //! In: a [`Scenario`], a seed, a [`Config`] and the modes to compare. Out: an [`Experiment`] with
 //! the ground truth, each mode's track rows and [`Metrics`], and what the pictures need (all
@@ -20,9 +23,13 @@
 //!   [`ModeResult::stationary_tracks`].
 
 pub mod events;
+#[cfg(feature = "plots")]
+pub mod figures;
 pub mod geometry_study;
 pub mod real_motion;
+pub mod report;
 pub mod stats;
+pub mod table;
 pub mod windows;
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};

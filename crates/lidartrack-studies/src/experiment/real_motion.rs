@@ -253,6 +253,23 @@ impl RealMotionRun {
             .collect()
     }
 
+    /// The kept window where the identity switches of `arm` and `baseline` differ most (the
+    /// first on a tie), with its track rows per arm.
+    pub fn most_different_window(
+        &self,
+        baseline: usize,
+        arm: usize,
+    ) -> Option<&(DetectedWindow, Vec<TrackedWindow>)> {
+        self.kept
+            .iter()
+            .enumerate()
+            .max_by_key(|(i, (_, t))| {
+                let d = t[arm].metrics.idsw as i64 - t[baseline].metrics.idsw as i64;
+                (d.abs(), std::cmp::Reverse(*i))
+            })
+            .map(|(_, k)| k)
+    }
+
     /// Index of an arm by name.
     pub fn arm_index(&self, name: &str) -> Option<usize> {
         self.arms.iter().position(|a| a == name)
