@@ -2,7 +2,7 @@
 //! association modes and prints the mean and spread of each metric per scenario and mode.
 //! With `--trajectories`, the real-motion experiment instead: every window of each recording,
 //! both modes (and any variants) on the same detections, per-scene and pooled tables with
-//! bootstrap intervals and paired differences (`lidartrack_studies::experiment::real_motion`).
+//! bootstrap intervals and paired differences (`lidartrack_studies::experiment::report`).
 
 use super::progress::Progress;
 use std::path::PathBuf;
@@ -10,8 +10,12 @@ use std::path::PathBuf;
 use clap::Args;
 use lidartrack::config::Config;
 use lidartrack::eval::Metrics;
+use lidartrack::sim::scenario::VehiclePlan;
 use lidartrack::sim::Scenario;
-use lidartrack::track::AssociationMode;
+use lidartrack::track::{variants, AssociationMode};
+use lidartrack_studies::experiment::figures::write_differences_svg;
+use lidartrack_studies::experiment::report::{run_report, ReportOptions};
+use lidartrack_studies::experiment::windows::{RealMotionOptions, Recording};
 use lidartrack_studies::experiment::{run_experiment, ExperimentOptions};
 
 const BUILTINS: [&str; 4] = ["paper-crossing", "side-by-side", "behind-pole", "crowd"];
@@ -178,35 +182,13 @@ fn real_motion(
     cfg: &Config,
     json: Option<&std::path::Path>,
 ) -> anyhow::Result<()> {
-    use lidartrack::sim::scenario::VehiclePlan;
-    use lidartrack::track::variants;
-    use lidartrack_studies::experiment::figures::write_differences_svg;
-    use lidartrack_studies::experiment::report::{run_report, ReportOptions};
-    use lidartrack_studies::experiment::windows::{RealMotionOptions, Recording};
-
     if a.variants.iter().any(|v| v == "list") {
         for v in variants::VARIANTS {
             println!("{:<18}{}", v.name, v.description);
         }
         return Ok(());
     }
-    let opts = ReportOptions {
-        run: RealMotionOptions {
-            window_s: a.window_s,
-            min_people: a.min_people,
-            max_windows: a.max_windows,
-            vehicle: VehiclePlan::parse(&a.vehicle)?,
-            seed: a.seed,
-            resamples: a.resamples,
-            jobs: a.jobs,
-            cache: a.cache.clone(),
-            ..RealMotionOptions::default()
-        },
-        variants: a.variants.clone(),
-        descriptor_study: a.study,
-        cross_validate: a.cross_validate,
-        keep_windows: false,
-    };
+    let opts = a.report_options()?;
     let recordings = a
         .trajectories
         .iter()
@@ -222,16 +204,36 @@ fn real_motion(
     );
     print!("{report}");
     if let Some(path) = json {
-        std::fs::write(
-            path,
-            serde_json::to_string_pretty(&report.to_json()?)? + "\n",
-        )
-        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let text = serde_json::to_string_pretty(&report.to_json()?)? + "\n";
+        std::fs::write(path, text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     }
     if let Some(path) = &a.svg {
         write_differences_svg(path, &report.run, 0, 1)?;
     }
     Ok(())
+}
+
+impl RealMotionArgs {
+    /// The flags as the library's options (the vehicle plan parsed).
+    fn report_options(&self) -> anyhow::Result<ReportOptions> {
+        Ok(ReportOptions {
+            run: RealMotionOptions {
+                window_s: self.window_s,
+                min_people: self.min_people,
+                max_windows: self.max_windows,
+                vehicle: VehiclePlan::parse(&self.vehicle)?,
+                seed: self.seed,
+                resamples: self.resamples,
+                jobs: self.jobs,
+                cache: self.cache.clone(),
+                ..RealMotionOptions::default()
+            },
+            variants: self.variants.clone(),
+            descriptor_study: self.study,
+            cross_validate: self.cross_validate,
+            keep_windows: false,
+        })
+    }
 }
 
 /// Mean and sample standard deviation (0 for a single value); NaNs (undefined ratios) skipped.

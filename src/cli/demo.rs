@@ -14,6 +14,10 @@ use lidartrack::output::tracks;
 use lidartrack::sim::Scenario;
 use lidartrack::track::AssociationMode;
 use lidartrack::types::FEATURE_NAMES;
+use lidartrack_studies::experiment::figures::{write_differences_svg, write_window_tracks_svg};
+use lidartrack_studies::experiment::real_motion::{Comparison, RealMotionRun};
+use lidartrack_studies::experiment::report::{run_report, ReportOptions};
+use lidartrack_studies::experiment::windows::{RealMotionOptions, Recording};
 use lidartrack_studies::experiment::{run_experiment, Experiment, ExperimentOptions};
 use lidartrack_studies::plots::paper as plots;
 
@@ -134,10 +138,6 @@ fn recording_path(args: &DemoArgs) -> Option<PathBuf> {
 /// scene, both modes on the same detections, the same tables and figure as `compare
 /// --trajectories`, and one window's identities.
 fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
-    use lidartrack_studies::experiment::figures::{write_differences_svg, write_window_tracks_svg};
-    use lidartrack_studies::experiment::report::{run_report, ReportOptions};
-    use lidartrack_studies::experiment::windows::{RealMotionOptions, Recording};
-
     let Some(path) = recording_path(args) else {
         println!(
             "\nreal motion: skipped (no recording found; pass --trajectories FILE.csv, e.g. \
@@ -164,15 +164,15 @@ fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
         |done, total| bar.set(done, total),
     )?;
     drop(bar);
-    let (run, o) = (&report.run, &opts.run);
     let Some(table) = report.tables.first() else {
         println!("\nreal motion: {} has no window to score", path.display());
         return Ok(());
     };
+    let o = &report.run.options;
     println!(
         "\nreal motion: {} windows of {} s of '{}' ({}), vehicle {}, in {:.1} s; 95 % bootstrap \
          intervals over windows, differences paired on the same windows",
-        run.windows.len(),
+        report.run.windows.len(),
         o.window_s,
         table.scene,
         path.display(),
@@ -184,25 +184,35 @@ fn real_motion(args: &DemoArgs, cfg: &Config) -> anyhow::Result<()> {
         "(a few windows only: `lidartrack compare --trajectories …` runs whole recordings; \
          README, Real motion)"
     );
+    write_real_motion(&args.out, &path, &report.run, table)
+}
 
+/// The real-motion part's files: the table's numbers and every window's metrics, the
+/// per-window differences, and the identities in the window where the modes differ most.
+fn write_real_motion(
+    dir: &Path,
+    recording: &Path,
+    run: &RealMotionRun,
+    table: &Comparison,
+) -> anyhow::Result<()> {
     let doc = serde_json::json!({
-        "recording": path.display().to_string(),
+        "recording": recording.display().to_string(),
         "options": run.options,
         "arms": run.arms,
         "table": table,
         "windows": run.windows,
     });
-    let json = args.out.join("real_motion.json");
+    let json = dir.join("real_motion.json");
     std::fs::write(&json, serde_json::to_string_pretty(&doc)? + "\n")
         .with_context(|| format!("writing {}", json.display()))?;
-    write_differences_svg(&args.out.join("real_motion_differences.svg"), run, 0, 1)?;
+    write_differences_svg(&dir.join("real_motion_differences.svg"), run, 0, 1)?;
     if let Some((w, tracked)) = run.most_different_window(0, 1) {
         write_window_tracks_svg(
-            &args.out.join("real_motion_tracks.svg"),
+            &dir.join("real_motion_tracks.svg"),
             w,
             tracked,
             &run.arms,
-            o.window_s,
+            run.options.window_s,
         )?;
     }
     Ok(())
