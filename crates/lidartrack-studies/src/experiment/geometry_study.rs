@@ -235,18 +235,61 @@ pub fn study(
     norm: &Normaliser,
     geo: &GeometricParams,
 ) -> Vec<StudyRow> {
-    let scenes: Vec<String> = {
-        let mut s: Vec<String> = windows.iter().map(|w| w.spec.scene.clone()).collect();
-        s.dedup();
-        s.sort();
-        s.dedup();
-        s
-    };
+    let scenes = scene_names(windows);
     let wp: Vec<(String, WindowPeople)> = windows
         .iter()
         .map(|w| (w.spec.scene.clone(), window_people(w, norm)))
         .collect();
-    let models: BTreeMap<String, RangeModel> = scenes
+    let models = range_models(&scenes, &wp);
+
+    // Per scene, per rule: (right, tests).
+    let mut tally: BTreeMap<&str, Vec<(f64, usize)>> = BTreeMap::new();
+    // For the ICC: per descriptor (normalised by range), the values per person.
+    let mut icc_values: IccValues = vec![BTreeMap::new(); NDESC];
+    for (scene, p) in &wp {
+        let rm = &models[scene];
+        let t = tally
+            .entry(scene.as_str())
+            .or_insert_with(|| vec![(0.0, 0); N_RULES]);
+        add_icc_values(&mut icc_values, scene, p, rm);
+        for &(f, a, b) in &p.pairs {
+            if let Some(test) = PairTest::at(p, f, a, b) {
+                test.vote(rm, geo, t);
+            }
+        }
+    }
+    let icc: Vec<f64> = icc_values.iter().map(icc_of).collect();
+    (0..N_RULES)
+        .map(|rule| study_row(rule, &tally, &icc))
+        .collect()
+}
+
+// The rules, by index into a scene's tally: each descriptor raw (`0..NDESC`) and
+// range-normalised (`NDESC..2·NDESC`), then the paper's score, the same form of score over all
+// eleven range-standardised descriptors, a kinematic yardstick (constant velocity from the last
+// two observations), and the paper's score on the tests the yardstick gets wrong.
+const RULE_PAPER: usize = 2 * NDESC;
+const RULE_PAPER_FORM: usize = 2 * NDESC + 1;
+const RULE_KINEMATICS: usize = 2 * NDESC + 2;
+const RULE_PAPER_WHERE_KINEMATICS_ERRS: usize = 2 * NDESC + 3;
+const N_RULES: usize = 2 * NDESC + 4;
+
+/// Per descriptor, the range-normalised values of each `(scene, person)`.
+type IccValues = Vec<BTreeMap<(String, i64), Vec<f64>>>;
+
+/// The scenes of `windows`, sorted, each once.
+fn scene_names(windows: &[DetectedWindow]) -> Vec<String> {
+    let mut s: Vec<String> = windows.iter().map(|w| w.spec.scene.clone()).collect();
+    s.dedup();
+    s.sort();
+    s.dedup();
+    s
+}
+
+/// Per scene, the range model learned on the people of the other scenes (of all of them when
+/// there is only one scene).
+fn range_models(scenes: &[String], wp: &[(String, WindowPeople)]) -> BTreeMap<String, RangeModel> {
+    scenes
         .iter()
         .map(|s| {
             let train: Vec<(f64, [f64; NDESC])> = wp
@@ -256,199 +299,224 @@ pub fn study(
                 .collect();
             (s.clone(), RangeModel::learn(&train))
         })
-        .collect();
+        .collect()
+}
 
-    // Per scene, per rule: (right, tests). Rules: each descriptor raw and range-normalised,
-    // then the paper's score, the same score over all eleven range-standardised descriptors,
-    // a kinematic yardstick (constant velocity from the last two observations), and the paper's
-    // score on the tests the yardstick gets wrong.
-    let n_rules = 2 * NDESC + 4;
-    let mut tally: BTreeMap<&str, Vec<(f64, usize)>> = BTreeMap::new();
-    // For the ICC: per rule's descriptor (normalised by range), the values per person.
-    let mut icc_values: Vec<BTreeMap<(String, i64), Vec<f64>>> = vec![BTreeMap::new(); NDESC];
-    for (scene, p) in &wp {
-        let rm = &models[scene];
-        let t = tally
-            .entry(scene.as_str())
-            .or_insert_with(|| vec![(0.0, 0); n_rules]);
-        for (id, seen) in &p.people {
-            for s in seen {
-                let z = rm.standardise(s.range_m, &s.d);
-                for k in 0..NDESC {
-                    icc_values[k]
-                        .entry((scene.clone(), *id))
-                        .or_default()
-                        .push(z[k]);
-                }
-            }
-        }
-        for &(f, a, b) in &p.pairs {
-            let (Some(sa), Some(sb)) = (p.people.get(&a), p.people.get(&b)) else {
-                continue;
-            };
-            let now = |s: &[Seen]| s.iter().position(|x| x.frame == f);
-            let (Some(ia), Some(ib)) = (now(sa), now(sb)) else {
-                continue;
-            };
-            if ia < MIN_HISTORY || ib < MIN_HISTORY {
-                continue;
-            }
-            let hist_a = &sa[ia.saturating_sub(MODEL_WINDOW)..ia];
-            let hist_b = &sb[ib.saturating_sub(MODEL_WINDOW)..ib];
-            for (norm_i, range_norm) in [false, true].into_iter().enumerate() {
-                let v = |s: &Seen| {
-                    if range_norm {
-                        rm.standardise(s.range_m, &s.d)
-                    } else {
-                        s.d
-                    }
-                };
-                let mean = |h: &[Seen]| {
-                    let mut m = [0.0; NDESC];
-                    for s in h {
-                        let x = v(s);
-                        for k in 0..NDESC {
-                            m[k] += x[k] / h.len() as f64;
-                        }
-                    }
-                    m
-                };
-                let (ma, mb) = (mean(hist_a), mean(hist_b));
-                let (oa, ob) = (v(&sa[ia]), v(&sb[ib]));
-                for k in 0..NDESC {
-                    let straight = (oa[k] - ma[k]).powi(2) + (ob[k] - mb[k]).powi(2);
-                    let swapped = (oa[k] - mb[k]).powi(2) + (ob[k] - ma[k]).powi(2);
-                    vote(&mut t[norm_i * NDESC + k], straight, swapped);
-                }
-            }
-            // The paper's score, with its own models of the two people.
-            let model = |h: &[Seen]| {
-                let mut m = GeometricModel::new(MODEL_WINDOW);
-                for s in h {
-                    m.push(&s.obs);
-                }
-                m
-            };
-            let (ga, gb) = (model(hist_a), model(hist_b));
-            let sc = |m: &GeometricModel, o: &Observation| m.score(o, geo).unwrap_or(1.0);
-            let straight = sc(&ga, &sa[ia].obs) + sc(&gb, &sb[ib].obs);
-            let swapped = sc(&ga, &sb[ib].obs) + sc(&gb, &sa[ia].obs);
-            vote(&mut t[2 * NDESC], straight, swapped);
-            let paper = (straight, swapped);
-            // The paper's form of score (diagonal, model spread shrunk towards the population's
-            // 1 and floored) over the eleven range-standardised descriptors.
-            let z = |s: &Seen| rm.standardise(s.range_m, &s.d);
-            let zscore = |h: &[Seen], o: &Seen| {
-                let n = h.len() as f64;
-                let zo = z(o);
-                let mut sum = 0.0;
-                for (k, zk) in zo.iter().enumerate() {
-                    let m = h.iter().map(|s| z(s)[k]).sum::<f64>() / n;
-                    let var = if h.len() > 1 {
-                        h.iter().map(|s| (z(s)[k] - m).powi(2)).sum::<f64>() / (n - 1.0)
-                    } else {
-                        0.0
-                    };
-                    let shrunk = ((n - 1.0) * var + 2.0) / (n + 1.0);
-                    sum += (zk - m).powi(2) / shrunk.max(geo.feature_floor.powi(2));
-                }
-                sum / NDESC as f64
-            };
-            let straight = zscore(hist_a, &sa[ia]) + zscore(hist_b, &sb[ib]);
-            let swapped = zscore(hist_a, &sb[ib]) + zscore(hist_b, &sa[ia]);
-            vote(&mut t[2 * NDESC + 1], straight, swapped);
-            // Kinematics: each person's last two observations extrapolated to now.
-            let predict = |s: &[Seen], i: usize, at_s: f64| {
-                let (p, q) = (&s[i - 2], &s[i - 1]);
-                let dt = (q.time_s - p.time_s).max(1e-6);
-                let h = at_s - q.time_s;
-                [
-                    q.world_m[0] + (q.world_m[0] - p.world_m[0]) / dt * h,
-                    q.world_m[1] + (q.world_m[1] - p.world_m[1]) / dt * h,
-                ]
-            };
-            let (pa, pb) = (
-                predict(sa, ia, sa[ia].time_s),
-                predict(sb, ib, sb[ib].time_s),
-            );
-            let d2 = |p: [f64; 2], s: &Seen| {
-                (p[0] - s.world_m[0]).powi(2) + (p[1] - s.world_m[1]).powi(2)
-            };
-            let straight = d2(pa, &sa[ia]) + d2(pb, &sb[ib]);
-            let swapped = d2(pa, &sb[ib]) + d2(pb, &sa[ia]);
-            vote(&mut t[2 * NDESC + 2], straight, swapped);
-            // Where kinematics errs, how often the geometry would have been right: what the
-            // geometric score could add if it only spoke there.
-            if straight >= swapped {
-                vote(&mut t[2 * NDESC + 3], paper.0, paper.1);
+/// Adds every observation of the people of one window of `scene`, standardised by `rm`.
+fn add_icc_values(values: &mut IccValues, scene: &str, p: &WindowPeople, rm: &RangeModel) {
+    for (id, seen) in &p.people {
+        for s in seen {
+            let z = rm.standardise(s.range_m, &s.d);
+            for k in 0..NDESC {
+                values[k]
+                    .entry((scene.to_string(), *id))
+                    .or_default()
+                    .push(z[k]);
             }
         }
     }
-    let icc: Vec<f64> = icc_values.iter().map(icc_of).collect();
-    let mut rows = Vec::new();
-    for rule in 0..n_rules {
-        let (name, normalisation, icc) = if rule == 2 * NDESC {
-            (
-                "paper score (8 features, LiDARNet η)".to_string(),
-                "raw",
-                f64::NAN,
-            )
-        } else if rule == 2 * NDESC + 1 {
-            (
-                "paper-form score, all 11 descriptors".to_string(),
-                "range",
-                f64::NAN,
-            )
-        } else if rule == 2 * NDESC + 2 {
-            (
-                "kinematics: constant velocity, last 2".to_string(),
-                "-",
-                f64::NAN,
-            )
-        } else if rule == 2 * NDESC + 3 {
-            (
-                "paper score where kinematics errs".to_string(),
-                "raw",
-                f64::NAN,
-            )
-        } else {
+}
+
+/// One pair test: two people near each other at one frame, each with the history before it (at
+/// most the last [`MODEL_WINDOW`] observations) and the observation at it.
+struct PairTest<'a> {
+    hist_a: &'a [Seen],
+    hist_b: &'a [Seen],
+    now_a: &'a Seen,
+    now_b: &'a Seen,
+}
+
+impl<'a> PairTest<'a> {
+    /// The test of people `a` and `b` at frame `f`, if both are observed then and have at
+    /// least [`MIN_HISTORY`] observations before.
+    fn at(p: &'a WindowPeople, f: i64, a: i64, b: i64) -> Option<Self> {
+        let (sa, sb) = (p.people.get(&a)?, p.people.get(&b)?);
+        let now = |s: &[Seen]| s.iter().position(|x| x.frame == f);
+        let (ia, ib) = (now(sa)?, now(sb)?);
+        if ia < MIN_HISTORY || ib < MIN_HISTORY {
+            return None;
+        }
+        Some(Self {
+            hist_a: &sa[ia.saturating_sub(MODEL_WINDOW)..ia],
+            hist_b: &sb[ib.saturating_sub(MODEL_WINDOW)..ib],
+            now_a: &sa[ia],
+            now_b: &sb[ib],
+        })
+    }
+
+    /// Every rule's vote on this test into a scene's tally `t`.
+    fn vote(&self, rm: &RangeModel, geo: &GeometricParams, t: &mut [(f64, usize)]) {
+        self.vote_descriptors(rm, t);
+        let paper = self.paper_costs(geo);
+        vote(&mut t[RULE_PAPER], paper.0, paper.1);
+        let (straight, swapped) = self.paper_form_costs(rm, geo);
+        vote(&mut t[RULE_PAPER_FORM], straight, swapped);
+        let (straight, swapped) = self.kinematic_costs();
+        vote(&mut t[RULE_KINEMATICS], straight, swapped);
+        // Where kinematics errs, how often the geometry would have been right: what the
+        // geometric score could add if it only spoke there.
+        if straight >= swapped {
+            vote(&mut t[RULE_PAPER_WHERE_KINEMATICS_ERRS], paper.0, paper.1);
+        }
+    }
+
+    /// Each descriptor alone, raw and range-normalised: squared distance to the mean of each
+    /// person's history.
+    fn vote_descriptors(&self, rm: &RangeModel, t: &mut [(f64, usize)]) {
+        for (norm_i, range_norm) in [false, true].into_iter().enumerate() {
+            let v = |s: &Seen| {
+                if range_norm {
+                    rm.standardise(s.range_m, &s.d)
+                } else {
+                    s.d
+                }
+            };
+            let mean = |h: &[Seen]| {
+                let mut m = [0.0; NDESC];
+                for s in h {
+                    let x = v(s);
+                    for k in 0..NDESC {
+                        m[k] += x[k] / h.len() as f64;
+                    }
+                }
+                m
+            };
+            let (ma, mb) = (mean(self.hist_a), mean(self.hist_b));
+            let (oa, ob) = (v(self.now_a), v(self.now_b));
+            for k in 0..NDESC {
+                let straight = (oa[k] - ma[k]).powi(2) + (ob[k] - mb[k]).powi(2);
+                let swapped = (oa[k] - mb[k]).powi(2) + (ob[k] - ma[k]).powi(2);
+                vote(&mut t[norm_i * NDESC + k], straight, swapped);
+            }
+        }
+    }
+
+    /// The paper's score, with its own models of the two people: `(true, swapped)` costs.
+    fn paper_costs(&self, geo: &GeometricParams) -> (f64, f64) {
+        let model = |h: &[Seen]| {
+            let mut m = GeometricModel::new(MODEL_WINDOW);
+            for s in h {
+                m.push(&s.obs);
+            }
+            m
+        };
+        let (ga, gb) = (model(self.hist_a), model(self.hist_b));
+        let sc = |m: &GeometricModel, o: &Observation| m.score(o, geo).unwrap_or(1.0);
+        let straight = sc(&ga, &self.now_a.obs) + sc(&gb, &self.now_b.obs);
+        let swapped = sc(&ga, &self.now_b.obs) + sc(&gb, &self.now_a.obs);
+        (straight, swapped)
+    }
+
+    /// The paper's form of score (diagonal, model spread shrunk towards the population's 1 and
+    /// floored) over the eleven range-standardised descriptors: `(true, swapped)` costs.
+    fn paper_form_costs(&self, rm: &RangeModel, geo: &GeometricParams) -> (f64, f64) {
+        let z = |s: &Seen| rm.standardise(s.range_m, &s.d);
+        let zscore = |h: &[Seen], o: &Seen| {
+            let n = h.len() as f64;
+            let zo = z(o);
+            let mut sum = 0.0;
+            for (k, zk) in zo.iter().enumerate() {
+                let m = h.iter().map(|s| z(s)[k]).sum::<f64>() / n;
+                let var = if h.len() > 1 {
+                    h.iter().map(|s| (z(s)[k] - m).powi(2)).sum::<f64>() / (n - 1.0)
+                } else {
+                    0.0
+                };
+                let shrunk = ((n - 1.0) * var + 2.0) / (n + 1.0);
+                sum += (zk - m).powi(2) / shrunk.max(geo.feature_floor.powi(2));
+            }
+            sum / NDESC as f64
+        };
+        let straight = zscore(self.hist_a, self.now_a) + zscore(self.hist_b, self.now_b);
+        let swapped = zscore(self.hist_a, self.now_b) + zscore(self.hist_b, self.now_a);
+        (straight, swapped)
+    }
+
+    /// Kinematics: each person's last two observations extrapolated to now; squared distances
+    /// of the predictions to the observations, `(true, swapped)`.
+    fn kinematic_costs(&self) -> (f64, f64) {
+        // The history holds at least MIN_HISTORY ≥ 2 observations, the last two just before now.
+        let predict = |hist: &[Seen], at_s: f64| {
+            let (p, q) = (&hist[hist.len() - 2], &hist[hist.len() - 1]);
+            let dt = (q.time_s - p.time_s).max(1e-6);
+            let h = at_s - q.time_s;
+            [
+                q.world_m[0] + (q.world_m[0] - p.world_m[0]) / dt * h,
+                q.world_m[1] + (q.world_m[1] - p.world_m[1]) / dt * h,
+            ]
+        };
+        let (pa, pb) = (
+            predict(self.hist_a, self.now_a.time_s),
+            predict(self.hist_b, self.now_b.time_s),
+        );
+        let d2 =
+            |p: [f64; 2], s: &Seen| (p[0] - s.world_m[0]).powi(2) + (p[1] - s.world_m[1]).powi(2);
+        let straight = d2(pa, self.now_a) + d2(pb, self.now_b);
+        let swapped = d2(pa, self.now_b) + d2(pb, self.now_a);
+        (straight, swapped)
+    }
+}
+
+/// A rule's row: its name, normalisation and ICC, and its accuracy per scene and pooled.
+fn study_row(rule: usize, tally: &BTreeMap<&str, Vec<(f64, usize)>>, icc: &[f64]) -> StudyRow {
+    let (name, normalisation, icc) = match rule {
+        RULE_PAPER => (
+            "paper score (8 features, LiDARNet η)".to_string(),
+            "raw",
+            f64::NAN,
+        ),
+        RULE_PAPER_FORM => (
+            "paper-form score, all 11 descriptors".to_string(),
+            "range",
+            f64::NAN,
+        ),
+        RULE_KINEMATICS => (
+            "kinematics: constant velocity, last 2".to_string(),
+            "-",
+            f64::NAN,
+        ),
+        RULE_PAPER_WHERE_KINEMATICS_ERRS => (
+            "paper score where kinematics errs".to_string(),
+            "raw",
+            f64::NAN,
+        ),
+        _ => {
             let k = rule % NDESC;
             (
                 DESCRIPTORS[k].to_string(),
                 if rule < NDESC { "raw" } else { "range" },
                 icc[k],
             )
-        };
-        let mut per_scene = BTreeMap::new();
-        let (mut right, mut tests) = (0.0, 0usize);
-        for (scene, t) in &tally {
-            let (r, n) = t[rule];
-            per_scene.insert(
-                scene.to_string(),
-                Accuracy {
-                    accuracy: if n > 0 { r / n as f64 } else { f64::NAN },
-                    tests: n,
-                },
-            );
-            right += r;
-            tests += n;
         }
-        rows.push(StudyRow {
-            name,
-            normalisation,
-            per_scene,
-            pooled: Accuracy {
-                accuracy: if tests > 0 {
-                    right / tests as f64
-                } else {
-                    f64::NAN
-                },
-                tests,
+    };
+    let mut per_scene = BTreeMap::new();
+    let (mut right, mut tests) = (0.0, 0usize);
+    for (scene, t) in tally {
+        let (r, n) = t[rule];
+        per_scene.insert(
+            scene.to_string(),
+            Accuracy {
+                accuracy: if n > 0 { r / n as f64 } else { f64::NAN },
+                tests: n,
             },
-            icc,
-        });
+        );
+        right += r;
+        tests += n;
     }
-    rows
+    StudyRow {
+        name,
+        normalisation,
+        per_scene,
+        pooled: Accuracy {
+            accuracy: if tests > 0 {
+                right / tests as f64
+            } else {
+                f64::NAN
+            },
+            tests,
+        },
+        icc,
+    }
 }
 
 /// Counts one pair test: right when the true assignment costs less, half on a tie.
