@@ -22,7 +22,7 @@ use super::dataset::DetectionClass;
 use super::presets::{Candidate, Grid};
 use super::{results, score};
 use lidartrack::error::{Error, Result};
-use lidartrack::eval::{self, Metrics, Row};
+use lidartrack::eval::{self, Metrics, MetricsOptions, Row};
 
 /// What to cross-validate.
 #[derive(Debug, Clone)]
@@ -148,17 +148,78 @@ pub fn run_cv_with_progress(
         .map(|i| i.gt_rows(true))
         .collect::<Result<_>>()?;
     let folds = fold_indices(inputs.len(), opts.folds)?;
-    // The training pool of each fold, and all sequences last.
-    let mut pools: Vec<Vec<usize>> = folds
+    let pools = Pools::new(&folds, &gt);
+    let candidates = checked_candidates(&opts.grid)?;
+    let scores = score_candidates(opts, &inputs, &pools, &candidates, &gate, progress)?;
+    let per_pool = |p: usize| -> Vec<f64> { scores.iter().map(|s| s[p]).collect() };
+    let fold_reports: Vec<Fold> = folds
         .iter()
-        .map(|f| (0..inputs.len()).filter(|i| !f.contains(i)).collect())
+        .enumerate()
+        .map(|(f, held)| {
+            let train_scores = per_pool(f);
+            Fold {
+                held_out: held.iter().map(|&i| inputs[i].seq.seq).collect(),
+                ranking: rank(&train_scores),
+                train_scores,
+            }
+        })
         .collect();
-    pools.push((0..inputs.len()).collect());
-    let pool_gt: Vec<Vec<Row>> = pools
-        .iter()
-        .map(|p| p.iter().flat_map(|&i| gt[i].iter().copied()).collect())
-        .collect();
-    let candidates = opts.grid.candidates();
+    let all_scores = per_pool(folds.len());
+    let held = held_out(
+        opts,
+        &inputs,
+        &gt,
+        &folds,
+        &fold_reports,
+        &candidates,
+        &gate,
+    )?;
+    let report = CvReport {
+        all_ranking: rank(&all_scores),
+        all_scores,
+        candidates,
+        folds: fold_reports,
+        pooled: held
+            .pooled
+            .ok_or_else(|| Error::invalid("cross-validation", "no fold was scored"))?,
+        per_sequence: held.per_sequence,
+        by_rank: held.by_rank,
+        elapsed_s: t0.elapsed().as_secs_f64(),
+        class: opts.class,
+    };
+    if let Some(dir) = &opts.out_dir {
+        write_json(&dir.join("cv.json"), &report)?;
+    }
+    Ok(report)
+}
+
+/// The training pool of each fold (the sequences it does not hold out), and all sequences
+/// last, each with its ground truth pooled.
+struct Pools {
+    /// Sequence indices of each pool.
+    members: Vec<Vec<usize>>,
+    /// The pooled ground truth of each pool.
+    gt: Vec<Vec<Row>>,
+}
+
+impl Pools {
+    fn new(folds: &[Vec<usize>], gt: &[Vec<Row>]) -> Self {
+        let mut members: Vec<Vec<usize>> = folds
+            .iter()
+            .map(|f| (0..gt.len()).filter(|i| !f.contains(i)).collect())
+            .collect();
+        members.push((0..gt.len()).collect());
+        let gt = members
+            .iter()
+            .map(|p| p.iter().flat_map(|&i| gt[i].iter().copied()).collect())
+            .collect();
+        Self { members, gt }
+    }
+}
+
+/// The grid's candidates, each with a valid tracking configuration; errors for an empty grid.
+fn checked_candidates(grid: &Grid) -> Result<Vec<Candidate>> {
+    let candidates = grid.candidates();
     if candidates.is_empty() {
         return Err(Error::invalid(
             "cross-validation",
@@ -171,8 +232,20 @@ pub fn run_cv_with_progress(
             .validate()
             .map_err(|e| e.in_context(format_args!("candidate {}", c.label)))?;
     }
+    Ok(candidates)
+}
 
-    // Every candidate: track each sequence once, score every pool.
+/// Every candidate: track each sequence once, score every pool. Per candidate, the criterion
+/// of each pool; the candidates are spread over `opts.threads` workers, and the first error
+/// stops them.
+fn score_candidates(
+    opts: &CvOptions,
+    inputs: &[SequenceInput],
+    pools: &Pools,
+    candidates: &[Candidate],
+    gate: &MetricsOptions,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<Vec<Vec<f64>>> {
     let hyp_of = |c: &Candidate, i: usize| -> Result<Vec<Row>> {
         let r = inputs[i].run(&c.preset)?;
         Ok(score::bev_rows(
@@ -197,12 +270,13 @@ pub fn run_cv_with_progress(
                         .map(|i| hyp_of(&candidates[c], i))
                         .collect::<Result<_>>()?;
                     pools
+                        .members
                         .iter()
-                        .zip(&pool_gt)
+                        .zip(&pools.gt)
                         .map(|(p, g)| {
                             let h: Vec<Row> =
                                 p.iter().flat_map(|&i| hyp[i].iter().copied()).collect();
-                            Ok(criterion(&eval::evaluate(g, &h, &gate)?))
+                            Ok(criterion(&eval::evaluate(g, &h, gate)?))
                         })
                         .collect()
                 };
@@ -229,28 +303,33 @@ pub fn run_cv_with_progress(
     if let Some(e) = first_error.into_inner().ok().flatten() {
         return Err(e);
     }
-    let scores: Vec<Vec<f64>> = scores
+    scores
         .into_inner()
         .map_err(|_| Error::invalid("cross-validation", "a worker panicked"))?
         .into_iter()
         .map(|s| s.ok_or_else(|| Error::invalid("cross-validation", "a candidate was not run")))
-        .collect::<Result<_>>()?;
-    let per_pool = |p: usize| -> Vec<f64> { scores.iter().map(|s| s[p]).collect() };
-    let fold_reports: Vec<Fold> = folds
-        .iter()
-        .enumerate()
-        .map(|(f, held)| {
-            let train_scores = per_pool(f);
-            Fold {
-                held_out: held.iter().map(|&i| inputs[i].seq.seq).collect(),
-                ranking: rank(&train_scores),
-                train_scores,
-            }
-        })
-        .collect();
-    let all_scores = per_pool(folds.len());
+        .collect()
+}
 
-    // The held-out rows of each fold's k-th choice, pooled.
+/// The held-out figures of [`CvReport`]: per rank `k`, the pooled held-out rows of every
+/// fold's `k`-th choice; for the first choice also per sequence (and `pooled`).
+struct HeldOut {
+    by_rank: Vec<(usize, Metrics)>,
+    per_sequence: Vec<(u32, Metrics)>,
+    pooled: Option<Metrics>,
+}
+
+/// Tracks each fold's held-out sequences with its `k`-th choice for every `k` in [`RANKS`]
+/// the grid is large enough for; the first choice's results are written to `opts.out_dir`.
+fn held_out(
+    opts: &CvOptions,
+    inputs: &[SequenceInput],
+    gt: &[Vec<Row>],
+    folds: &[Vec<usize>],
+    fold_reports: &[Fold],
+    candidates: &[Candidate],
+    gate: &MetricsOptions,
+) -> Result<HeldOut> {
     let all_gt: Vec<Row> = gt.iter().flatten().copied().collect();
     let mut by_rank = Vec::new();
     let mut per_sequence = Vec::new();
@@ -265,7 +344,7 @@ pub fn run_cv_with_progress(
                 if k == 1 {
                     let own_gt = inputs[i].gt_rows(false)?;
                     let own = score::bev_rows(&r.results, opts.class, None);
-                    per_sequence.push((s, eval::evaluate(&own_gt, &own, &gate)?));
+                    per_sequence.push((s, eval::evaluate(&own_gt, &own, gate)?));
                     if let Some(dir) = &opts.out_dir {
                         results::write_results(
                             &dir.join("data").join(format!("{s:04}.txt")),
@@ -276,28 +355,18 @@ pub fn run_cv_with_progress(
                 hyp.extend(score::bev_rows(&r.results, opts.class, Some(s)));
             }
         }
-        let m = eval::evaluate(&all_gt, &hyp, &gate)?;
+        let m = eval::evaluate(&all_gt, &hyp, gate)?;
         if k == 1 {
             pooled = Some(m);
         }
         by_rank.push((k, m));
     }
     per_sequence.sort_by_key(|(s, _)| *s);
-    let report = CvReport {
-        all_ranking: rank(&all_scores),
-        all_scores,
-        candidates,
-        folds: fold_reports,
-        pooled: pooled.ok_or_else(|| Error::invalid("cross-validation", "no fold was scored"))?,
-        per_sequence,
+    Ok(HeldOut {
         by_rank,
-        elapsed_s: t0.elapsed().as_secs_f64(),
-        class: opts.class,
-    };
-    if let Some(dir) = &opts.out_dir {
-        write_json(&dir.join("cv.json"), &report)?;
-    }
-    Ok(report)
+        per_sequence,
+        pooled,
+    })
 }
 
 fn write_json(path: &std::path::Path, r: &CvReport) -> Result<()> {
