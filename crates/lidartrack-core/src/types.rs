@@ -4,7 +4,7 @@
 //! - **sensor frame**: origin at the LiDAR's optical centre, x forward, y left, z up (right-handed,
 //!   the Velodyne/ROS convention). Points are stored in this frame.
 //! - **vehicle frame**: origin on the ground below the vehicle reference point, x forward, y left,
-//!   z up. The sensor sits at a fixed mounting offset in it (see [`crate::sensor::SensorConfig`]).
+//!   z up. The sensor sits at a fixed mounting offset in it (see `lidartrack::sensor::SensorConfig`).
 //! - **world frame**: a fixed, locally flat metric frame (x east, y north, z up unless a dataset
 //!   says otherwise) in which the ego pose from GPS/INS is given and in which tracks live.
 //!

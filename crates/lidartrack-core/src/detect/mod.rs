@@ -3,7 +3,7 @@
 //!
 //! Stages, each in its own file: [`ground`] removal (ray-wise local slope), [`rbnn`] clustering
 //! (RBNN-2, exact definition there), segmentation (points, layers, extent: here), features
-//! (`features.rs`), and the [`normaliser`]. [`crate::sensor::rings`] infers rings for clouds
+//! (`features.rs`), and the [`normaliser`]. `lidartrack::sensor::rings` infers rings for clouds
 //! without them; the pipeline calls it once after reading such a cloud. A [`Detector`] keeps every buffer between frames, so a steady stream of
 //! scans allocates nothing after the first few.
 
@@ -112,7 +112,7 @@ impl Detector {
     }
 
     /// Ground removal, clustering, segmentation and features for one scan. The points' rings
-    /// must be set (see [`crate::sensor::rings`]). Errors on a non-finite coordinate.
+    /// must be set (see `lidartrack::sensor::rings`). Errors on a non-finite coordinate.
     pub fn detect(&mut self, scan: &Scan) -> Result<&[Segment]> {
         let t0 = Instant::now();
         self.select(scan, self.cfg.ground_removal)?;

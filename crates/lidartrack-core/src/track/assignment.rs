@@ -26,7 +26,7 @@ use super::gating::UnionFind;
 
 /// An admissible pair with its kinematic cost.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Edge {
+pub(crate) struct Edge {
     /// Track index.
     pub track: usize,
     /// Observation index.
@@ -48,7 +48,7 @@ pub struct AssociationStats {
 
 /// Reusable buffers for the per-frame assignment.
 #[derive(Debug, Clone, Default)]
-pub struct Associator {
+pub(crate) struct Associator {
     uf: UnionFind,
     order: Vec<(usize, usize)>,
     local_track: Vec<usize>,
@@ -69,7 +69,7 @@ impl Associator {
     /// Assigns observations to tracks. `geometric(track, obs)` is called only for pairs in
     /// ambiguous groups in enhanced mode. `track_to_obs` is resized to `n_tracks`.
     #[allow(clippy::too_many_arguments)]
-    pub fn solve(
+    pub(crate) fn solve(
         &mut self,
         n_tracks: usize,
         n_obs: usize,

@@ -34,7 +34,7 @@ use crate::types::Pose;
 
 /// What association reads of one frame.
 #[derive(Debug, Clone, Copy)]
-pub struct Frame<'a> {
+pub(super) struct Frame<'a> {
     /// The tracks, predicted to the frame's time.
     pub tracks: &'a [Track],
     /// Innovation statistics per track (`None`: the track gates nothing).
@@ -49,7 +49,7 @@ pub struct Frame<'a> {
 
 /// One frame's association, with its buffers kept between frames.
 #[derive(Debug, Clone)]
-pub struct FrameAssociation {
+pub(super) struct FrameAssociation {
     geo: GeometricParams,
     grid: Grid,
     pairs: Vec<GatedPair>,
@@ -78,7 +78,7 @@ fn observation_box(o: &Observation, z: [f64; 2], ego: &Pose) -> Option<OrientedB
 
 impl FrameAssociation {
     /// Empty buffers; the geometric score uses the spread floors and prior of `cfg`.
-    pub fn new(cfg: &TrackingConfig) -> Self {
+    pub(super) fn new(cfg: &TrackingConfig) -> Self {
         Self {
             geo: GeometricParams {
                 feature_floor: cfg.feature_spread_floor,
@@ -100,7 +100,7 @@ impl FrameAssociation {
     }
 
     /// Associates the frame's observations with its tracks (all four rules of the module docs).
-    pub fn associate(&mut self, cfg: &TrackingConfig, f: &Frame) -> Result<()> {
+    pub(super) fn associate(&mut self, cfg: &TrackingConfig, f: &Frame) -> Result<()> {
         self.gate(cfg, f);
         self.price_edges(cfg, f);
         self.solve(cfg, f)?;
@@ -109,24 +109,24 @@ impl FrameAssociation {
     }
 
     /// The observation each track got in the last frame (indexed like the tracks).
-    pub fn track_to_obs(&self) -> &[Option<usize>] {
+    pub(super) fn track_to_obs(&self) -> &[Option<usize>] {
         &self.track_to_obs
     }
 
     /// Whether some track took observation `o` in the last frame.
-    pub fn is_assigned(&self, o: usize) -> bool {
+    pub(super) fn is_assigned(&self, o: usize) -> bool {
         self.obs_assigned[o]
     }
 
     /// Whether observation `o` may be a merged segment of two objects: it lay in several gates
     /// while one of those tracks went without one. It then updates the winner's position but not
     /// its shape model, which it does not describe.
-    pub fn possibly_merged(&self, o: usize) -> bool {
+    pub(super) fn possibly_merged(&self, o: usize) -> bool {
         self.possibly_merged[o] && self.obs_gates[o] > 1
     }
 
     /// Group statistics of the last frame (both stages summed).
-    pub fn stats(&self) -> AssociationStats {
+    pub(super) fn stats(&self) -> AssociationStats {
         self.stats
     }
 

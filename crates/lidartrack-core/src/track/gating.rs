@@ -13,7 +13,7 @@ use super::kalman::Innovation;
 ///
 /// Points are kept sorted by cell key; a cell's points are found by binary search.
 #[derive(Debug, Clone, Default)]
-pub struct Grid {
+pub(crate) struct Grid {
     cell_m: f64,
     entries: Vec<(u64, usize)>,
 }
@@ -30,7 +30,7 @@ fn key(cx: i32, cy: i32) -> u64 {
 
 impl Grid {
     /// Rebuilds the grid over `points` (world metres) with cells of `cell_m` metres.
-    pub fn rebuild(&mut self, cell_m: f64, points: impl Iterator<Item = [f64; 2]>) {
+    pub(crate) fn rebuild(&mut self, cell_m: f64, points: impl Iterator<Item = [f64; 2]>) {
         self.cell_m = cell_m;
         self.entries.clear();
         for (i, p) in points.enumerate() {
@@ -42,7 +42,7 @@ impl Grid {
 
     /// Calls `f` with the index of every point whose cell overlaps the box `[min, max]`
     /// (a superset of the points inside the box).
-    pub fn for_each_in_box(&self, min: [f64; 2], max: [f64; 2], mut f: impl FnMut(usize)) {
+    pub(crate) fn for_each_in_box(&self, min: [f64; 2], max: [f64; 2], mut f: impl FnMut(usize)) {
         if self.entries.is_empty() {
             return;
         }
@@ -80,7 +80,7 @@ impl Grid {
 
 /// One admissible pair.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GatedPair {
+pub(crate) struct GatedPair {
     /// Index into the tracker's track list.
     pub track: usize,
     /// Index into this frame's observations.
@@ -91,7 +91,7 @@ pub struct GatedPair {
 
 /// Appends to `out` every pair with `L^m ≤ gate`, using `grid` built over `obs_world`.
 /// Tracks without innovation statistics (`None`) gate nothing.
-pub fn gate_pairs(
+pub(crate) fn gate_pairs(
     innovations: &[Option<Innovation>],
     obs_world: &[[f64; 2]],
     grid: &Grid,
@@ -117,14 +117,14 @@ pub fn gate_pairs(
 
 /// Union-find with path halving and union by size, over reused buffers.
 #[derive(Debug, Clone, Default)]
-pub struct UnionFind {
+pub(crate) struct UnionFind {
     parent: Vec<usize>,
     size: Vec<usize>,
 }
 
 impl UnionFind {
     /// Resets to `n` singleton sets.
-    pub fn reset(&mut self, n: usize) {
+    pub(crate) fn reset(&mut self, n: usize) {
         self.parent.clear();
         self.parent.extend(0..n);
         self.size.clear();
@@ -132,7 +132,7 @@ impl UnionFind {
     }
 
     /// The representative of `a`'s set.
-    pub fn find(&mut self, mut a: usize) -> usize {
+    pub(crate) fn find(&mut self, mut a: usize) -> usize {
         while self.parent[a] != a {
             self.parent[a] = self.parent[self.parent[a]];
             a = self.parent[a];
@@ -141,7 +141,7 @@ impl UnionFind {
     }
 
     /// Joins the sets of `a` and `b`.
-    pub fn union(&mut self, a: usize, b: usize) {
+    pub(crate) fn union(&mut self, a: usize, b: usize) {
         let (mut ra, mut rb) = (self.find(a), self.find(b));
         if ra == rb {
             return;

@@ -25,12 +25,12 @@ pub type State = Vector4<f64>;
 pub type Covariance = Matrix4<f64>;
 
 /// The measurement matrix `H`: position only.
-pub fn measurement_matrix() -> Matrix2x4<f64> {
+fn measurement_matrix() -> Matrix2x4<f64> {
     Matrix2x4::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0)
 }
 
 /// The transition matrix `A` for a step of `dt_s` seconds.
-pub fn transition(dt_s: f64) -> Matrix4<f64> {
+fn transition(dt_s: f64) -> Matrix4<f64> {
     let mut a = Matrix4::identity();
     a[(0, 2)] = dt_s;
     a[(1, 3)] = dt_s;
@@ -39,7 +39,7 @@ pub fn transition(dt_s: f64) -> Matrix4<f64> {
 
 /// The white-acceleration process noise `Q` for a step of `dt_s` seconds and spectral density
 /// `q` (m²/s³), same on both axes and uncorrelated between them.
-pub fn process_noise(dt_s: f64, q: f64) -> Matrix4<f64> {
+fn process_noise(dt_s: f64, q: f64) -> Matrix4<f64> {
     let dt2 = dt_s * dt_s;
     let pp = q * dt2 * dt_s / 3.0;
     let pv = q * dt2 / 2.0;

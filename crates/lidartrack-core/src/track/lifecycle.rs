@@ -33,12 +33,12 @@ use super::tracked_object::{Track, TrackStatus};
 use super::{Observation, TrackingConfig};
 
 /// Shifts a scan into a hit history (bit 0 = the latest scan).
-pub fn record_scan(history: u32, hit: bool) -> u32 {
+pub(crate) fn record_scan(history: u32, hit: bool) -> u32 {
     (history << 1) | u32::from(hit)
 }
 
 /// Hits among the last `window` scans of `history`.
-pub fn hits_in_window(history: u32, window: u32) -> u32 {
+pub(crate) fn hits_in_window(history: u32, window: u32) -> u32 {
     let mask = if window >= 32 {
         u32::MAX
     } else {
@@ -48,12 +48,12 @@ pub fn hits_in_window(history: u32, window: u32) -> u32 {
 }
 
 /// True when a tentative track with this history and these consecutive misses should be dropped.
-pub fn tentative_expired(consecutive_misses: u32, m: u32, n: u32) -> bool {
+pub(crate) fn tentative_expired(consecutive_misses: u32, m: u32, n: u32) -> bool {
     consecutive_misses > n - m
 }
 
 /// The moving flag after this frame (see the module docs for the rule).
-pub fn update_moving(
+pub(crate) fn update_moving(
     moving: bool,
     velocity_mps: [f64; 2],
     velocity_cov: &Matrix2<f64>,
@@ -76,13 +76,13 @@ pub fn update_moving(
 }
 
 /// Whether an observation's detector score reaches `min` (never without a threshold or a score).
-pub fn scores_at_least(o: &Observation, min: Option<f64>) -> bool {
+pub(crate) fn scores_at_least(o: &Observation, min: Option<f64>) -> bool {
     matches!((min, o.score), (Some(m), Some(s)) if s >= m)
 }
 
 /// Records a hit on track `t` observed by `obs`: counters, hit history, and confirmation (M of N
 /// hits, or one detection scoring at least `confirm_min_score`).
-pub fn observed(t: &mut Track, obs: &Observation, cfg: &TrackingConfig) {
+pub(crate) fn observed(t: &mut Track, obs: &Observation, cfg: &TrackingConfig) {
     t.hits += 1;
     t.misses = 0;
     t.time_since_update_s = 0.0;
@@ -99,7 +99,12 @@ pub fn observed(t: &mut Track, obs: &Observation, cfg: &TrackingConfig) {
 /// Records a miss on track `t`, `dt` seconds after the last frame: a tentative track expires, a
 /// confirmed one coasts or is occluded (by this frame's `occlusion` index) until its coasting
 /// limit. Returns whether the track is kept.
-pub fn missed(t: &mut Track, dt: f64, occlusion: &OcclusionIndex, cfg: &TrackingConfig) -> bool {
+pub(crate) fn missed(
+    t: &mut Track,
+    dt: f64,
+    occlusion: &OcclusionIndex,
+    cfg: &TrackingConfig,
+) -> bool {
     t.misses += 1;
     t.time_since_update_s += dt;
     t.history = record_scan(t.history, false);
@@ -126,14 +131,14 @@ pub fn missed(t: &mut Track, dt: f64, occlusion: &OcclusionIndex, cfg: &Tracking
 }
 
 /// Whether an observation no track took starts a track.
-pub fn may_start_track(obs: &Observation, cfg: &TrackingConfig) -> bool {
+pub(crate) fn may_start_track(obs: &Observation, cfg: &TrackingConfig) -> bool {
     // A weak detection may confirm an object already tracked, but alone it is too likely a false
     // positive to start one.
     !matches!((cfg.birth_min_score, obs.score), (Some(min), Some(score)) if score < min)
 }
 
 /// The status a track starts with.
-pub fn birth_status(obs: &Observation, cfg: &TrackingConfig) -> TrackStatus {
+pub(crate) fn birth_status(obs: &Observation, cfg: &TrackingConfig) -> TrackStatus {
     if cfg.confirm_hits <= 1 || scores_at_least(obs, cfg.confirm_min_score) {
         TrackStatus::Confirmed
     } else {
@@ -143,7 +148,7 @@ pub fn birth_status(obs: &Observation, cfg: &TrackingConfig) -> TrackStatus {
 
 /// Sets the moving flag of track `t` after this frame ([`update_moving`] on its velocity
 /// estimate and velocity covariance).
-pub fn refresh_moving(t: &mut Track, cfg: &TrackingConfig) {
+pub(crate) fn refresh_moving(t: &mut Track, cfg: &TrackingConfig) {
     let vcov = Matrix2::new(
         t.covariance[(2, 2)],
         t.covariance[(2, 3)],
@@ -167,7 +172,7 @@ pub fn refresh_moving(t: &mut Track, cfg: &TrackingConfig) {
 ///
 /// Holds the buffers of the merge, kept between frames.
 #[derive(Debug, Clone, Default)]
-pub struct DuplicateMerge {
+pub(crate) struct DuplicateMerge {
     grid: Grid,
     updated: Vec<usize>,
     updated_pos: Vec<[f64; 2]>,
@@ -177,7 +182,7 @@ impl DuplicateMerge {
     /// Clears `keep[i]` of every track `i` that duplicates another at less than `d` metres
     /// (nothing when `d ≤ 0`). `keep` is indexed like `tracks`; tracks already dropped take
     /// no part.
-    pub fn mark(&mut self, tracks: &[Track], keep: &mut [bool], d: f64) {
+    pub(crate) fn mark(&mut self, tracks: &[Track], keep: &mut [bool], d: f64) {
         if d <= 0.0 {
             return;
         }
@@ -231,7 +236,7 @@ impl DuplicateMerge {
 
 /// This frame's observations as seen from the sensor, sorted by bearing, for shadow queries.
 #[derive(Debug, Clone, Default)]
-pub struct OcclusionIndex {
+pub(crate) struct OcclusionIndex {
     sensor: [f64; 2],
     half_width_m: f64,
     near_m: f64,
@@ -242,7 +247,7 @@ pub struct OcclusionIndex {
 
 impl OcclusionIndex {
     /// Rebuilds the index for a sensor at `sensor` (world m) and observations at `obs` (world m).
-    pub fn rebuild(
+    pub(crate) fn rebuild(
         &mut self,
         sensor: [f64; 2],
         obs: &[[f64; 2]],
@@ -274,7 +279,7 @@ impl OcclusionIndex {
     }
 
     /// True when a track at `p` (world m) is merged with or shadowed by one of the observations.
-    pub fn is_occluded(&self, p: [f64; 2]) -> bool {
+    pub(crate) fn is_occluded(&self, p: [f64; 2]) -> bool {
         if self.by_bearing.is_empty() {
             return false;
         }

@@ -35,14 +35,14 @@ pub const MIN_HISTORY: usize = 5;
 /// A person's model: the mean of this many last observations (the paper's window).
 pub const MODEL_WINDOW: usize = 20;
 /// Width of a range bin of the range model, metres.
-pub const RANGE_BIN_M: f64 = 1.0;
+const RANGE_BIN_M: f64 = 1.0;
 /// Number of range bins (0 … 16 m; beyond, the last).
-pub const RANGE_BINS: usize = 16;
+const RANGE_BINS: usize = 16;
 /// Observations a range bin needs to have its own statistics (else it takes the overall ones).
-pub const MIN_BIN_SAMPLES: usize = 30;
+const MIN_BIN_SAMPLES: usize = 30;
 
 /// The descriptors studied, in order.
-pub const DESCRIPTORS: [&str; 11] = [
+const DESCRIPTORS: [&str; 11] = [
     "f1 num_points",
     "f2 sphericity",
     "f3 flatness",
@@ -57,11 +57,11 @@ pub const DESCRIPTORS: [&str; 11] = [
 ];
 
 /// Number of descriptors.
-pub const NDESC: usize = DESCRIPTORS.len();
+const NDESC: usize = DESCRIPTORS.len();
 
 /// The descriptor vector of an observation (raw features recovered from the normalised ones
 /// with `norm`), or `None` without features or size.
-pub fn descriptors(obs: &Observation, norm: &Normaliser) -> Option<[f64; NDESC]> {
+fn descriptors(obs: &Observation, norm: &Normaliser) -> Option<[f64; NDESC]> {
     let f = obs.features?;
     let s = obs.size_m?;
     let mut d = [0.0; NDESC];
@@ -76,13 +76,13 @@ pub fn descriptors(obs: &Observation, norm: &Normaliser) -> Option<[f64; NDESC]>
 }
 
 /// Horizontal range of an observation from the vehicle's reference point, metres.
-pub fn range_of(obs: &Observation) -> f64 {
+fn range_of(obs: &Observation) -> f64 {
     obs.position_vehicle_m[0].hypot(obs.position_vehicle_m[1])
 }
 
 /// Per range bin, the mean and standard deviation of every descriptor over people.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RangeModel {
+struct RangeModel {
     /// `[bin][descriptor]` means.
     pub mean: Vec<[f64; NDESC]>,
     /// `[bin][descriptor]` standard deviations (> 0).
@@ -102,7 +102,7 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 
 impl RangeModel {
     /// Learns the model from `(range, descriptors)` of people's observations.
-    pub fn learn(samples: &[(f64, [f64; NDESC])]) -> Self {
+    pub(crate) fn learn(samples: &[(f64, [f64; NDESC])]) -> Self {
         let mut overall_m = [0.0; NDESC];
         let mut overall_s = [1.0; NDESC];
         if samples.len() >= 2 {
@@ -131,7 +131,7 @@ impl RangeModel {
     }
 
     /// The descriptors standardised by the statistics of their range bin.
-    pub fn standardise(&self, range_m: f64, d: &[f64; NDESC]) -> [f64; NDESC] {
+    pub(crate) fn standardise(&self, range_m: f64, d: &[f64; NDESC]) -> [f64; NDESC] {
         let b = bin_of(range_m);
         let mut z = [0.0; NDESC];
         for k in 0..NDESC {

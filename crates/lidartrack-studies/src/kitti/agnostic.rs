@@ -36,9 +36,9 @@ pub const IMAGE_SIZE_PX: [f64; 2] = [1242.0, 375.0];
 /// Speed above which a labelled object counts as moving, m/s.
 pub const MOVING_MPS: f64 = 0.5;
 /// Half-width of the speed window, frames (k − 5 … k + 5).
-pub const SPEED_HALF_WINDOW_FRAMES: i64 = 5;
+const SPEED_HALF_WINDOW_FRAMES: i64 = 5;
 /// Gate of labelled objects of no group (Misc), metres.
-pub const MISC_GATE_M: f64 = 1.0;
+const MISC_GATE_M: f64 = 1.0;
 /// Least camera depth of a hypothesis in view, metres.
 pub const MIN_DEPTH_M: f64 = 0.5;
 

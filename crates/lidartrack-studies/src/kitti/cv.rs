@@ -103,7 +103,7 @@ pub fn criterion(m: &Metrics) -> f64 {
 
 /// The folds of `n` sequences: `None` or `k ≥ n` → one per sequence; else `k` folds dealt
 /// round-robin. Errors for fewer than two folds.
-pub fn fold_indices(n: usize, folds: Option<usize>) -> Result<Vec<Vec<usize>>> {
+fn fold_indices(n: usize, folds: Option<usize>) -> Result<Vec<Vec<usize>>> {
     let k = folds.unwrap_or(n).min(n);
     if k < 2 {
         return Err(Error::invalid(

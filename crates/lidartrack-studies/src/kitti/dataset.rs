@@ -340,7 +340,7 @@ fn parse_int(s: &str, loc: &dyn Fn() -> String, what: &str) -> Result<i64> {
 }
 
 /// Parses one label/result line (17 fields, or 18 with a score when `allow_score`).
-pub fn parse_object_line(
+fn parse_object_line(
     line: &str,
     allow_score: bool,
     loc: &dyn Fn() -> String,
@@ -669,7 +669,7 @@ pub fn imu_poses(oxts: &[OxtsRow]) -> Vec<Matrix4<f64>> {
 }
 
 /// The velodyne's 4×4 pose in the world frame per frame: `T_world_imu · Tr_imu_velo⁻¹`.
-pub fn velo_poses(oxts: &[OxtsRow], calib: &Calib) -> Vec<Matrix4<f64>> {
+fn velo_poses(oxts: &[OxtsRow], calib: &Calib) -> Vec<Matrix4<f64>> {
     let velo_to_imu = calib
         .imu_to_velo()
         .try_inverse()

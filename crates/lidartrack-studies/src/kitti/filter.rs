@@ -17,7 +17,7 @@ use lidartrack::track::bev::{intersection_m2, OrientedBox};
 
 /// The bird's-eye-view box of a detection in the camera's ground plane (camera x, camera z),
 /// metres: KITTI's `rot_y` turns the box's length axis from camera +x towards −z.
-pub fn bev_box(d: &Detection) -> OrientedBox {
+fn bev_box(d: &Detection) -> OrientedBox {
     OrientedBox {
         centre_m: [d.loc_cam[0], d.loc_cam[2]],
         length_m: d.dims_hwl[2],

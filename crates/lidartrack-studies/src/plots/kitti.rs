@@ -29,7 +29,7 @@ pub struct NamedPath {
 }
 
 /// A box's footprint: four corners `(x_m, y_m)` in order round the box.
-pub type Footprint = [(f64, f64); 4];
+type Footprint = [(f64, f64); 4];
 
 /// What one frame's picture shows, vehicle frame (x forward, y left), metres.
 #[derive(Debug, Clone, PartialEq, Default)]

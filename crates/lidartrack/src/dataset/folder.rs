@@ -23,7 +23,7 @@ use crate::source::{ScanSource, SkipCounts};
 use crate::types::{Point, Pose, Scan, SensorModel};
 
 /// Reads one scan file into points (sensor frame).
-pub type PointReader = fn(&Path) -> Result<Vec<Point>>;
+type PointReader = fn(&Path) -> Result<Vec<Point>>;
 
 /// Times of the frames of a folder.
 #[derive(Debug, Clone, PartialEq)]

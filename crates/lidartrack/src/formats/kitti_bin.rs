@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::types::Point;
 
 /// Bytes per point record.
-pub const RECORD_BYTES: usize = 16;
+const RECORD_BYTES: usize = 16;
 
 /// Parses the bytes of a `.bin` file. `name` is used in error messages.
 pub fn parse(bytes: &[u8], name: &str) -> Result<Vec<Point>> {

@@ -123,7 +123,7 @@ pub fn infer_rings_how(points: &mut [Point], model: SensorModel) -> Option<RingS
 }
 
 /// Sets every point's ring to the nearest beam of `table_deg` (ascending) by elevation.
-pub fn rings_from_elevation(points: &mut [Point], table_deg: &[f64]) {
+fn rings_from_elevation(points: &mut [Point], table_deg: &[f64]) {
     let table_rad: Vec<f32> = table_deg.iter().map(|d| d.to_radians() as f32).collect();
     // Midpoints between neighbouring beams; the ring is the number of midpoints below.
     let mids: Vec<f32> = table_rad.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
@@ -173,7 +173,7 @@ fn walk_runs(points: &mut [Point], mut f: impl FnMut(usize, &mut Point)) -> Opti
 /// `table_deg` (ascending, index = ring). Returns the number of laser runs, or `None` (points
 /// unchanged) when the order does not look like one run per laser, top laser first.
 /// Two passes over the points, no allocation.
-pub fn rings_from_point_order(points: &mut [Point], table_deg: &[f64]) -> Option<usize> {
+fn rings_from_point_order(points: &mut [Point], table_deg: &[f64]) -> Option<usize> {
     let lasers = table_deg.len();
     if points.is_empty() || lasers == 0 || lasers > MAX_RAW_RUNS {
         return None;

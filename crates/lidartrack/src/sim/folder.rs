@@ -30,7 +30,7 @@ use crate::formats::kitti_bin;
 use crate::types::{Point, Pose, SensorModel};
 
 /// Bytes per sidecar record.
-pub const SIDECAR_RECORD_BYTES: usize = 12;
+const SIDECAR_RECORD_BYTES: usize = 12;
 
 /// What [`write_folder`] wrote.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,7 +48,7 @@ fn create(path: &Path) -> Result<BufWriter<File>> {
 }
 
 /// Encodes the sidecar of one frame.
-pub fn encode_sidecar(frame: &SimFrame, out: &mut Vec<u8>) {
+fn encode_sidecar(frame: &SimFrame, out: &mut Vec<u8>) {
     out.clear();
     out.reserve(frame.scan.points.len() * SIDECAR_RECORD_BYTES);
     for ((p, l), laser) in frame
@@ -260,7 +260,7 @@ pub struct SimFolder {
 /// Reads the scan of a simulation folder's `velodyne/NNNNNN.bin` together with its sidecar
 /// (`../sidecar/NNNNNN.bin`), restoring ring and time offset. A [`crate::dataset::folder`]
 /// reader hook.
-pub fn read_sim_scan(path: &Path) -> Result<Vec<Point>> {
+fn read_sim_scan(path: &Path) -> Result<Vec<Point>> {
     let (points, _) = read_scan_with_sidecar(path)?;
     Ok(points)
 }

@@ -30,7 +30,7 @@ pub const RING_BY_LASER: [u16; NUM_LASERS] = [
 pub const CYCLE_S: f64 = 46.08e-6;
 
 /// Delay between consecutive lasers inside a cycle, seconds: laser `k` fires at `k × 1.152 µs`.
-pub const LASER_STEP_S: f64 = 1.152e-6;
+const LASER_STEP_S: f64 = 1.152e-6;
 
 /// Lowest and highest allowed rotation rate, hertz (the sensor's specification).
 pub const ROTATION_HZ_RANGE: (f64, f64) = (5.0, 20.0);

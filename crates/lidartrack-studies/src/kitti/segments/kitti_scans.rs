@@ -27,12 +27,12 @@ pub struct KittiScans {
 }
 
 /// The folder of a sequence's scans under a KITTI tracking folder: `velodyne/SSSS`.
-pub fn scan_dir(data: &Path, seq: u32) -> PathBuf {
+fn scan_dir(data: &Path, seq: u32) -> PathBuf {
     data.join("velodyne").join(format!("{seq:04}"))
 }
 
 /// The scan file of one frame: `velodyne/SSSS/NNNNNN.bin`.
-pub fn scan_path(data: &Path, seq: u32, frame: i64) -> PathBuf {
+fn scan_path(data: &Path, seq: u32, frame: i64) -> PathBuf {
     scan_dir(data, seq).join(format!("{frame:06}.bin"))
 }
 

@@ -57,7 +57,7 @@ pub struct SegmentsOptions {
     /// track boxes with ids, the ego pose in the OXTS world frame; needs the `foxglove`
     /// feature).
     pub mcap: Option<PathBuf>,
-    /// Segments: report each track's amodal box ([`ExtentMemory`]: the largest extent it has
+    /// Segments: report each track's amodal box ([`super::box_fit::ExtentMemory`]: the largest extent it has
     /// shown, grown away from the sensor) instead of its segment's box this frame.
     pub amodal: bool,
     /// An association variant of [`lidartrack::track::variants`] (or `conventional`) applied on top

@@ -19,7 +19,7 @@ use lidartrack::eval::Row;
 use lidartrack::pipeline::{Frame, FrameSink};
 
 /// The footprint corners of a box, in order round it.
-pub fn footprint(b: &FittedBox) -> [(f64, f64); 4] {
+fn footprint(b: &FittedBox) -> [(f64, f64); 4] {
     let (s, c) = b.heading_rad.sin_cos();
     let (hl, hw) = (0.5 * b.dims_hwl[2], 0.5 * b.dims_hwl[1]);
     [(hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw)]

@@ -41,7 +41,7 @@ pub const VISIBLE_MIN_POINTS: usize = 20;
 /// Height above a box's bottom from which its points should not be ground, metres.
 pub const GROUND_CHECK_M: f64 = 0.3;
 /// Upper edges of the range bins, metres (the last bin is open).
-pub const RANGE_BINS_M: [f64; 4] = [10.0, 20.0, 30.0, 50.0];
+const RANGE_BINS_M: [f64; 4] = [10.0, 20.0, 30.0, 50.0];
 /// Names of the range bins.
 pub const RANGE_BIN_NAMES: [&str; 5] = ["0-10 m", "10-20 m", "20-30 m", "30-50 m", ">50 m"];
 

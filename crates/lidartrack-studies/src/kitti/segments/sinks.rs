@@ -19,7 +19,7 @@ use lidartrack::types::Pose;
 /// Result rows of one tracker: every confirmed, observed track's row and those flagged moving;
 /// and the world-frame rows (track id, box centre) for pictures.
 #[derive(Debug, Clone, Default)]
-pub struct TrackRows {
+pub(super) struct TrackRows {
     /// Every row.
     pub all: Vec<KittiObject>,
     /// Rows of tracks flagged moving in their frame.
@@ -57,7 +57,7 @@ fn observed_share(track: &Track) -> f64 {
 }
 
 /// A [`FrameSink`] that writes the KITTI rows of one tracker's tracks from segment frames.
-pub struct SegmentRowsSink<'a> {
+pub(super) struct SegmentRowsSink<'a> {
     calib: &'a Calib,
     first_frame: i64,
     tracker: usize,
@@ -69,7 +69,7 @@ pub struct SegmentRowsSink<'a> {
 impl<'a> SegmentRowsSink<'a> {
     /// Rows of tracker `tracker` of a pipeline whose frame 0 is KITTI frame `first_frame`;
     /// with `amodal`, each track's amodal box ([`ExtentMemory`]) instead of its segment's.
-    pub fn new(calib: &'a Calib, first_frame: i64, tracker: usize, amodal: bool) -> Self {
+    pub(super) fn new(calib: &'a Calib, first_frame: i64, tracker: usize, amodal: bool) -> Self {
         Self {
             calib,
             first_frame,
@@ -116,7 +116,7 @@ impl FrameSink for SegmentRowsSink<'_> {
 
 /// A [`FrameSink`] that adds every frame to a [`DetectionReport`]; it recomputes the ground
 /// flags with the detector's own filter and parameters (the frame does not carry them).
-pub struct ReportSink<'a> {
+pub(super) struct ReportSink<'a> {
     calib: &'a Calib,
     labels: HashMap<i64, Vec<LabelBox>>,
     first_frame: i64,
@@ -133,7 +133,7 @@ pub struct ReportSink<'a> {
 
 impl<'a> ReportSink<'a> {
     /// A report against `labels` (label rows of the sequence) for frames from `first_frame`.
-    pub fn new(
+    pub(super) fn new(
         calib: &'a Calib,
         labels: &[KittiObject],
         first_frame: i64,

@@ -11,7 +11,7 @@ use crate::error::{Error, Result};
 use crate::types::Point;
 
 /// Bytes per point record.
-pub const RECORD_LEN: usize = 26;
+const RECORD_LEN: usize = 26;
 
 /// The PCD header for `n` points.
 pub fn header(n: usize) -> String {

@@ -14,7 +14,7 @@ use byteorder::{BigEndian, LittleEndian};
 use serde::{Deserialize, Serialize};
 
 /// Why a message could not be decoded.
-pub type DecodeError = String;
+type DecodeError = String;
 
 /// Byte order of a CDR payload, from its encapsulation header.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -45,11 +45,11 @@ use crate::error::{Error, Result};
 use crate::types::{Point, Pose};
 
 /// Topic of the point clouds.
-pub const POINTS_TOPIC: &str = "/lidartrack/points";
+const POINTS_TOPIC: &str = "/lidartrack/points";
 /// Topic of the track scene updates.
-pub const TRACKS_TOPIC: &str = "/lidartrack/tracks";
+const TRACKS_TOPIC: &str = "/lidartrack/tracks";
 /// Topic of the frame transforms.
-pub const TF_TOPIC: &str = "/tf";
+const TF_TOPIC: &str = "/tf";
 
 /// Frame names and the sensor mount written to the file.
 #[derive(Debug, Clone, PartialEq)]

@@ -38,7 +38,7 @@ use crate::source::SkipCounts;
 use crate::types::{Point, Scan, SensorModel};
 
 /// Skip reason for packets missing from the timestamp sequence.
-pub const LOST_REASON: &str = "lost packet (timestamp gap)";
+pub(crate) const LOST_REASON: &str = "lost packet (timestamp gap)";
 
 /// Decoder settings.
 #[derive(Debug, Clone, PartialEq)]

@@ -15,7 +15,7 @@ use crate::error::{Error, Result};
 use crate::types::SensorModel;
 
 /// Packets held back to decide the model.
-pub const PROBE_PACKETS: usize = 8;
+pub(crate) const PROBE_PACKETS: usize = 8;
 
 /// How the sensor model is chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -31,9 +31,9 @@ pub const BLOCK_LEN: usize = 100;
 /// Channels (distance/intensity pairs) per block.
 pub const CHANNELS: usize = 32;
 /// The block flag as it appears on the wire (bytes `FF EE`, u16 LE 0xEEFF).
-pub const BLOCK_FLAG: u16 = 0xEEFF;
+const BLOCK_FLAG: u16 = 0xEEFF;
 /// Offset of the timestamp in a data packet.
-pub const TIMESTAMP_OFFSET: usize = 1200;
+const TIMESTAMP_OFFSET: usize = 1200;
 /// Microseconds in an hour: the timestamp wraps here.
 pub const HOUR_US: u32 = 3_600_000_000;
 

@@ -42,7 +42,7 @@ pub const STOP_RADIUS_M: f64 = 0.10;
 /// A sample this close to the constant-speed line between its neighbours is redundant, metres.
 pub const LINEAR_TOLERANCE_M: f64 = 0.01;
 /// Below this speed the heading is held, metres per second.
-pub const TURN_MIN_SPEED_MPS: f64 = 0.2;
+pub(super) const TURN_MIN_SPEED_MPS: f64 = 0.2;
 
 /// A person's recorded walk, ready to evaluate at any instant.
 #[derive(Debug, Clone, PartialEq)]
