@@ -107,7 +107,7 @@ class Config:
     :meth:`validate`), with the CLI's messages.
     """
 
-    SECTIONS: Tuple[str, ...] = ("sensor", "detection", "tracking", "velodyne")
+    SECTIONS: Tuple[str, ...] = ("sensor", "detection", "motion", "tracking", "velodyne")
 
     def __init__(self, **sections: Mapping[str, Any]):
         data = json.loads(_rs.config_default_json())
@@ -137,6 +137,11 @@ class Config:
     def detection(self) -> Section:
         """Ground removal, RBNN-2 clustering, segmentation, feature normalisers."""
         return self._sections["detection"]
+
+    @property
+    def motion(self) -> Section:
+        """Free-space motion evidence: segments against the scan ``lag_s`` earlier."""
+        return self._sections["motion"]
 
     @property
     def tracking(self) -> Section:
@@ -357,7 +362,8 @@ scan_from_numpy = _scan_from_numpy
 class Tracks(dict):
     """Track rows as columns (the columns of ``tracks.csv``): ``frame``, ``id``, ``x``, ``y``
     (world frame, metres), ``time_s``, ``vx``, ``vy`` (m/s), ``status`` (list of str),
-    ``moving``, ``hits``, ``age_s``, ``covariance`` (R, 4, 4)."""
+    ``moving``, ``motion`` (list of str: undetermined, static, moving, stopped), ``hits``,
+    ``age_s``, ``covariance`` (R, 4, 4)."""
 
     def __len__(self) -> int:  # rows, not columns
         return int(len(self["id"]))

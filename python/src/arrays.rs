@@ -105,6 +105,8 @@ pub(crate) fn rows_dict<'py>(py: Python<'py>, rows: &[TrackRow]) -> PyResult<Bou
     d.set_item("status", status)?;
     let moving: Vec<bool> = rows.iter().map(|r| r.moving).collect();
     d.set_item("moving", moving.into_pyarray(py))?;
+    let motion: Vec<&str> = rows.iter().map(|r| r.motion.as_str()).collect();
+    d.set_item("motion", motion)?;
     d.set_item("hits", col_u(&|r| r.hits).into_pyarray(py))?;
     d.set_item("age_s", col_f(&|r| r.age_s).into_pyarray(py))?;
     let cov: Vec<f64> = rows

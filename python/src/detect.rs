@@ -131,7 +131,7 @@ impl PyDetector {
         // Only a scan that needs preparing is copied.
         let mut prepared = scan.inner.clone();
         lidartrack::pipeline::Perception::new(&self.cfg)
-            .and_then(|p| p.prepare(&mut prepared))
+            .and_then(|mut p| p.prepare(&mut prepared))
             .map_err(err)?;
         self.run(py, &prepared, None)
     }

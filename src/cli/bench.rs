@@ -174,5 +174,42 @@ fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
             median(&mut ccpu)
         );
     }
+    let (wall, cpu, segments) = motion_stage(&file.scan, &cfg, repeat)?;
+    println!(
+        "\nmotion evidence (range image of the scan, and its {segments} segments against the \
+         scan {:.1} s before and back, the sensor 0.5 m further each scan): median {wall:.3} ms \
+         wall, {cpu:.3} ms CPU",
+        cfg.motion.lag_s
+    );
     Ok(())
+}
+
+/// Times the motion-evidence stage on `scan`: the same scan again and again, `lag_s` apart,
+/// seen from a sensor that drives 0.5 m forward each time, so every call builds a range image
+/// and tests the segments both ways. Median wall and CPU milliseconds, and the segments.
+fn motion_stage(scan: &Scan, cfg: &Config, repeat: usize) -> anyhow::Result<(f64, f64, usize)> {
+    use lidartrack::motion::{FrameMotion, FreeSpace, SensorPose};
+    let segments = Detector::new(&cfg.detection)?.detect(scan)?.to_vec();
+    let mut fs = FreeSpace::new(&cfg.motion);
+    let mut out = FrameMotion::default();
+    let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+    for k in 0..repeat + 3 {
+        let pose = SensorPose {
+            x_m: 0.5 * k as f64,
+            ..SensorPose::default()
+        };
+        let (t0, c0) = (Instant::now(), thread_cpu_s());
+        fs.observe(
+            cfg.motion.lag_s * k as f64,
+            &scan.points,
+            |_| pose,
+            &segments,
+            &mut out,
+        );
+        if k >= 3 {
+            wall.push(t0.elapsed().as_secs_f64() * 1e3);
+            cpu.push((thread_cpu_s() - c0) * 1e3);
+        }
+    }
+    Ok((median(&mut wall), median(&mut cpu), segments.len()))
 }

@@ -23,8 +23,9 @@ pub(super) struct ConfigFlag {
 /// `--sensor MODEL`.
 #[derive(Debug, Clone, Default, Args)]
 pub(super) struct SensorFlag {
-    /// Sensor model: hdl32e, vlp16, vlp32c, hdl64e or unknown (beam tables, ring inference,
-    /// firing timing) [default: the configuration's `[sensor] model`, hdl32e]
+    /// Sensor model: hdl32e, vlp16, vlp32c, hdl64e (beam tables, ring inference, firing
+    /// timing), or auto for any other spinning LiDAR (rings from the scan itself) [default:
+    /// the configuration's `[sensor] model`, hdl32e]
     #[arg(long = "sensor", value_name = "MODEL")]
     pub(super) model: Option<SensorModel>,
 }

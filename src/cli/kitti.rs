@@ -36,7 +36,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
             detection_report: args.detection_report,
             picture_frames: args.picture_frame,
             pictures: args.pictures,
-            amodal: args.amodal,
+            amodal: !args.visible_box,
             mcap: args.mcap,
             variant: None,
             out_dir: args.out,

@@ -135,10 +135,14 @@ pub struct KittiArgs {
     /// variant).
     #[arg(long = "variant", value_name = "NAME")]
     pub(super) variants: Vec<String>,
-    /// With `--detector segments`: write each track's amodal box (the largest length and width
-    /// its segments have shown, grown away from the sensor) instead of its segment's box, so a
-    /// vehicle seen only from behind is placed at its centre, not at its rear face.
+    /// With `--detector segments`: write each track's segment box of the frame, what the
+    /// sensor sees of the object, instead of its amodal box (the default since 2026-12-22: the
+    /// largest length and width its segments have shown, grown away from the sensor, so a
+    /// vehicle seen only from behind is placed at its centre, not at its rear face).
     #[arg(long)]
+    pub(super) visible_box: bool,
+    /// The amodal box: the default; accepted so that earlier command lines still run.
+    #[arg(long, hide = true, conflicts_with = "visible_box")]
     pub(super) amodal: bool,
     /// With `--detector segments`: also write the run as an MCAP file for Foxglove (points
     /// with segment labels, track boxes with ids, the ego pose in the OXTS world frame).

@@ -222,6 +222,13 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         report.frames as f64 / report.elapsed_s.max(1e-9),
         report.skipped
     );
+    if let Some(s) = report.largest_step {
+        println!(
+            "{} of them flagged moving at some time; largest step between two rows of a track: \
+             {:.2} m (track {}, frame {})",
+            report.moving_tracks, s.step_m, s.id, s.frame
+        );
+    }
     if let Some(m) = &report.metrics {
         println!(
             "MOTA {:.1} %  IDF1 {:.1} %  HOTA {:.1} %  IDSW {}  FP {}  FN {}  (metrics.json)",

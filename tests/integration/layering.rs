@@ -148,7 +148,9 @@ fn module_violations(crate_dir: &Path, above: &[&str]) -> Vec<String> {
 #[test]
 fn every_module_uses_only_the_layers_above_it() {
     let crates = workspace().join("crates");
-    let core = ["error", "text", "types", "detect", "track", "eval"];
+    let core = [
+        "error", "text", "types", "detect", "motion", "track", "eval",
+    ];
     let mut violations = module_violations(&crates.join("lidartrack-core"), &[]);
     violations.extend(module_violations(&crates.join("lidartrack"), &core));
     violations.extend(module_violations(&crates.join("lidartrack-studies"), &[]));

@@ -3,7 +3,8 @@
 //! J. Mech. Sci. Tech. 28(11), 2014 (`docs/method.md` restates it).
 //!
 //! A scan in (sensor frame, rings set) → [`detect`] → segments with their eight geometric
-//! features → observations (vehicle frame) + ego pose → [`track`] → tracks (world frame) →
+//! features → [`motion`] evidence (does a segment lie where earlier scans saw through?) →
+//! observations (vehicle frame) + ego pose → [`track`] → tracks (world frame) →
 //! [`eval`] against ground truth. Nothing here reads a sensor, a dataset or a configuration
 //! file: that is the `lidartrack` crate, which re-exports these modules under the same names.
 //!
@@ -16,12 +17,15 @@
 //! |---|---|---|
 //! | errors | [`error`], [`text`] | errors that name the bad input; the text readers' shared parsing rules |
 //! | types | [`types`] | points, scans, poses, sensor models |
-//! | stages | [`detect`], [`track`], [`eval`] | scan → segments; observations + ego pose → tracks; tracks + truth → metrics |
+//! | detection | [`detect`] | scan → segments |
+//! | motion evidence | [`motion`] | scans + their poses + segments → free-space evidence per segment |
+//! | tracking, metrics | [`track`], [`eval`] | observations + ego pose → tracks; tracks + truth → metrics |
 //!
 
 pub mod detect;
 pub mod error;
 pub mod eval;
+pub mod motion;
 pub mod text;
 pub mod track;
 pub mod types;

@@ -82,7 +82,10 @@ pub enum SensorModel {
     Vlp32c,
     /// Velodyne HDL-64E as used by KITTI: 64 lasers, about −24.9° … +2°.
     Hdl64e,
-    /// A cloud of unknown origin (no beam table; rings must come with the data).
+    /// A cloud of a sensor without a beam table here (Hesai, Ouster, Robosense, another
+    /// driver's PCD): rings come with the data, or are found from the scan itself (its point
+    /// order or its elevations, `lidartrack::sensor::rings`). Also spelled `auto`.
+    #[serde(alias = "auto")]
     Unknown,
 }
 
@@ -119,9 +122,10 @@ impl std::str::FromStr for SensorModel {
             "vlp16" | "puck" => Ok(SensorModel::Vlp16),
             "vlp32c" | "vlp32" => Ok(SensorModel::Vlp32c),
             "hdl64e" | "hdl64" | "kitti" => Ok(SensorModel::Hdl64e),
-            "unknown" => Ok(SensorModel::Unknown),
+            "unknown" | "auto" => Ok(SensorModel::Unknown),
             other => Err(format!(
-                "unknown sensor model '{other}' (expected hdl32e, vlp16, vlp32c, hdl64e or unknown)"
+                "unknown sensor model '{other}' (expected hdl32e, vlp16, vlp32c, hdl64e, or auto \
+                 for rings from the scan itself)"
             )),
         }
     }

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::detect::DetectionConfig;
 use crate::error::{Error, Result};
+use crate::motion::MotionConfig;
 use crate::sensor::velodyne::VelodyneConfig;
 use crate::sensor::SensorConfig;
 use crate::track::{AssociationMode, TrackingConfig};
@@ -28,6 +29,10 @@ pub struct Config {
     /// Ground removal, RBNN-2 clustering, segmentation and feature normalisers (docs/method.md
     /// §4–5). Defaults: the paper's `r`, `N_r`, minimum points and layers.
     pub detection: DetectionConfig,
+    /// Free-space motion evidence: does a segment lie where a scan `lag_s` earlier saw
+    /// through, and does that scan's segment leave space this one sees through
+    /// (docs/method.md §6).
+    pub motion: MotionConfig,
     /// Kalman-filter GNN tracking with the paper's geometric model, and the track life cycle
     /// (`docs/tracking.md`).
     pub tracking: TrackingConfig,
@@ -122,6 +127,7 @@ impl Config {
                 ),
             ));
         }
+        self.motion.validate()?;
         self.tracking.validate()?;
         let v = &self.velodyne;
         if !(v.cut_azimuth_deg.is_finite() && (0.0..360.0).contains(&v.cut_azimuth_deg)) {
@@ -151,6 +157,7 @@ impl Config {
         );
         section(&mut out, "sensor", &self.sensor)?;
         section(&mut out, "detection", &self.detection)?;
+        section(&mut out, "motion", &self.motion)?;
         section(&mut out, "tracking", &self.tracking)?;
         section(&mut out, "velodyne", &self.velodyne)?;
         Ok(out)

@@ -79,6 +79,10 @@ pub struct RunReport {
     pub mcap: Option<FoxgloveCounts>,
     /// Scores against the ground truth, when there is one.
     pub metrics: Option<Metrics>,
+    /// The largest step between two consecutive rows of one track (`None`: no track has two).
+    pub largest_step: Option<tracks::LargestStep>,
+    /// Distinct tracks flagged moving in some frame.
+    pub moving_tracks: usize,
 }
 
 /// Runs one input. `note` receives what the run chose or noticed (pose source, listening address,
@@ -167,6 +171,9 @@ pub fn run_input_with_progress(
         )?
     };
     let elapsed_s = started.elapsed().as_secs_f64();
+    if let Some(how) = pipeline.perception().and_then(|p| p.rings_inferred()) {
+        note(&format!("the points came without rings: rings from {how}"));
+    }
     let mut skipped = input.source.skipped();
     skipped.merge(&input.pose_skipped);
     skipped.merge(&summary.skipped);
@@ -177,6 +184,12 @@ pub fn run_input_with_progress(
     tracks::write_csv(&opts.out_dir.join("tracks.csv"), &rows)?;
     tracks::write_jsonl(&opts.out_dir.join("tracks.jsonl"), &rows)?;
     let confirmed_tracks = rows.iter().map(|r| r.id).collect::<BTreeSet<u64>>().len();
+    let moving_tracks = rows
+        .iter()
+        .filter(|r| r.moving)
+        .map(|r| r.id)
+        .collect::<BTreeSet<u64>>()
+        .len();
     let metrics = match &input.truth {
         Some(truth) => Some(write_metrics(truth, &rows, input.moving_only, opts)?),
         None => None,
@@ -193,6 +206,8 @@ pub fn run_input_with_progress(
         #[cfg(feature = "foxglove")]
         mcap,
         metrics,
+        largest_step: tracks::largest_step(&rows),
+        moving_tracks,
     })
 }
 

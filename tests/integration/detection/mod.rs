@@ -6,3 +6,4 @@ mod ground_reference;
 mod kitti_hdl64e;
 mod python;
 mod rbnn;
+mod rings_unknown;

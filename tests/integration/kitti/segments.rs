@@ -249,17 +249,18 @@ fn kitti_segments_slice_scored_by_kitti_agnostic() {
             .join("0000.txt");
         check_against_scripts(&scripts, &results, group, moving, &ours[&key]);
     }
-    // Pinned at commit time (frames 0..30, the paper's parameters, enhanced association;
-    // `[idsw, fp, fn, gt]`). The 6 switches of all vehicles are among parked cars split into
-    // pieces; the moving van keeps its identity (with the spread floor of before, 0.2, it
-    // switched at frame 24: kitti_variants_are_the_runs_their_configurations_give). FP are
-    // mostly unlabelled segments in view (walls, poles, trees), which the rule counts.
+    // Pinned at commit time (frames 0..30, the paper's parameters, enhanced association, the
+    // default amodal boxes, free-space motion evidence; `[idsw, fp, fn, gt]`). The 8 switches
+    // of all vehicles are among parked cars split into pieces (6 before the motion state: a
+    // static track may no longer take a piece that jumped); the moving van keeps its identity.
+    // FP of all rows are mostly unlabelled segments in view (walls, poles, trees), which the
+    // rule counts; of moving rows, the motion evidence took them from 42 and 62 to 5 and 25.
     let m = |k: &str, f: &str| ours[k][f].as_u64().unwrap();
     for (key, expected) in [
         ("people", [0, 402, 4, 36]),
-        ("people_moving", [0, 42, 8, 36]),
-        ("vehicles", [6, 424, 6, 55]),
-        ("vehicles_moving", [0, 62, 3, 31]),
+        ("people_moving", [0, 5, 8, 36]),
+        ("vehicles", [8, 424, 6, 55]),
+        ("vehicles_moving", [0, 25, 3, 31]),
     ] {
         assert_eq!(
             [m(key, "idsw"), m(key, "fp"), m(key, "fn"), m(key, "gt")],
@@ -361,9 +362,10 @@ fn kitti_variants_are_the_runs_their_configurations_give() {
         assert!(table.contains(name), "{name}: {table}");
     }
     // The moving van (28 frames of it in the slice, all matched) keeps one identity with the
-    // default spread floor and in plain GNN, and switches once (frame 24, to the track of a
-    // strip of its side) with the floor of before: the reason the default moved to 1
-    // (docs/evaluation.md, KITTI 0000).
+    // default spread floor and in plain GNN. With the floor of before it switched once (frame
+    // 24, to the track of a strip of its side), the reason the default moved to 1
+    // (docs/evaluation.md, KITTI 0000); since the motion state (2026-12-22) the strip's track
+    // is no longer flagged moving there, and the old floor keeps the van too.
     let van = |variant: &str| -> String {
         let row = table
             .lines()
@@ -374,7 +376,7 @@ fn kitti_variants_are_the_runs_their_configurations_give() {
     };
     assert_eq!(van("paper"), "28/0", "{table}");
     assert_eq!(van("conventional"), "28/0", "{table}");
-    assert_eq!(van("floor-0.2"), "28/1", "{table}");
+    assert_eq!(van("floor-0.2"), "28/0", "{table}");
     let floor = dir.path().join("floor.toml");
     std::fs::write(
         &floor,
@@ -400,9 +402,9 @@ fn kitti_variants_are_the_runs_their_configurations_give() {
     }
 }
 
-/// `--amodal` changes what is written, not what is tracked: the same (frame, track) rows, each
-/// at least as long and as wide as the segment's box of the plain run, and (heights and scores
-/// aside) moved only where it grew.
+/// The amodal box (the default) changes what is written, not what is tracked: the same (frame,
+/// track) rows as `--visible-box`, each at least as long and as wide as the segment's box of
+/// that run, and (heights and scores aside) moved only where it grew.
 #[test]
 fn kitti_amodal_rows_are_the_plain_rows_grown() {
     let Some(data) = kitti_with_scans("kitti_amodal") else {
@@ -410,8 +412,8 @@ fn kitti_amodal_rows_are_the_plain_rows_grown() {
     };
     let dir = tempfile::tempdir().unwrap();
     let (plain, amodal) = (dir.path().join("plain"), dir.path().join("amodal"));
-    run_command(&data, &plain, &["--detector", "segments"]);
-    run_command(&data, &amodal, &["--detector", "segments", "--amodal"]);
+    run_command(&data, &plain, &["--detector", "segments", "--visible-box"]);
+    run_command(&data, &amodal, &["--detector", "segments"]);
     let rows = |out: &Path| -> std::collections::BTreeMap<(i64, i64), Vec<f64>> {
         std::fs::read_to_string(out.join("data/0000.txt"))
             .unwrap()

@@ -29,6 +29,7 @@ fn frames() -> Vec<Frame> {
                     velocity_mps: [3.0, 4.0],
                     trail_m: (0..=k).map(|s| [s as f64, 0.0, 0.0]).collect(),
                     label: if j == 0 { "car".into() } else { String::new() },
+                    moving: true,
                 })
                 .collect();
             let ego = Pose {

@@ -1,4 +1,5 @@
 //! Tracking: the Kalman filter against filterpy, and synthetic crossing scenarios.
 
 mod filterpy;
+mod motion;
 mod scenarios;

@@ -45,6 +45,9 @@ pub(super) struct Frame<'a> {
     pub obs_world: &'a [[f64; 2]],
     /// Ego pose (vehicle → world) at the frame's time.
     pub ego: &'a Pose,
+    /// Per track: where it was last observed and how far from there it may be (`None`:
+    /// unbounded); farther observations are not candidates.
+    pub reach: &'a [Option<([f64; 2], f64)>],
 }
 
 /// One frame's association, with its buffers kept between frames.
@@ -141,6 +144,15 @@ impl FrameAssociation {
             cfg.gate_chi2,
             &mut self.pairs,
         );
+        let (reach, obs_world) = (f.reach, f.obs_world);
+        self.pairs
+            .retain(|p| match reach.get(p.track).copied().flatten() {
+                Some((a, r)) => {
+                    let z = obs_world[p.obs];
+                    (z[0] - a[0]).hypot(z[1] - a[1]) <= r
+                }
+                None => true,
+            });
     }
 
     /// One edge per admissible pair, with its kinematic cost; counts the gates per observation.

@@ -112,6 +112,30 @@ pub struct TrackingConfig {
     pub moving_speed_off_mps: f64,
     /// `k`, the number of speed standard deviations for `moving_speed_on_mps`.
     pub moving_confidence_sigmas: f64,
+    /// A frame's motion evidence votes only when it tested at least this many of the track's
+    /// points (docs/method.md §9.6).
+    pub motion_min_tested: u32,
+    /// A frame votes *moving* when at least this share of its tested points was free.
+    pub motion_free_on: f64,
+    /// A frame votes *static* when at most this share of its tested points was free.
+    pub motion_free_off: f64,
+    /// Net votes that decide moving (or static); the count stays within ± this.
+    pub motion_votes_on: u32,
+    /// A track moves only when its observed positions over `motion_window_s` got at least this
+    /// far, metres.
+    pub moving_min_displacement_m: f64,
+    /// ... and that displacement is at least this share of the path walked (0–1).
+    pub moving_min_straightness: f64,
+    /// The window of observed positions the displacement is measured over, seconds.
+    pub motion_window_s: f64,
+    /// A static track is never farther from where it was last observed than `reach_base_m`
+    /// plus this speed times the time unseen, m/s.
+    pub static_max_speed_mps: f64,
+    /// ... any other track than `reach_base_m` plus this speed times the time unseen, m/s.
+    pub max_speed_mps: f64,
+    /// The part of a track's reach that does not grow with time (centroid jitter of a
+    /// segment whose visible part changes), metres.
+    pub reach_base_m: f64,
     /// Cell size of the spatial grid that finds candidate pairs, metres.
     pub grid_cell_m: f64,
     /// Observations with a detector score below this may update tracks but start none
@@ -159,6 +183,16 @@ impl Default for TrackingConfig {
             moving_speed_on_mps: 0.5,
             moving_speed_off_mps: 0.3,
             moving_confidence_sigmas: 2.0,
+            motion_min_tested: 5,
+            motion_free_on: 0.3,
+            motion_free_off: 0.1,
+            motion_votes_on: 2,
+            moving_min_displacement_m: 0.5,
+            moving_min_straightness: 0.5,
+            motion_window_s: 1.0,
+            static_max_speed_mps: 0.5,
+            max_speed_mps: 30.0,
+            reach_base_m: 1.0,
             grid_cell_m: 2.0,
             birth_min_score: None,
             second_stage_below_score: None,
@@ -185,6 +219,8 @@ impl TrackingConfig {
             ("size_spread_floor_m", self.size_spread_floor_m),
             ("size_prior_spread_m", self.size_prior_spread_m),
             ("grid_cell_m", self.grid_cell_m),
+            ("motion_window_s", self.motion_window_s),
+            ("max_speed_mps", self.max_speed_mps),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -205,6 +241,9 @@ impl TrackingConfig {
             ("moving_speed_on_mps", self.moving_speed_on_mps),
             ("moving_speed_off_mps", self.moving_speed_off_mps),
             ("moving_confidence_sigmas", self.moving_confidence_sigmas),
+            ("moving_min_displacement_m", self.moving_min_displacement_m),
+            ("static_max_speed_mps", self.static_max_speed_mps),
+            ("reach_base_m", self.reach_base_m),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -221,6 +260,33 @@ impl TrackingConfig {
                     "need 1 ≤ confirm_hits ≤ confirm_window, got {} of {}",
                     self.confirm_hits, self.confirm_window
                 ),
+            ));
+        }
+        for (name, v) in [
+            ("motion_free_on", self.motion_free_on),
+            ("motion_free_off", self.motion_free_off),
+            ("moving_min_straightness", self.moving_min_straightness),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(Error::invalid(
+                    format!("tracking.{name}"),
+                    format!("must be a share in [0, 1], got {v}"),
+                ));
+            }
+        }
+        if self.motion_free_off >= self.motion_free_on {
+            return Err(Error::invalid(
+                "tracking.motion_free_off",
+                format!(
+                    "must be below motion_free_on ({}), got {}",
+                    self.motion_free_on, self.motion_free_off
+                ),
+            ));
+        }
+        if !(1..=100).contains(&self.motion_votes_on) {
+            return Err(Error::invalid(
+                "tracking.motion_votes_on",
+                format!("must be in [1, 100], got {}", self.motion_votes_on),
             ));
         }
         if self.confirm_window > 32 {

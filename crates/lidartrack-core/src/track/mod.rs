@@ -13,7 +13,9 @@
 //!   independent gated groups, optimal one-to-one assignment per group with `lsap`, and in
 //!   `enhanced` mode the geometric score deciding inside ambiguous groups);
 //! - **life cycle** (`lifecycle`): tentative → confirmed (M of N), coasting, occluded,
-//!   deletion, birth, duplicate merge, moving/stationary with hysteresis.
+//!   deletion, birth, duplicate merge, moving/stationary with hysteresis; and
+//!   ([`motion_state`]) the motion state from free-space evidence, which with evidence replaces
+//!   the velocity rule and bounds how far a track may be from where it was last seen.
 //!
 //! A track itself ([`Track`], `tracked_object`) holds its filter state and models and is born
 //! from or takes an observation. [`Tracker`] (`tracker`) puts them together, one named step per
@@ -28,12 +30,14 @@ pub(crate) mod gating;
 pub mod geometric;
 pub mod kalman;
 pub(crate) mod lifecycle;
+pub mod motion_state;
 mod tracked_object;
 mod tracker;
 pub mod variants;
 
 pub use config::{AssociationMode, TrackingConfig};
 pub use geometric::{GeometricKind, GeometricModel};
+pub use motion_state::MotionState;
 pub use tracked_object::{Track, TrackStatus};
 pub use tracker::Tracker;
 

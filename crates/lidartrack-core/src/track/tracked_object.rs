@@ -5,6 +5,7 @@
 use super::bev::OrientedBox;
 use super::geometric::{GeometricKind, GeometricModel};
 use super::kalman::{self, Covariance, State};
+use super::motion_state::{MotionMemory, MotionState};
 use super::{Observation, TrackingConfig};
 use crate::types::Pose;
 
@@ -33,8 +34,11 @@ pub struct Track {
     pub covariance: Covariance,
     /// Life-cycle status after this frame.
     pub status: TrackStatus,
-    /// Whether the object moves (velocity test with hysteresis).
+    /// Whether the object moves: [`Track::motion`] is `Moving` for a track with free-space
+    /// evidence, else the velocity test with hysteresis.
     pub moving: bool,
+    /// What the track's free-space evidence says (`Undetermined` without evidence).
+    pub motion: MotionState,
     /// Time since the track was created, seconds.
     pub age_s: f64,
     /// Frames since the track was created (0 in its first frame).
@@ -54,6 +58,7 @@ pub struct Track {
     pub(super) occluded_this_coast: bool,
     /// Heading of the last observed box in the world frame, radians (external detections).
     pub(super) box_heading_rad: Option<f64>,
+    pub(super) motion_memory: MotionMemory,
 }
 
 impl Track {
@@ -118,6 +123,7 @@ impl Track {
             covariance: cov,
             status,
             moving: false,
+            motion: MotionState::Undetermined,
             age_s: 0.0,
             age_frames: 0,
             hits: 1,
@@ -128,7 +134,14 @@ impl Track {
             history: 1,
             occluded_this_coast: false,
             box_heading_rad: obs.yaw_rad.map(|y| y + ego.yaw_rad),
+            motion_memory: MotionMemory::default(),
         }
+    }
+
+    /// Where the track was last observed, world m (`None` before a tracker with evidence saw
+    /// it).
+    pub fn anchor_m(&self) -> Option<[f64; 2]> {
+        self.motion_memory.anchor_m()
     }
 
     /// Takes this frame's observation `obs` at world position `z` seen from `ego`: Kalman update

@@ -13,9 +13,11 @@ use super::assignment::AssociationStats;
 use super::association::{Frame, FrameAssociation};
 use super::kalman::{self, Innovation};
 use super::lifecycle::{self, DuplicateMerge, OcclusionIndex};
+use super::motion_state::{self, MotionState};
 use super::tracked_object::Track;
 use super::{Observation, TrackingConfig};
 use crate::error::{Error, Result};
+use crate::motion::{FrameMotion, MotionEvidence};
 use crate::types::Pose;
 
 /// Kalman-filter GNN tracker with the paper's enhanced association.
@@ -33,6 +35,11 @@ pub struct Tracker {
     /// Per track: survives this frame (cleared by deletion and duplicate merge).
     keep: Vec<bool>,
     duplicates: DuplicateMerge,
+    /// Set once a frame came with motion evidence: from then on tracks are bounded by their
+    /// reach and coast by their motion state (`motion_state`).
+    motion_aware: bool,
+    /// Per track this frame: where it was last observed and how far from there it may be.
+    reach: Vec<Option<([f64; 2], f64)>>,
 }
 
 impl Tracker {
@@ -50,6 +57,8 @@ impl Tracker {
             occlusion: OcclusionIndex::default(),
             keep: Vec::new(),
             duplicates: DuplicateMerge::default(),
+            motion_aware: false,
+            reach: Vec::new(),
         })
     }
 
@@ -77,39 +86,79 @@ impl Tracker {
         ego: &Pose,
         observations: &[Observation],
     ) -> Result<&[Track]> {
+        self.update_with_motion(time_s, ego, observations, None)
+    }
+
+    /// As [`Tracker::update`], with the frame's free-space motion evidence: `motion.arrival`
+    /// indexed by the observations' `source_index`, `motion.departure` by the `source_index`
+    /// of the frame `departure_frames_ago` updates before (see [`crate::motion`]). The tracks'
+    /// motion states then come from the evidence (`motion_state`).
+    pub fn update_with_motion(
+        &mut self,
+        time_s: f64,
+        ego: &Pose,
+        observations: &[Observation],
+        motion: Option<&FrameMotion>,
+    ) -> Result<&[Track]> {
         self.validate_input(time_s, ego, observations)?;
+        self.motion_aware |= motion.is_some();
         let dt = self.last_time_s.map_or(0.0, |t0| time_s - t0);
         self.predict(dt);
         self.observations_to_world(ego, observations);
         self.associate(ego, observations)?;
-        self.update_assigned_and_coast(dt, ego, observations);
-        self.start_tracks(ego, observations);
+        self.update_assigned_and_coast(time_s, dt, ego, observations);
+        self.start_tracks(time_s, ego, observations);
         self.duplicates.mark(
             &self.tracks,
             &mut self.keep,
             self.cfg.duplicate_merge_distance_m,
         );
-        self.set_moving_flags();
+        self.set_moving_flags(motion);
         self.prune();
         self.last_time_s = Some(time_s);
         Ok(&self.tracks)
     }
 
     /// Predicts every track `dt` seconds ahead (not at all for the first frame) and computes its
-    /// innovation statistics for gating.
+    /// innovation statistics for gating. With motion evidence, a static or stopped track that
+    /// coasts keeps its place (no velocity of its own), no track is predicted faster than
+    /// `max_speed_mps`, and each track's reach is set for this frame.
     fn predict(&mut self, dt: f64) {
-        let (q, r) = (
-            self.cfg.process_noise_psd_m2_s3,
-            self.cfg.measurement_noise_m2,
-        );
+        let cfg = &self.cfg;
+        let (q, r) = (cfg.process_noise_psd_m2_s3, cfg.measurement_noise_m2);
         self.innovations.clear();
+        self.reach.clear();
         for t in &mut self.tracks {
+            if self.motion_aware {
+                t.motion_memory.next_frame();
+                if t.motion.is_still() && t.misses > 0 {
+                    t.state[2] = 0.0;
+                    t.state[3] = 0.0;
+                }
+                let speed = t.state[2].hypot(t.state[3]);
+                if speed > cfg.max_speed_mps {
+                    let k = cfg.max_speed_mps / speed;
+                    t.state[2] *= k;
+                    t.state[3] *= k;
+                }
+            }
             if dt > 0.0 {
                 kalman::predict(&mut t.state, &mut t.covariance, dt, q);
             }
             t.age_s += dt;
             t.age_frames += 1;
             t.last_observation = None;
+            let reach = match (self.motion_aware, t.anchor_m()) {
+                (true, Some(anchor)) => {
+                    let reach = motion_state::reach_m(t.motion, t.time_since_update_s + dt, cfg);
+                    let p = motion_state::within_reach(t.position_m(), anchor, reach);
+                    t.state[0] = p[0];
+                    t.state[1] = p[1];
+                    Some((anchor, reach))
+                }
+                _ => None,
+            };
+            self.reach.push(reach);
             self.innovations
                 .push(Innovation::new(&t.state, &t.covariance, r));
         }
@@ -130,13 +179,20 @@ impl Tracker {
             observations,
             obs_world: &self.obs_world,
             ego,
+            reach: &self.reach,
         };
         self.association.associate(&self.cfg, &frame)
     }
 
     /// Updates every track that got an observation and coasts, occludes or deletes the others;
     /// starts this frame's `keep` flags.
-    fn update_assigned_and_coast(&mut self, dt: f64, ego: &Pose, observations: &[Observation]) {
+    fn update_assigned_and_coast(
+        &mut self,
+        time_s: f64,
+        dt: f64,
+        ego: &Pose,
+        observations: &[Observation],
+    ) {
         let cfg = &self.cfg;
         self.occlusion.rebuild(
             [ego.x_m, ego.y_m],
@@ -157,6 +213,18 @@ impl Tracker {
                         update_shape,
                         ego,
                     );
+                    if self.motion_aware {
+                        // The filter's update lies between the prediction and the observation,
+                        // both within reach, but per axis: hold the result inside too.
+                        if let Some((anchor, reach)) = self.reach[ti] {
+                            let p = motion_state::within_reach(t.position_m(), anchor, reach);
+                            t.state[0] = p[0];
+                            t.state[1] = p[1];
+                        }
+                        let p = t.position_m();
+                        t.motion_memory
+                            .observed(obs.source_index, time_s, p, cfg.motion_window_s);
+                    }
                     lifecycle::observed(t, obs, cfg);
                     true
                 }
@@ -167,23 +235,39 @@ impl Tracker {
     }
 
     /// New tracks from the observations no track took, as the birth rule allows.
-    fn start_tracks(&mut self, ego: &Pose, observations: &[Observation]) {
+    fn start_tracks(&mut self, time_s: f64, ego: &Pose, observations: &[Observation]) {
         for (o, obs) in observations.iter().enumerate() {
             if self.association.is_assigned(o) || !lifecycle::may_start_track(obs, &self.cfg) {
                 continue;
             }
             let status = lifecycle::birth_status(obs, &self.cfg);
             let z = self.obs_world[o];
-            self.tracks
-                .push(Track::born(self.next_id, obs, z, ego, status, &self.cfg));
+            let mut t = Track::born(self.next_id, obs, z, ego, status, &self.cfg);
+            if self.motion_aware {
+                t.motion_memory.next_frame();
+                t.motion_memory
+                    .observed(obs.source_index, time_s, z, self.cfg.motion_window_s);
+            }
+            self.tracks.push(t);
             self.next_id += 1;
             self.keep.push(true);
         }
     }
 
-    fn set_moving_flags(&mut self) {
+    /// Each track's motion state and moving flag after this frame: the flag is the state's
+    /// once the evidence has decided one, else (no evidence, or not enough yet) the velocity
+    /// rule's, so that a moving object seen before the first evidence keeps its flag.
+    fn set_moving_flags(&mut self, motion: Option<&FrameMotion>) {
         for t in &mut self.tracks {
-            lifecycle::refresh_moving(t, &self.cfg);
+            if let Some(m) = motion {
+                let e = track_evidence(t, m);
+                t.motion = t.motion_memory.decide(t.motion, &e, &self.cfg);
+            }
+            match t.motion {
+                MotionState::Moving => t.moving = true,
+                MotionState::Static | MotionState::Stopped => t.moving = false,
+                MotionState::Undetermined => lifecycle::refresh_moving(t, &self.cfg),
+            }
         }
     }
 
@@ -243,6 +327,22 @@ impl Tracker {
         }
         Ok(())
     }
+}
+
+/// The evidence of track `t` in this frame: its observation of this frame arriving in free
+/// space, and its observation of the earlier frame seen through now (zero counts where there
+/// is none).
+fn track_evidence(t: &Track, m: &FrameMotion) -> [MotionEvidence; 2] {
+    let arrival = t
+        .last_observation
+        .and_then(|o| m.arrival.get(o).copied())
+        .unwrap_or_default();
+    let departure = (m.departure_frames_ago > 0)
+        .then(|| t.motion_memory.source(m.departure_frames_ago))
+        .flatten()
+        .and_then(|o| m.departure.get(o).copied())
+        .unwrap_or_default();
+    [arrival, departure]
 }
 
 #[cfg(test)]

@@ -84,6 +84,57 @@ fn margin_eight(c: &mut TrackingConfig) {
     c.enhanced_kinematic_margin = Some(8.0);
 }
 
+// The motion state (docs/method.md §9.6; `motion_state`): how much free-space evidence makes
+// a vote, how many votes decide, what displacement the kinematics want, and how far a static
+// track may be from where it was last seen. Chosen by leave-one-scene-out with these (the
+// defaults are the middle of each range).
+fn still_speed_1(c: &mut TrackingConfig) {
+    c.static_max_speed_mps = 1.0;
+}
+
+fn still_speed_2(c: &mut TrackingConfig) {
+    c.static_max_speed_mps = 2.0;
+}
+
+fn reach_base_half(c: &mut TrackingConfig) {
+    c.reach_base_m = 0.5;
+}
+
+fn reach_base_2(c: &mut TrackingConfig) {
+    c.reach_base_m = 2.0;
+}
+
+fn votes_1(c: &mut TrackingConfig) {
+    c.motion_votes_on = 1;
+}
+
+fn votes_3(c: &mut TrackingConfig) {
+    c.motion_votes_on = 3;
+}
+
+fn free_on_02(c: &mut TrackingConfig) {
+    c.motion_free_on = 0.2;
+    c.motion_free_off = 0.05;
+}
+
+fn free_on_05(c: &mut TrackingConfig) {
+    c.motion_free_on = 0.5;
+}
+
+fn displacement_03(c: &mut TrackingConfig) {
+    c.moving_min_displacement_m = 0.3;
+}
+
+fn displacement_08(c: &mut TrackingConfig) {
+    c.moving_min_displacement_m = 0.8;
+}
+
+fn motion_off(c: &mut TrackingConfig) {
+    // Votes that can never be cast: no track ever gets an evidence-based state, so the moving
+    // flag is the velocity rule's and nothing is bounded, as before the evidence.
+    c.motion_min_tested = u32::MAX;
+}
+
 /// How sure kinematics is of a group: the kinematic cost of the group's second-best
 /// assignment minus its best, among assignments with as many pairs as the best (fewer pairs
 /// never win in either mode). `pairs` are (row, column, kinematic cost) of the group's
@@ -213,6 +264,63 @@ pub const VARIANTS: &[Variant] = &[
         name: "margin-8",
         description: "decision rule: geometry only below a kinematic margin of 8",
         apply: margin_eight,
+    },
+    Variant {
+        name: "still-speed-1",
+        description: "motion state: a static track's reach grows at 1 m/s (default 0.5)",
+        apply: still_speed_1,
+    },
+    Variant {
+        name: "still-speed-2",
+        description: "motion state: a static track's reach grows at 2 m/s (default 0.5)",
+        apply: still_speed_2,
+    },
+    Variant {
+        name: "reach-base-0.5",
+        description: "motion state: the reach's fixed part 0.5 m (default 1)",
+        apply: reach_base_half,
+    },
+    Variant {
+        name: "reach-base-2",
+        description: "motion state: the reach's fixed part 2 m (default 1)",
+        apply: reach_base_2,
+    },
+    Variant {
+        name: "votes-1",
+        description: "motion state: one net vote decides (default 2)",
+        apply: votes_1,
+    },
+    Variant {
+        name: "votes-3",
+        description: "motion state: three net votes decide (default 2)",
+        apply: votes_3,
+    },
+    Variant {
+        name: "free-on-0.2",
+        description: "motion state: a vote for moving at 20 % free points, for static at 5 % \
+                      (default 30 %, 10 %)",
+        apply: free_on_02,
+    },
+    Variant {
+        name: "free-on-0.5",
+        description: "motion state: a vote for moving at 50 % free points (default 30 %)",
+        apply: free_on_05,
+    },
+    Variant {
+        name: "displacement-0.3",
+        description: "motion state: moving needs 0.3 m over the window (default 0.5)",
+        apply: displacement_03,
+    },
+    Variant {
+        name: "displacement-0.8",
+        description: "motion state: moving needs 0.8 m over the window (default 0.5)",
+        apply: displacement_08,
+    },
+    Variant {
+        name: "motion-off",
+        description: "no evidence-based motion state: the velocity rule decides the moving flag \
+                      as before 2026-12-22; only the loose reach of max_speed_mps remains",
+        apply: motion_off,
     },
 ];
 

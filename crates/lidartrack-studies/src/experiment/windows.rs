@@ -30,6 +30,7 @@ use lidartrack::config::Config;
 use lidartrack::dataset::trajectories::Trajectories;
 use lidartrack::error::{Error, Result};
 use lidartrack::eval::{evaluate, Metrics, MetricsOptions, Row};
+use lidartrack::motion::FrameMotion;
 use lidartrack::pipeline::{Perception, Pipeline};
 use lidartrack::sim::scenario::{window_scenario, Population, VehiclePlan, WindowOptions};
 use lidartrack::sim::sim_source::SimSource;
@@ -202,6 +203,8 @@ pub struct DetectedFrame {
     pub observations: Vec<Observation>,
     /// Per observation, the person most of its points belong to, if more than half do.
     pub truth_ids: Vec<Option<i64>>,
+    /// The observations' free-space motion evidence (`None` with `[motion] enabled = false`).
+    pub motion: Option<FrameMotion>,
 }
 
 /// A window simulated and detected.
@@ -237,6 +240,7 @@ struct CachedFrame {
     time_s: f64,
     ego: Pose,
     obs: Vec<CachedObservation>,
+    motion: Option<FrameMotion>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -266,7 +270,7 @@ fn cache_key(rec: &Recording, spec: &WindowSpec, cfg: &Config, opts: &RealMotion
         .map(|m| format!("{} {:?}", m.len(), m.modified().ok()))
         .unwrap_or_default();
     format!(
-        "v1 {} {stamp} {} {} {} {} {} {:?} {} {} {} {}",
+        "v2 {} {stamp} {} {} {} {} {} {:?} {} {} {} {} {}",
         rec.file.display(),
         spec.start_s,
         opts.window_s,
@@ -278,6 +282,7 @@ fn cache_key(rec: &Recording, spec: &WindowSpec, cfg: &Config, opts: &RealMotion
         opts.range_m,
         toml::to_string(&cfg.detection).unwrap_or_default(),
         toml::to_string(&cfg.sensor).unwrap_or_default(),
+        toml::to_string(&cfg.motion).unwrap_or_default(),
     )
 }
 
@@ -325,6 +330,7 @@ pub fn detect_window_cached(
                                     ..Observation::default()
                                 })
                                 .collect(),
+                            motion: f.motion,
                         })
                         .collect(),
                     truth: c.truth,
@@ -358,6 +364,7 @@ pub fn detect_window_cached(
                         t: *t,
                     })
                     .collect(),
+                motion: f.motion.clone(),
             })
             .collect(),
         truth: w.truth.clone(),
@@ -437,6 +444,7 @@ pub fn detect_window(
             ego: p.ego,
             observations: p.observations.to_vec(),
             truth_ids,
+            motion: p.motion.cloned(),
         });
     }
     let true_poses = source.true_poses().to_vec();
@@ -489,7 +497,8 @@ pub fn track_window(
     let mut pipeline = Pipeline::trackers_only(tracking, &[tracking.association])?;
     let mut rows = Vec::new();
     for f in &w.frames {
-        let frame = pipeline.track(f.time_s, &f.ego, &f.observations)?;
+        let frame =
+            pipeline.track_with_motion(f.time_s, &f.ego, &f.observations, f.motion.as_ref())?;
         for t in frame.tracks() {
             if t.status != TrackStatus::Tentative {
                 rows.push(Row {

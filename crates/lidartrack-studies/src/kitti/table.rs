@@ -136,7 +136,18 @@ impl Display for SegmentsReport {
         if let Some(d) = &self.detection_boxes {
             writeln!(f, "{}", d.table())?;
         }
+        if let Some(d) = &self.detection_motion {
+            writeln!(f, "{}", d.table())?;
+        }
         write!(f, "{}", self.table())?;
+        if let Some((id, frame, gap, d)) = self.largest_step {
+            writeln!(
+                f,
+                "largest step between two rows of a track: {d:.2} m (track {id}, frame {frame}, \
+                 {gap} frame{} after the row before)",
+                if gap == 1 { "" } else { "s" }
+            )?;
+        }
         writeln!(
             f,
             "{} frames, {} {} in {:.2} s ({:.0} frames/s, detection and tracking)",

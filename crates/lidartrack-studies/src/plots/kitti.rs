@@ -42,8 +42,9 @@ pub struct FrameView {
     pub points: Vec<(f64, f64)>,
     /// Each segment's points.
     pub segments: Vec<Vec<(f64, f64)>>,
-    /// Track boxes with their track id.
-    pub tracks: Vec<(i64, Footprint)>,
+    /// Track boxes with their track id, and whether the track is flagged moving (the others
+    /// are drawn grey).
+    pub tracks: Vec<(i64, Footprint, bool)>,
     /// Labelled boxes with their label text.
     pub labels: Vec<(String, Footprint)>,
 }
@@ -62,14 +63,16 @@ fn equal_aspect(b: (f64, f64, f64, f64), w: f64, h: f64) -> (f64, f64, f64, f64)
     )
 }
 
-/// Top view of a drive in the world frame: every track's path in its own colour (numbered at
-/// its last sample), the labelled objects' paths in grey (their label at the last sample) and
-/// the vehicle's path in green, metres on both axes to the same scale.
+/// Top view of a drive in the world frame: the path of every track that was flagged moving
+/// (`moving`) in its own colour (numbered at its last sample), the others thin and light grey,
+/// the labelled objects' paths in broad grey (their label at the last sample) and the vehicle's
+/// path in green, metres on both axes to the same scale.
 #[cfg(feature = "plots")]
 pub fn drive_top_view_svg(
     path: &Path,
     title: &str,
     tracks: &BTreeMap<i64, Vec<(f64, f64)>>,
+    moving: &std::collections::BTreeSet<i64>,
     labels: &[NamedPath],
     vehicle: &[(f64, f64)],
 ) -> Result<()> {
@@ -128,7 +131,24 @@ pub fn drive_top_view_svg(
         .map_err(|e| draw_err(path, e))?
         .label("vehicle path")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], GREEN.stroke_width(3)));
-    for (i, (id, samples)) in tracks.iter().enumerate() {
+    let still = RGBColor(200, 200, 200);
+    for samples in tracks
+        .iter()
+        .filter(|(id, _)| !moving.contains(id))
+        .map(|(_, s)| s)
+    {
+        chart
+            .draw_series(LineSeries::new(
+                samples.iter().copied(),
+                still.stroke_width(1),
+            ))
+            .map_err(|e| draw_err(path, e))?;
+    }
+    for (i, (id, samples)) in tracks
+        .iter()
+        .filter(|(id, _)| moving.contains(id))
+        .enumerate()
+    {
         let c = colour(i);
         chart
             .draw_series(LineSeries::new(samples.iter().copied(), c.stroke_width(1)))
@@ -248,11 +268,15 @@ pub fn frame_view_svg(
             )))
             .map_err(|e| draw_err(path, e))?;
     }
-    for (id, f) in &view.tracks {
+    for (id, f, moving) in &view.tracks {
         if !f.iter().any(inside) {
             continue;
         }
-        let c = colour(*id as usize);
+        let c = if *moving {
+            colour(*id as usize)
+        } else {
+            RGBColor(150, 150, 150)
+        };
         chart
             .draw_series(LineSeries::new(closed(f), c.stroke_width(2)))
             .map_err(|e| draw_err(path, e))?;
@@ -282,7 +306,8 @@ mod tests {
             points: vec![(0.0, 0.5), (3.0, 1.5)],
         }];
         let d = dir.path().join("drive.svg");
-        drive_top_view_svg(&d, "drive", &paths, &labels, &veh).unwrap();
+        let moving: std::collections::BTreeSet<i64> = paths.keys().copied().collect();
+        drive_top_view_svg(&d, "drive", &paths, &moving, &labels, &veh).unwrap();
         let text = std::fs::read_to_string(&d).unwrap();
         assert!(text.contains("Van 0") && text.matches("<circle").count() >= 2);
 
@@ -291,7 +316,7 @@ mod tests {
             ground: vec![(5.0, 0.0)],
             points: vec![(6.0, 1.0)],
             segments: vec![vec![(10.0, 2.0), (10.2, 2.1)]],
-            tracks: vec![(4, [(9.0, 1.0), (11.0, 1.0), (11.0, 3.0), (9.0, 3.0)])],
+            tracks: vec![(4, [(9.0, 1.0), (11.0, 1.0), (11.0, 3.0), (9.0, 3.0)], true)],
             labels: vec![(
                 "Car 2".into(),
                 [(9.0, 1.0), (12.0, 1.0), (12.0, 3.0), (9.0, 3.0)],

@@ -1,7 +1,8 @@
 //! Track files: what a run writes for each frame and each non-tentative track.
 //!
 //! In: [`TrackRow`]s (world frame). Out: `tracks.csv` (one row per track per frame; columns
-//! `frame,time_s,id,x,y,vx,vy,status,moving,hits,age_s`, metres, m/s, seconds; `frame,id,x,y`
+//! `frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s`, metres, m/s, seconds; `motion`
+//! is the track's motion state: undetermined, static, moving or stopped; `frame,id,x,y`
 //! first, so `lidartrack eval` reads it directly) and `tracks.jsonl` (one JSON object per row
 //! with the full 4×4 state covariance, row-major, m² / m²/s / m²/s²).
 
@@ -12,7 +13,7 @@ use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::pipeline::{Frame, FrameSink};
-use crate::track::{Track, TrackStatus};
+use crate::track::{MotionState, Track, TrackStatus};
 
 /// One track in one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -36,6 +37,9 @@ pub struct TrackRow {
     pub status: TrackStatus,
     /// Moving flag.
     pub moving: bool,
+    /// Motion state (free-space evidence).
+    #[serde(serialize_with = "motion_name")]
+    pub motion: MotionState,
     /// Frames with an observation.
     pub hits: u64,
     /// Seconds since creation.
@@ -49,6 +53,13 @@ fn status_name<S: serde::Serializer>(
     ser: S,
 ) -> std::result::Result<S::Ok, S::Error> {
     ser.serialize_str(status_str(*s))
+}
+
+fn motion_name<S: serde::Serializer>(
+    m: &MotionState,
+    ser: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    ser.serialize_str(m.as_str())
 }
 
 /// Lower-case name of a status, as written in the files.
@@ -82,6 +93,7 @@ impl TrackRow {
             vy_mps: v[1],
             status: track.status,
             moving: track.moving,
+            motion: track.motion,
             hits: track.hits,
             age_s: track.age_s,
             covariance,
@@ -129,16 +141,51 @@ impl FrameSink for TrackRowSink {
     }
 }
 
+/// The largest distance between two consecutive rows of one track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LargestStep {
+    /// The track.
+    pub id: u64,
+    /// The frame of the later row.
+    pub frame: usize,
+    /// The distance, metres (world frame).
+    pub step_m: f64,
+}
+
+/// The largest step between consecutive rows of a track (`rows` in frame order, as a
+/// [`TrackRowSink`] collects them); `None` without two rows of one track.
+pub fn largest_step(rows: &[TrackRow]) -> Option<LargestStep> {
+    let mut last: std::collections::HashMap<u64, [f64; 2]> = std::collections::HashMap::new();
+    let mut best: Option<LargestStep> = None;
+    for r in rows {
+        if let Some(p) = last.insert(r.id, [r.x_m, r.y_m]) {
+            let step_m = (r.x_m - p[0]).hypot(r.y_m - p[1]);
+            if best.is_none_or(|b| step_m > b.step_m) {
+                best = Some(LargestStep {
+                    id: r.id,
+                    frame: r.frame,
+                    step_m,
+                });
+            }
+        }
+    }
+    best
+}
+
 /// Writes `tracks.csv`.
 pub fn write_csv(path: &Path, rows: &[TrackRow]) -> Result<()> {
     let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
     let mut w = std::io::BufWriter::new(file);
     let io = |e| Error::io(path, e);
-    writeln!(w, "frame,id,x,y,time_s,vx,vy,status,moving,hits,age_s").map_err(io)?;
+    writeln!(
+        w,
+        "frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s"
+    )
+    .map_err(io)?;
     for r in rows {
         writeln!(
             w,
-            "{},{},{:.4},{:.4},{:.6},{:.4},{:.4},{},{},{},{:.3}",
+            "{},{},{:.4},{:.4},{:.6},{:.4},{:.4},{},{},{},{},{:.3}",
             r.frame,
             r.id,
             r.x_m,
@@ -148,6 +195,7 @@ pub fn write_csv(path: &Path, rows: &[TrackRow]) -> Result<()> {
             r.vy_mps,
             status_str(r.status),
             u8::from(r.moving),
+            r.motion.as_str(),
             r.hits,
             r.age_s
         )
@@ -185,6 +233,7 @@ mod tests {
             vy_mps: 1.0,
             status: TrackStatus::Coasting,
             moving: true,
+            motion: MotionState::Moving,
             hits: 4,
             age_s: 0.3,
             covariance: [[0.0; 4]; 4],
@@ -198,12 +247,13 @@ mod tests {
             (3, 7, 1.25, -2.5)
         );
         let text = std::fs::read_to_string(&path).unwrap();
-        assert!(text.contains(",coasting,1,"));
+        assert!(text.contains(",coasting,1,moving,4,"));
         let jl = dir.path().join("tracks.jsonl");
         write_jsonl(&jl, &[row]).unwrap();
         let v: serde_json::Value =
             serde_json::from_str(std::fs::read_to_string(&jl).unwrap().trim()).unwrap();
         assert_eq!(v["status"], "coasting");
+        assert_eq!(v["motion"], "moving");
         assert_eq!(v["covariance"][3][3], 0.0);
     }
 }

@@ -25,6 +25,7 @@ use std::time::Instant;
 use crate::config::Config;
 use crate::detect::Segment;
 use crate::error::{Error, Result};
+use crate::motion::FrameMotion;
 use crate::track::{AssociationMode, Observation, Track, Tracker, TrackingConfig};
 use crate::types::{Pose, PoseTrack, Scan};
 
@@ -43,6 +44,8 @@ pub struct Frame<'a> {
     pub segments: &'a [Segment],
     /// The observations the trackers were given (vehicle frame of `ego`).
     pub observations: &'a [Observation],
+    /// The segments' free-space motion evidence, when perception gathered it.
+    pub motion: Option<&'a FrameMotion>,
     trackers: &'a [Tracker],
     update_s: &'a [f64],
 }
@@ -146,7 +149,7 @@ impl Pipeline {
             )
         })?;
         let p = perception.perceive(scan, poses)?;
-        let (ego, segments, observations) = (p.ego, p.segments, p.observations);
+        let (ego, segments, observations, motion) = (p.ego, p.segments, p.observations, p.motion);
         let index = self.frames;
         Self::update_trackers(
             &mut self.trackers,
@@ -154,6 +157,7 @@ impl Pipeline {
             scan.timestamp_s,
             &ego,
             observations,
+            motion,
         )?;
         self.frames += 1;
         Ok(Frame {
@@ -163,6 +167,7 @@ impl Pipeline {
             scan: Some(scan),
             segments,
             observations,
+            motion,
             trackers: &self.trackers,
             update_s: &self.update_s,
         })
@@ -176,6 +181,19 @@ impl Pipeline {
         ego: &Pose,
         observations: &'a [Observation],
     ) -> Result<Frame<'a>> {
+        self.track_with_motion(time_s, ego, observations, None)
+    }
+
+    /// As [`Pipeline::track`], with the observations' free-space motion evidence (as
+    /// [`Frame::motion`] of the frame they were perceived in: observations that were detected
+    /// once and are tracked again).
+    pub fn track_with_motion<'a>(
+        &'a mut self,
+        time_s: f64,
+        ego: &Pose,
+        observations: &'a [Observation],
+        motion: Option<&'a FrameMotion>,
+    ) -> Result<Frame<'a>> {
         let index = self.frames;
         Self::update_trackers(
             &mut self.trackers,
@@ -183,6 +201,7 @@ impl Pipeline {
             time_s,
             ego,
             observations,
+            motion,
         )?;
         self.frames += 1;
         Ok(Frame {
@@ -192,6 +211,7 @@ impl Pipeline {
             scan: None,
             segments: &[],
             observations,
+            motion,
             trackers: &self.trackers,
             update_s: &self.update_s,
         })
@@ -203,10 +223,11 @@ impl Pipeline {
         time_s: f64,
         ego: &Pose,
         observations: &[Observation],
+        motion: Option<&FrameMotion>,
     ) -> Result<()> {
         for (tracker, took) in trackers.iter_mut().zip(update_s.iter_mut()) {
             let started = Instant::now();
-            tracker.update(time_s, ego, observations)?;
+            tracker.update_with_motion(time_s, ego, observations, motion)?;
             *took = started.elapsed().as_secs_f64();
         }
         Ok(())

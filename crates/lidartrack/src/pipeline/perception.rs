@@ -12,10 +12,15 @@
 //! reference pose (the pose at the scan's timestamp), which is the one pose the tracker is given.
 //! `sensor.deskew = false` turns this off (for sources whose points are all in the sensor frame
 //! of the scan's timestamp, e.g. already motion-compensated clouds).
+//!
+//! Motion evidence ([`crate::motion`], `[motion] enabled`): every scan's range image is kept for
+//! about `lag_s`, with the sensor's world pose at each firing (the same poses, the mounting
+//! offset applied), and each scan's segments are tested against the scan `lag_s` before it.
 
 use crate::config::Config;
 use crate::detect::{Detector, Normaliser, Segment};
 use crate::error::{Error, Result};
+use crate::motion::{FrameMotion, FreeSpace, SensorPose};
 use crate::sensor::{rings, SensorConfig};
 use crate::track::Observation;
 use crate::types::{Pose, PoseTrack, Scan, SensorModel};
@@ -29,6 +34,8 @@ pub struct Perceived<'a> {
     pub segments: &'a [Segment],
     /// One observation per segment, same order (vehicle frame of `ego`, normalised features).
     pub observations: &'a [Observation],
+    /// The segments' free-space motion evidence (`None` with `[motion] enabled = false`).
+    pub motion: Option<&'a FrameMotion>,
 }
 
 /// Scan → segments → observations, with every buffer reused from scan to scan.
@@ -37,6 +44,9 @@ pub struct Perception {
     normaliser: Normaliser,
     sensor: SensorConfig,
     observations: Vec<Observation>,
+    free_space: Option<FreeSpace>,
+    motion: FrameMotion,
+    rings_inferred: Option<rings::RingSource>,
 }
 
 impl Perception {
@@ -47,28 +57,34 @@ impl Perception {
             normaliser: cfg.detection.normaliser(),
             sensor: cfg.sensor.clone(),
             observations: Vec::new(),
+            free_space: cfg.motion.enabled.then(|| FreeSpace::new(&cfg.motion)),
+            motion: FrameMotion::default(),
+            rings_inferred: None,
         })
     }
 
     /// Makes `scan` ready for detection: a scan without a sensor model takes the configured one,
     /// and a cloud whose points all have ring 0 gets rings from their elevation. A ring-less
     /// cloud of a sensor without a beam table is an error, not a frame without segments.
-    pub fn prepare(&self, scan: &mut Scan) -> Result<()> {
+    pub fn prepare(&mut self, scan: &mut Scan) -> Result<()> {
         if scan.sensor == SensorModel::Unknown {
             scan.sensor = self.sensor.model;
         }
-        if !scan.points.is_empty()
-            && rings::rings_missing(&scan.points)
-            && !rings::infer_rings(&mut scan.points, scan.sensor)
-        {
-            return Err(Error::invalid(
-                "scan",
-                format!(
-                    "the points carry no ring numbers and the sensor model ({}) has no beam \
-                     table to infer them from: set [sensor] model (or --sensor)",
-                    scan.sensor
-                ),
-            ));
+        if !scan.points.is_empty() && rings::rings_missing(&scan.points) {
+            match rings::infer_rings_how(&mut scan.points, scan.sensor) {
+                Some(how) => self.rings_inferred = Some(how),
+                None => {
+                    return Err(Error::invalid(
+                        "scan",
+                        format!(
+                            "the points carry no ring numbers, the sensor model ({}) has no \
+                             beam table and the scan shows neither a laser order nor beams: \
+                             set [sensor] model (or --sensor)",
+                            scan.sensor
+                        ),
+                    ))
+                }
+            }
         }
         Ok(())
     }
@@ -87,16 +103,46 @@ impl Perception {
             &self.normaliser,
             &mut self.observations,
         );
+        let motion = match &mut self.free_space {
+            Some(free_space) => {
+                let sensor = &self.sensor;
+                let start_s = scan.timestamp_s;
+                // The sensor's world pose at a firing: the pose at its time when deskewing,
+                // else the scan's reference pose for every point (as the observations).
+                let pose_at = |offset_s: f32| {
+                    let pose = if sensor.deskew && offset_s > 0.0 {
+                        poses.at(start_s + f64::from(offset_s))
+                    } else {
+                        ego
+                    };
+                    let (x_m, y_m) = pose.vehicle_to_world(sensor.offset_x_m, sensor.offset_y_m);
+                    SensorPose {
+                        x_m,
+                        y_m,
+                        yaw_rad: pose.yaw_rad,
+                    }
+                };
+                free_space.observe(start_s, &scan.points, pose_at, segments, &mut self.motion);
+                Some(&self.motion)
+            }
+            None => None,
+        };
         Ok(Perceived {
             ego,
             segments,
             observations: &self.observations,
+            motion,
         })
     }
 
     /// The detector (for its configuration, labels and stage times).
     pub fn detector(&self) -> &Detector {
         &self.detector
+    }
+
+    /// How the last scan without rings got them (`None`: every scan so far had its own).
+    pub fn rings_inferred(&self) -> Option<rings::RingSource> {
+        self.rings_inferred
     }
 
     /// The sensor section this perception was made with.

@@ -35,7 +35,17 @@
 //!      returns spread over about 1° per laser (vertical offsets and motion compensation) while
 //!      the beams are 1/3° apart (figures: `docs/evaluation.md, "KITTI tracking 0000: the seed method on raw scans"`).
 //!    - **VLP-16**: −15° … +15° in 2° steps. **VLP-32C**: the manual's 32 uneven angles.
-//!    - **Unknown**: rings are left as they are.
+//! 3. **From the scan alone (`unknown`, `--sensor auto`: Hesai, Ouster, Robosense, a PCD of
+//!    another driver).** No beam table: first the point order as in 1, accepted when it has
+//!    between [`MIN_UNTABLED_RUNS`] and 128 laser runs whose mean elevations fall (top laser
+//!    first) or rise (bottom first) from run to run, but for at most one run in ten, over at
+//!    least [`MIN_UNTABLED_SPAN_DEG`]; else the elevations themselves, clustered: sorted, the
+//!    clusters are separated by gaps wider than [`CLUSTER_GAP_DEG`] (a beam's returns share one
+//!    ray angle, so they lie within a few hundredths of a degree of each other when the laser
+//!    has no vertical offset), clusters with too few points join their neighbour, and each
+//!    cluster's mean is a beam of a table made for this scan ([`RingSource::Clusters`]). Only
+//!    returns farther than [`CLUSTER_MIN_RANGE_M`] are clustered: near ones show a laser's
+//!    vertical offset as elevation.
 
 use crate::types::{Point, SensorModel};
 
@@ -70,8 +80,20 @@ pub const MAX_RUN_DEVIATION_DEG: f64 = 2.0;
 /// start no run, metres.
 const MIN_AZIMUTH_RANGE_M: f32 = 0.1;
 
+/// Fewest laser runs the point order of an unknown sensor must show (way 3).
+pub const MIN_UNTABLED_RUNS: usize = 8;
+/// Least elevation span of those runs, degrees.
+pub const MIN_UNTABLED_SPAN_DEG: f64 = 5.0;
+/// Elevation gap that separates two beams of an unknown sensor, degrees (the tightest beam
+/// spacing of a common sensor: a VLP-32C's 0.33°).
+pub const CLUSTER_GAP_DEG: f64 = 0.15;
+/// Returns nearer than this (horizontally) are not clustered, metres.
+pub const CLUSTER_MIN_RANGE_M: f32 = 3.0;
+/// Fewest clusters (beams) accepted for an unknown sensor.
+pub const MIN_CLUSTERS: usize = 4;
+
 /// How [`infer_rings_how`] set the rings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RingSource {
     /// From the order of the points (KITTI's laser-by-laser layout), with the number of laser
     /// runs found.
@@ -81,6 +103,32 @@ pub enum RingSource {
     },
     /// From each point's elevation and the beam table.
     Elevation,
+    /// An unknown sensor: from the elevations' clusters (way 3).
+    Clusters {
+        /// Beams found.
+        rings: usize,
+        /// The lowest beam's elevation, degrees.
+        lowest_deg: f64,
+        /// The highest beam's elevation, degrees.
+        highest_deg: f64,
+    },
+}
+
+impl std::fmt::Display for RingSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RingSource::PointOrder { runs } => write!(f, "{runs} lasers from the point order"),
+            RingSource::Elevation => f.write_str("the sensor's beam table"),
+            RingSource::Clusters {
+                rings,
+                lowest_deg,
+                highest_deg,
+            } => write!(
+                f,
+                "{rings} beams found in the points' elevations, {lowest_deg:.2}° to {highest_deg:.2}°"
+            ),
+        }
+    }
 }
 
 /// Beam elevations of `model`, degrees, ascending (index = ring), or `None`. For the HDL-64E,
@@ -103,15 +151,20 @@ pub fn beam_elevations_deg(model: SensorModel) -> Option<Vec<f64>> {
     }
 }
 
-/// Sets every point's `ring` (see the module docs). Returns false (and changes nothing) for
-/// [`SensorModel::Unknown`].
+/// Sets every point's `ring` (see the module docs). Returns false (and changes nothing) when
+/// the rings cannot be found: an unknown sensor whose scan shows neither a laser order nor
+/// beams.
 pub fn infer_rings(points: &mut [Point], model: SensorModel) -> bool {
     infer_rings_how(points, model).is_some()
 }
 
-/// As [`infer_rings`], and says how: from the point order (HDL-64E clouds in KITTI's layout)
-/// or from elevation; `None` for [`SensorModel::Unknown`] (nothing changed).
+/// As [`infer_rings`], and says how: from the point order (HDL-64E clouds in KITTI's layout,
+/// or an unknown sensor's), the beam table, or the elevations' clusters (unknown sensors);
+/// `None` when nothing worked (nothing changed).
 pub fn infer_rings_how(points: &mut [Point], model: SensorModel) -> Option<RingSource> {
+    if model == SensorModel::Unknown {
+        return rings_from_scan_alone(points);
+    }
     if model == SensorModel::Hdl64e {
         if let Some(runs) = rings_from_point_order(points, &HDL64E_KITTI_ELEVATIONS_DEG) {
             return Some(RingSource::PointOrder { runs });
@@ -227,6 +280,138 @@ fn rings_from_point_order(points: &mut [Point], table_deg: &[f64]) -> Option<usi
     Some(laser_runs)
 }
 
+/// Way 3 of the module docs: the rings of a scan of an unknown sensor.
+fn rings_from_scan_alone(points: &mut [Point]) -> Option<RingSource> {
+    if let Some(runs) = rings_from_untabled_order(points) {
+        return Some(RingSource::PointOrder { runs });
+    }
+    let table = elevation_clusters_deg(points)?;
+    rings_from_elevation(points, &table);
+    Some(RingSource::Clusters {
+        rings: table.len(),
+        lowest_deg: table[0],
+        highest_deg: table[table.len() - 1],
+    })
+}
+
+/// The point order of an unknown sensor (way 3): laser runs whose mean elevations fall (or
+/// rise) monotonically but for one run in ten. Returns the number of runs; `None` (points
+/// unchanged) otherwise.
+fn rings_from_untabled_order(points: &mut [Point]) -> Option<usize> {
+    let min_r2 = MIN_AZIMUTH_RANGE_M * MIN_AZIMUTH_RANGE_M;
+    let mut runs = [Run::default(); MAX_RAW_RUNS];
+    let raw = walk_runs(points, |r, p| {
+        let rho2 = p.x * p.x + p.y * p.y;
+        if rho2 >= min_r2 {
+            runs[r].points += 1;
+            runs[r].tan_sum += f64::from(p.z) / f64::from(rho2.sqrt());
+        }
+    })?;
+    let laser: Vec<(usize, f64)> = runs[..raw]
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.points >= MIN_RUN_POINTS)
+        .map(|(i, r)| (i, (r.tan_sum / f64::from(r.points)).atan().to_degrees()))
+        .collect();
+    let n = laser.len();
+    if n < MIN_UNTABLED_RUNS {
+        return None;
+    }
+    let span = laser[0].1 - laser[n - 1].1;
+    if span.abs() < MIN_UNTABLED_SPAN_DEG {
+        return None;
+    }
+    let top_first = span > 0.0;
+    let against = laser
+        .windows(2)
+        .filter(|w| (w[1].1 > w[0].1) == top_first)
+        .count();
+    if against * 10 > n {
+        return None;
+    }
+    let mut ring_of = [0u16; MAX_RAW_RUNS];
+    let mut k = 0usize;
+    for r in 0..raw {
+        if k < n && laser[k].0 == r {
+            let ring = if top_first { n - 1 - k } else { k };
+            ring_of[r] = ring as u16;
+            if k == 0 {
+                ring_of[..r].fill(ring as u16);
+            }
+            k += 1;
+        } else if r > 0 {
+            ring_of[r] = ring_of[r - 1];
+        }
+    }
+    walk_runs(points, |r, p| p.ring = ring_of[r])?;
+    Some(n)
+}
+
+/// The beams of an unknown sensor from the elevations of one scan (way 3), degrees ascending;
+/// `None` with fewer than [`MIN_CLUSTERS`] beams.
+pub fn elevation_clusters_deg(points: &[Point]) -> Option<Vec<f64>> {
+    let min_r2 = CLUSTER_MIN_RANGE_M * CLUSTER_MIN_RANGE_M;
+    let mut e: Vec<f32> = points
+        .iter()
+        .filter(|p| p.x * p.x + p.y * p.y >= min_r2 && p.z.is_finite())
+        .map(|p| p.elevation_rad().to_degrees())
+        .filter(|e| e.is_finite())
+        .collect();
+    if e.len() < 100 {
+        return None;
+    }
+    e.sort_unstable_by(f32::total_cmp);
+    // Clusters: runs of sorted elevations without a gap wider than CLUSTER_GAP_DEG.
+    let mut clusters: Vec<(f64, usize)> = Vec::new(); // (sum, count)
+    let mut sum = f64::from(e[0]);
+    let mut count = 1usize;
+    for w in e.windows(2) {
+        if f64::from(w[1] - w[0]) > CLUSTER_GAP_DEG {
+            clusters.push((sum, count));
+            sum = 0.0;
+            count = 0;
+        }
+        sum += f64::from(w[1]);
+        count += 1;
+    }
+    clusters.push((sum, count));
+    // A cluster with far fewer points than a beam has (stray returns between two beams) joins
+    // the nearer neighbour.
+    let typical = {
+        let mut c: Vec<usize> = clusters.iter().map(|c| c.1).collect();
+        c.sort_unstable();
+        c[c.len() / 2]
+    };
+    let small = |c: &(f64, usize)| c.1 * 20 < typical;
+    let mut i = 0;
+    while i < clusters.len() && clusters.len() > 1 {
+        if !small(&clusters[i]) {
+            i += 1;
+            continue;
+        }
+        let mean = |c: &(f64, usize)| c.0 / c.1 as f64;
+        let here = mean(&clusters[i]);
+        let to = match (i.checked_sub(1), clusters.get(i + 1)) {
+            (Some(l), Some(r)) => {
+                if here - mean(&clusters[l]) <= mean(r) - here {
+                    l
+                } else {
+                    i + 1
+                }
+            }
+            (Some(l), None) => l,
+            (None, _) => i + 1,
+        };
+        let c = clusters.remove(i);
+        let to = if to > i { to - 1 } else { to };
+        clusters[to].0 += c.0;
+        clusters[to].1 += c.1;
+        i = i.min(to);
+    }
+    let table: Vec<f64> = clusters.iter().map(|c| c.0 / c.1 as f64).collect();
+    (table.len() >= MIN_CLUSTERS && table.len() <= 256).then_some(table)
+}
+
 /// True when every point has ring 0, i.e. the cloud most likely came without rings.
 pub fn rings_missing(points: &[Point]) -> bool {
     points.iter().all(|p| p.ring == 0)
@@ -264,6 +449,7 @@ mod tests {
         let t = beam_elevations_deg(SensorModel::Hdl64e).unwrap();
         assert_eq!(t.len(), 64);
         assert!(t.windows(2).all(|w| w[0] < w[1]));
+        // One point of an unknown sensor shows no beams: nothing is changed.
         let mut pts = vec![Point::from_xyz(1.0, 0.0, 0.5, 0.0)];
         pts[0].ring = 7;
         assert!(!infer_rings(&mut pts, SensorModel::Unknown));
@@ -370,5 +556,56 @@ mod tests {
             rings_from_point_order(&mut backwards, &HDL64E_KITTI_ELEVATIONS_DEG),
             None
         );
+    }
+
+    #[test]
+    fn an_unknown_sensor_gets_its_rings_from_the_order_or_the_elevations() {
+        // KITTI's layout without the table: the same 64 runs, top laser first.
+        let mut pts = kitti_like(200, 0.2, 0.4);
+        let truth: Vec<u16> = (0..64u16).rev().flat_map(|r| [r; 200]).collect();
+        assert_eq!(
+            infer_rings_how(&mut pts, SensorModel::Unknown),
+            Some(RingSource::PointOrder { runs: 64 })
+        );
+        assert!(pts.iter().zip(&truth).all(|(p, t)| p.ring == *t));
+        // Bottom laser first is an order too.
+        let mut up: Vec<Point> = kitti_like(50, 0.0, 0.0)
+            .chunks(50)
+            .rev()
+            .flatten()
+            .copied()
+            .collect();
+        assert_eq!(
+            infer_rings_how(&mut up, SensorModel::Unknown),
+            Some(RingSource::PointOrder { runs: 64 })
+        );
+        assert_eq!((up[0].ring, up[up.len() - 1].ring), (0, 63));
+        // Firing order (no laser runs): 16 beams 2° apart, clustered; stray returns between
+        // beams do not make beams of their own.
+        let mut firing = Vec::new();
+        for k in 0..400 {
+            let az = (k as f64 * 0.9).to_radians();
+            for ring in 0..16 {
+                let el = (-15.0 + 2.0 * ring as f64).to_radians();
+                let r = 8.0 + (k % 7) as f64;
+                let mut p = Point::from_xyz(
+                    (r * el.cos() * az.cos()) as f32,
+                    (r * el.cos() * az.sin()) as f32,
+                    (r * el.sin()) as f32,
+                    0.0,
+                );
+                p.ring = 0;
+                firing.push(p);
+            }
+        }
+        firing.push(Point::from_xyz(10.0, 0.0, 10.0 * 0.01f32.tan(), 0.0));
+        let got = infer_rings_how(&mut firing, SensorModel::Unknown);
+        assert!(
+            matches!(got, Some(RingSource::Clusters { rings: 16, .. })),
+            "{got:?}"
+        );
+        for (i, p) in firing.iter().take(16 * 400).enumerate() {
+            assert_eq!(p.ring as usize, i % 16);
+        }
     }
 }

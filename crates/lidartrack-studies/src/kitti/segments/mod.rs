@@ -7,6 +7,9 @@
 //! - [`box_fit`]: a segment's oriented box, and a box as a KITTI result row;
 //! - [`report`]: detection quality (coverage by range and group, splits, merges, unlabelled
 //!   segments, object points lost to the ground);
+//! - [`motion_report`]: the segments' free-space motion evidence against the labelled
+//!   objects' motion (moving objects with evidence, static ones and unlabelled segments
+//!   without);
 //! - [`box_report`]: detection quality by boxes alone, the same rule for segments and
 //!   PointRCNN's boxes (coverage, centre within the scoring gate, splits, merges, unlabelled);
 //! - [`options`]: what a run is asked for, the association variant on top of a tracking
@@ -23,6 +26,7 @@
 pub mod box_fit;
 pub mod box_report;
 pub mod kitti_scans;
+pub mod motion_report;
 pub mod options;
 pub mod pictures;
 mod pointrcnn;

@@ -34,15 +34,18 @@ fn no_plots() -> Error {
     )
 }
 
-/// Draws the top view of the drive: `tracks` (world-frame rows of the tracks) and the labelled
-/// people and vehicles of `labels` within `range`, with the vehicle's path.
+/// Draws the top view of the drive: `tracks` (world-frame rows of the tracks; those with a row
+/// in `moving` in colour, the others grey) and the labelled people and vehicles of `labels`
+/// within `range`, with the vehicle's path.
 pub fn top_view(
     path: &Path,
     seq: &Sequence,
     labels: &[KittiObject],
     tracks: &[Row],
+    moving: &[KittiObject],
     range: &Range<i64>,
 ) -> Result<()> {
+    let moving_ids: std::collections::BTreeSet<i64> = moving.iter().map(|o| o.track_id).collect();
     let mut by_id: BTreeMap<i64, Vec<(f64, f64)>> = BTreeMap::new();
     for r in tracks {
         by_id.entry(r.id).or_default().push((r.x_m, r.y_m));
@@ -67,21 +70,30 @@ pub fn top_view(
         .iter()
         .map(|p| (p.x_m, p.y_m))
         .collect();
+    let n_moving = by_id.keys().filter(|id| moving_ids.contains(id)).count();
     let title = format!(
-        "KITTI tracking {:04}, frames {}..{}: {} tracks of 3 rows or more (coloured, numbered), \
-         labelled objects (grey)",
+        "KITTI tracking {:04}, frames {}..{}: {} tracks of 3 rows or more, {} flagged moving \
+         (coloured, numbered), the others light grey; labelled objects (broad grey)",
         seq.seq,
         range.start,
         range.end,
-        by_id.len()
+        by_id.len(),
+        n_moving
     );
     #[cfg(feature = "plots")]
     {
-        crate::plots::kitti::drive_top_view_svg(path, &title, &by_id, &labels, &vehicle)
+        crate::plots::kitti::drive_top_view_svg(
+            path,
+            &title,
+            &by_id,
+            &moving_ids,
+            &labels,
+            &vehicle,
+        )
     }
     #[cfg(not(feature = "plots"))]
     {
-        let _ = (path, title, vehicle, labels);
+        let _ = (path, title, vehicle, labels, moving_ids, n_moving);
         Err(no_plots())
     }
 }
@@ -198,7 +210,7 @@ impl FrameSink for FrameViewSink {
                 continue;
             };
             if let Some(b) = fit_box(&scan.points, &s.point_indices, None) {
-                view.tracks.push((t.id as i64, footprint(&b)));
+                view.tracks.push((t.id as i64, footprint(&b), t.moving));
             }
         }
         for l in self

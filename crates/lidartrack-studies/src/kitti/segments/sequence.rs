@@ -17,6 +17,7 @@ use std::time::Instant;
 
 use super::box_report::BoxReport;
 use super::kitti_scans::KittiScans;
+use super::motion_report::MotionReport;
 use super::options::{tracking_with, DetectorKind, SegmentsOptions};
 use super::pointrcnn::{pointrcnn_box_report, pointrcnn_merged, track_pointrcnn};
 use super::report::DetectionReport;
@@ -73,6 +74,8 @@ pub struct SegmentsReport {
     pub detection: Option<DetectionReport>,
     /// The detection report by boxes (either detector with `detection_report`).
     pub detection_boxes: Option<BoxReport>,
+    /// The segments' motion evidence against the labels (segments with `detection_report`).
+    pub detection_motion: Option<MotionReport>,
     /// Every labelled person and vehicle that moves (> 0.5 m/s) in some frame, as followed by
     /// the moving rows.
     pub moving_objects: Vec<ObjectFollow>,
@@ -84,6 +87,9 @@ pub struct SegmentsReport {
     pub loop_s: f64,
     /// What was tracked.
     pub detector: DetectorKind,
+    /// The largest step between two consecutive world rows of one track (the vehicles run's
+    /// rows for PointRCNN): `(track, frame of the later row, frames between, metres)`.
+    pub largest_step: Option<(i64, i64, i64, f64)>,
 }
 
 /// The frames of a run: the asked range, checked against the oxts poses.
@@ -153,12 +159,18 @@ pub fn run_arms(opts: &SegmentsOptions, arms: &[Arm]) -> Result<Vec<SegmentsRepo
     }
     let started = Instant::now();
     // Per arm, the rows of each group's run (`None`: one run for both groups).
-    let (per_arm, detection, detection_boxes, frames, detections) = match opts.detector {
+    let (per_arm, detection, detection_boxes, detection_motion, frames, detections) = match opts
+        .detector
+    {
         DetectorKind::Segments => {
-            let (rows, detection, frames, n) = track_segments(opts, &seq, &labels, &range, arms)?;
-            let (points, boxes) = detection.unzip();
+            let (rows, detection, frames, n) =
+                track_segments(opts, &seq, &oxts, &labels, &range, arms)?;
+            let (points, boxes, motion) = match detection {
+                Some((p, b, m)) => (Some(p), Some(b), Some(m)),
+                None => (None, None, None),
+            };
             let per_arm = rows.into_iter().map(|r| vec![(None, r)]).collect();
-            (per_arm, points, boxes, frames, n)
+            (per_arm, points, boxes, motion, frames, n)
         }
         DetectorKind::PointRcnn => {
             // Read once: every run and the report take the same detections.
@@ -187,7 +199,14 @@ pub fn run_arms(opts: &SegmentsOptions, arms: &[Arm]) -> Result<Vec<SegmentsRepo
             let boxes = opts
                 .detection_report
                 .then(|| pointrcnn_box_report(&seq, &labels, &range, &merged));
-            (per_arm, None, boxes, (range.end - range.start) as usize, n)
+            (
+                per_arm,
+                None,
+                boxes,
+                None,
+                (range.end - range.start) as usize,
+                n,
+            )
         }
     };
     let loop_s = started.elapsed().as_secs_f64();
@@ -203,11 +222,17 @@ pub fn run_arms(opts: &SegmentsOptions, arms: &[Arm]) -> Result<Vec<SegmentsRepo
         .map(|(arm, per_group)| {
             let (scores, moving_objects) =
                 scored.write_and_score(opts, &arm.out_dir, &per_group)?;
+            let world = per_group
+                .iter()
+                .find(|(g, _)| *g != Some(Group::People))
+                .map(|(_, r)| &r.world[..])
+                .unwrap_or_default();
             if detection.is_some() || detection_boxes.is_some() {
                 let text: String = detection
                     .iter()
                     .map(DetectionReport::table)
                     .chain(detection_boxes.iter().map(BoxReport::table))
+                    .chain(detection_motion.iter().map(MotionReport::table))
                     .collect::<Vec<_>>()
                     .join("\n");
                 let p = arm.out_dir.join("detection.txt");
@@ -217,14 +242,32 @@ pub fn run_arms(opts: &SegmentsOptions, arms: &[Arm]) -> Result<Vec<SegmentsRepo
                 scores,
                 detection: detection.clone(),
                 detection_boxes: detection_boxes.clone(),
+                detection_motion: detection_motion.clone(),
                 moving_objects,
                 frames,
                 detections,
                 loop_s,
                 detector: opts.detector,
+                largest_step: largest_step(world),
             })
         })
         .collect()
+}
+
+/// The largest step between consecutive rows of one track in `rows` (frame order):
+/// `(track, frame, frames between, metres)`.
+fn largest_step(rows: &[Row]) -> Option<(i64, i64, i64, f64)> {
+    let mut last: std::collections::HashMap<i64, (i64, f64, f64)> = Default::default();
+    let mut best: Option<(i64, i64, i64, f64)> = None;
+    for r in rows {
+        if let Some((f, x, y)) = last.insert(r.id, (r.frame, r.x_m, r.y_m)) {
+            let d = (r.x_m - x).hypot(r.y_m - y);
+            if best.is_none_or(|b| d > b.3) {
+                best = Some((r.id, r.frame, r.frame - f, d));
+            }
+        }
+    }
+    best
 }
 
 /// What one arm's rows are written and scored against.
@@ -297,6 +340,7 @@ impl Scored<'_> {
                 seq,
                 labels,
                 &rows_for(Group::Vehicles).world,
+                &rows_for(Group::Vehicles).moving,
                 self.range,
             )?;
         }
@@ -308,7 +352,7 @@ impl Scored<'_> {
 /// boxes) if asked, frames and segments.
 type SegmentsRun = (
     Vec<TrackRows>,
-    Option<(DetectionReport, BoxReport)>,
+    Option<(DetectionReport, BoxReport, MotionReport)>,
     usize,
     usize,
 );
@@ -318,6 +362,7 @@ type SegmentsRun = (
 fn track_segments(
     opts: &SegmentsOptions,
     seq: &Sequence,
+    oxts: &[kt::OxtsRow],
     labels: &[KittiObject],
     range: &Range<i64>,
     arms: &[Arm],
@@ -332,7 +377,13 @@ fn track_segments(
     let mut rows: Vec<SegmentRowsSink> = (0..arms.len())
         .map(|i| SegmentRowsSink::new(&seq.calib, range.start, i, opts.amodal))
         .collect();
-    let mut report = ReportSink::new(&seq.calib, labels, range.start, &opts.config.detection);
+    let speeds = if opts.detection_report {
+        let objects: Vec<&KittiObject> = labels.iter().collect();
+        agnostic::label_speeds(&objects, oxts, &seq.calib)?
+    } else {
+        Default::default()
+    };
+    let mut report = ReportSink::new(&seq.calib, labels, speeds, range.start, &opts.config);
     let mut views: Vec<super::pictures::FrameViewSink> = (0..arms.len())
         .map(|i| {
             super::pictures::FrameViewSink::new(
@@ -381,9 +432,9 @@ fn track_segments(
     for m in mcaps {
         close_mcap(m)?;
     }
-    let detection = opts
-        .detection_report
-        .then_some((report.report, report.box_report));
+    let detection =
+        opts.detection_report
+            .then_some((report.report, report.box_report, report.motion_report));
     Ok((
         rows.into_iter().map(|r| r.rows).collect(),
         detection,

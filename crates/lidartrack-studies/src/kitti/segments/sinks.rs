@@ -7,6 +7,7 @@ use std::collections::HashMap;
 
 use super::box_fit::{fit_box, result_row, ExtentMemory, FittedBox};
 use super::box_report::BoxReport;
+use super::motion_report::MotionReport;
 use super::report::{DetectionReport, LabelBox};
 use crate::kitti::dataset::{Calib, KittiObject};
 use lidartrack::detect::GroundFilter;
@@ -129,16 +130,23 @@ pub(super) struct ReportSink<'a> {
     pub report: DetectionReport,
     /// The same segments by the box rule, so far.
     pub box_report: BoxReport,
+    /// Their motion evidence against the labelled objects' motion, so far.
+    pub motion_report: MotionReport,
+    /// Each labelled object's world speed by `(frame, id)`, m/s.
+    speeds: HashMap<(i64, i64), f64>,
 }
 
 impl<'a> ReportSink<'a> {
-    /// A report against `labels` (label rows of the sequence) for frames from `first_frame`.
+    /// A report against `labels` (label rows of the sequence, whose world speeds are
+    /// `speeds`) for frames from `first_frame`.
     pub(super) fn new(
         calib: &'a Calib,
         labels: &[KittiObject],
+        speeds: HashMap<(i64, i64), f64>,
         first_frame: i64,
-        detection: &lidartrack::detect::DetectionConfig,
+        cfg: &lidartrack::config::Config,
     ) -> Self {
+        let detection = &cfg.detection;
         Self {
             calib,
             labels: LabelBox::by_frame(calib, labels),
@@ -150,6 +158,8 @@ impl<'a> ReportSink<'a> {
             boxes: Vec::new(),
             report: DetectionReport::default(),
             box_report: BoxReport::new("segments"),
+            motion_report: MotionReport::new(&cfg.tracking),
+            speeds,
         }
     }
 }
@@ -187,6 +197,14 @@ impl FrameSink for ReportSink<'_> {
                 .filter_map(|idx| fit_box(&scan.points, idx, None)),
         );
         self.box_report.add_frame(labels, &self.boxes, self.calib);
+        self.motion_report.add_frame(
+            kitti_frame,
+            labels,
+            &self.speeds,
+            &scan.points,
+            &segs,
+            frame.motion,
+        );
         Ok(())
     }
 }

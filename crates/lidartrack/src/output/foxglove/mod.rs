@@ -92,6 +92,9 @@ pub struct TrackBox {
     pub trail_m: Vec<[f64; 3]>,
     /// Optional class or status text shown after the id.
     pub label: String,
+    /// Whether the track moves: moving tracks are drawn in their own colour, the others
+    /// (static structure, parked cars, people standing) in grey, so what moves stands out.
+    pub moving: bool,
 }
 
 /// Everything written for one scan.
@@ -167,6 +170,14 @@ fn pose(x: f64, y: f64, z: f64, yaw: f64) -> Option<FgPose> {
         orientation: yaw_quat(yaw),
     })
 }
+
+/// The cube of a track that does not move.
+const STILL_GREY: Color = Color {
+    r: 0.6,
+    g: 0.6,
+    b: 0.6,
+    a: 0.2,
+};
 
 /// A stable, well-spread colour per track id (golden-ratio hue steps).
 fn track_colour(id: u64, alpha: f64) -> Option<Color> {
@@ -412,7 +423,11 @@ impl FoxgloveWriter {
             cubes: vec![CubePrimitive {
                 pose: pose(cx, cy, cz, t.yaw_rad),
                 size: vec3(t.size_m[0], t.size_m[1], t.size_m[2]),
-                color: track_colour(t.id, 0.35),
+                color: if t.moving {
+                    track_colour(t.id, 0.35)
+                } else {
+                    Some(STILL_GREY)
+                },
             }],
             texts: vec![TextPrimitive {
                 pose: pose(cx, cy, top + 0.5, 0.0),

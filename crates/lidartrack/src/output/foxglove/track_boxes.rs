@@ -61,7 +61,8 @@ impl TrackBoxes {
                 yaw_rad: if speed > 0.3 { v[1].atan2(v[0]) } else { 0.0 },
                 velocity_mps: v,
                 trail_m: trail.iter().copied().collect(),
-                label: format!("{:?}", t.status).to_lowercase(),
+                label: format!("{:?} {}", t.status, t.motion).to_lowercase(),
+                moving: t.moving,
             });
         }
         let live: HashSet<u64> = tracks.iter().map(|t| t.id).collect();
