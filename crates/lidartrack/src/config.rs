@@ -31,7 +31,7 @@ pub struct Config {
     pub detection: DetectionConfig,
     /// Free-space motion evidence: does a segment lie where a scan `lag_s` earlier saw
     /// through, and does that scan's segment leave space this one sees through
-    /// (docs/method.md §6).
+    /// (docs/method.md §6.4).
     pub motion: MotionConfig,
     /// Kalman-filter GNN tracking with the paper's geometric model, and the track life cycle
     /// (`docs/tracking.md`).

@@ -1,4 +1,4 @@
-//! The motion state from free-space evidence, end to end (docs/method.md §6, §9.6): on the
+//! The motion state from free-space evidence, end to end (docs/method.md §6.4, §9.6): on the
 //! simulator's scenarios, whose per-point labels say which segment is a wall, a parked car, a
 //! pole, a tree or a person, and on KITTI 0000's real scans.
 //!

@@ -1,4 +1,4 @@
-//! The `[motion]` configuration section: free-space motion evidence (docs/method.md §6). Every
+//! The `[motion]` configuration section: free-space motion evidence (docs/method.md §6.4). Every
 //! default is argued there.
 
 use documented::DocumentedFields;

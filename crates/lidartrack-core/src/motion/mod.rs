@@ -1,4 +1,4 @@
-//! Free-space motion evidence (docs/method.md §6): is a segment where earlier scans saw through,
+//! Free-space motion evidence (docs/method.md §6.4): is a segment where earlier scans saw through,
 //! or has it left where it was? In: each scan (sensor frame, rings set) with the sensor's pose
 //! at its firings, and its segments. Out: per segment of this scan, how many of its sampled
 //! points lie in space that a scan about `lag_s` earlier saw *through* (arrival), and per
