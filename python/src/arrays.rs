@@ -109,6 +109,9 @@ pub(crate) fn rows_dict<'py>(py: Python<'py>, rows: &[TrackRow]) -> PyResult<Bou
     d.set_item("motion", motion)?;
     d.set_item("hits", col_u(&|r| r.hits).into_pyarray(py))?;
     d.set_item("age_s", col_f(&|r| r.age_s).into_pyarray(py))?;
+    let class: Vec<&str> = rows.iter().map(|r| r.class.as_str()).collect();
+    d.set_item("class", class)?;
+    d.set_item("class_p", col_f(&|r| r.class_probability).into_pyarray(py))?;
     let cov: Vec<f64> = rows
         .iter()
         .flat_map(|r| r.covariance.into_iter().flatten())

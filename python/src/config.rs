@@ -78,6 +78,7 @@ pub(crate) fn config_documented_toml(toml_text: &str) -> PyResult<String> {
 #[pyfunction]
 pub(crate) fn config_docs(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     use documented::DocumentedFields;
+    use lidartrack::classify::ClassifyConfig;
     use lidartrack::detect::DetectionConfig;
     use lidartrack::motion::MotionConfig;
     use lidartrack::sensor::velodyne::VelodyneConfig;
@@ -104,6 +105,7 @@ pub(crate) fn config_docs(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let out = PyDict::new(py);
     section::<SensorConfig>(py, &out, "sensor", &cfg.sensor)?;
     section::<DetectionConfig>(py, &out, "detection", &cfg.detection)?;
+    section::<ClassifyConfig>(py, &out, "classification", &cfg.classification)?;
     section::<MotionConfig>(py, &out, "motion", &cfg.motion)?;
     section::<TrackingConfig>(py, &out, "tracking", &cfg.tracking)?;
     section::<VelodyneConfig>(py, &out, "velodyne", &cfg.velodyne)?;

@@ -142,6 +142,7 @@ impl Tracker {
                 score: scores.as_ref().map(|s| s[i]),
                 yaw_rad: yaws.as_ref().map(|y| y[i]),
                 source_index: i,
+                class_probs: None,
             })
             .collect();
         self.step(time_s, &ego, &obs)?;

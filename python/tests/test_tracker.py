@@ -5,7 +5,7 @@ import numpy as np
 
 import lidartrack
 
-HEADER = "frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s"
+HEADER = "frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s,class,class_p"
 
 
 def csv_text(rows_per_frame):
@@ -16,7 +16,8 @@ def csv_text(rows_per_frame):
             lines.append(
                 f"{t['frame'][i]},{t['id'][i]},{t['x'][i]:.4f},{t['y'][i]:.4f},"
                 f"{t['time_s'][i]:.6f},{t['vx'][i]:.4f},{t['vy'][i]:.4f},{t['status'][i]},"
-                f"{int(t['moving'][i])},{t['motion'][i]},{t['hits'][i]},{t['age_s'][i]:.3f}"
+                f"{int(t['moving'][i])},{t['motion'][i]},{t['hits'][i]},{t['age_s'][i]:.3f},"
+                f"{t['class'][i]},{t['class_p'][i]:.3f}"
             )
     return "\n".join(lines) + "\n"
 
@@ -29,6 +30,8 @@ def test_tracker_on_segments_equals_the_cli_run(sim, cli, tmp_path):
     # A Tracker fed Detections has no scan history, so no free-space motion evidence: compare
     # it with a run that gathers none either.
     cfg.motion.enabled = False
+    # Nor are Detections classified: compare with a run that classifies nothing.
+    cfg.classification.enabled = False
     cfg.dump(tmp_path / "nodeskew.toml")
     cli("run", "--input", sim, "--config", tmp_path / "nodeskew.toml", "--out", tmp_path / "run")
     want = (tmp_path / "run" / "tracks.csv").read_text()

@@ -181,7 +181,31 @@ fn bench_detect(args: BenchDetectArgs) -> anyhow::Result<()> {
          wall, {cpu:.3} ms CPU",
         cfg.motion.lag_s
     );
+    let (wall, cpu, segments) = classify_stage(&file.scan, &cfg, repeat)?;
+    println!(
+        "classification (descriptors of the scan's {segments} segments and the shipped model): \
+         median {wall:.3} ms wall, {cpu:.3} ms CPU"
+    );
     Ok(())
+}
+
+/// Times the classification stage on `scan`'s segments: the scan's resolution, every
+/// segment's descriptor and the model. Median wall and CPU milliseconds, and the segments.
+fn classify_stage(scan: &Scan, cfg: &Config, repeat: usize) -> anyhow::Result<(f64, f64, usize)> {
+    let mut det = Detector::new(&cfg.detection)?;
+    det.detect(scan)?;
+    let (segments, ground) = (det.segments(), det.ground_mask());
+    let mut c = lidartrack::classify::Classifier::shipped()?;
+    let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+    for k in 0..repeat + 3 {
+        let (t0, c0) = (Instant::now(), thread_cpu_s());
+        std::hint::black_box(c.classify(&scan.points, ground, segments));
+        if k >= 3 {
+            wall.push(t0.elapsed().as_secs_f64() * 1e3);
+            cpu.push((thread_cpu_s() - c0) * 1e3);
+        }
+    }
+    Ok((median(&mut wall), median(&mut cpu), segments.len()))
 }
 
 /// Times the motion-evidence stage on `scan`: the same scan again and again, `lag_s` apart,

@@ -2,6 +2,7 @@
 //! arguments into library calls and results into files and tables.
 
 mod bench;
+mod classify;
 mod compare;
 mod config_cmd;
 mod convert;
@@ -49,6 +50,8 @@ enum Command {
     Detect(detect::DetectArgs),
     /// Learn feature normalisers or report feature separation from labelled segments.
     Features(features::FeaturesArgs),
+    /// Train the segment classifier (person, vehicle, other) or compare model families.
+    Classify(classify::ClassifyArgs),
     /// Time pipeline stages on real files (per-stage medians).
     Bench(bench::BenchArgs),
     /// Decode a Velodyne capture into one PCD or KITTI file per scan.
@@ -73,6 +76,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(args) => simulate::run(args),
         Command::Detect(args) => detect::run(args),
         Command::Features(args) => features::run(args),
+        Command::Classify(args) => classify::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Convert(args) => convert::run(args),
         Command::Replay(args) => replay::run(args),

@@ -18,10 +18,12 @@
 //! | errors | [`error`], [`text`] | errors that name the bad input; the text readers' shared parsing rules |
 //! | types | [`types`] | points, scans, poses, sensor models |
 //! | detection | [`detect`] | scan → segments |
+//! | classification | [`classify`] | segments + their scan → a class probability per segment |
 //! | motion evidence | [`motion`] | scans + their poses + segments → free-space evidence per segment |
 //! | tracking, metrics | [`track`], [`eval`] | observations + ego pose → tracks; tracks + truth → metrics |
 //!
 
+pub mod classify;
 pub mod detect;
 pub mod error;
 pub mod eval;

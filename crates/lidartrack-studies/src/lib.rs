@@ -13,8 +13,10 @@
 //! |---|---|---|
 //! | figures | [`plots`] | paths, tracks, windows → SVG pictures (feature `plots`) |
 //! | studies | [`kitti`], [`experiment`] | KITTI tracking (presets and overrides, output rules, cross-validation, raw scans, scoring; every report renders as the command prints it); the paper's experiment and the recorded-motion study on the simulator |
+//! | classifier study | [`classifier`] | LiDARNet, simulator and KITTI segments → the segment classifier's model and its precision and recall across datasets |
 //!
 
+pub mod classifier;
 pub mod experiment;
 pub mod kitti;
 pub mod plots;

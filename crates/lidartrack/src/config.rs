@@ -12,6 +12,7 @@ use std::path::Path;
 use documented::DocumentedFields;
 use serde::{Deserialize, Serialize};
 
+use crate::classify::ClassifyConfig;
 use crate::detect::DetectionConfig;
 use crate::error::{Error, Result};
 use crate::motion::MotionConfig;
@@ -29,6 +30,9 @@ pub struct Config {
     /// Ground removal, RBNN-2 clustering, segmentation and feature normalisers (docs/method.md
     /// §4–5). Defaults: the paper's `r`, `N_r`, minimum points and layers.
     pub detection: DetectionConfig,
+    /// Segment classes (person, vehicle, other) from the segments' own geometry, accumulated
+    /// per track, and the limits tracking takes from them (docs/method.md §5.5).
+    pub classification: ClassifyConfig,
     /// Free-space motion evidence: does a segment lie where a scan `lag_s` earlier saw
     /// through, and does that scan's segment leave space this one sees through
     /// (docs/method.md §6.4).
@@ -157,6 +161,7 @@ impl Config {
         );
         section(&mut out, "sensor", &self.sensor)?;
         section(&mut out, "detection", &self.detection)?;
+        section(&mut out, "classification", &self.classification)?;
         section(&mut out, "motion", &self.motion)?;
         section(&mut out, "tracking", &self.tracking)?;
         section(&mut out, "velodyne", &self.velodyne)?;

@@ -53,7 +53,7 @@
 //! | application | [`run`] | one input → track files (what `lidartrack run` does) |
 //!
 
-pub use lidartrack_core::{detect, error, eval, motion, text, track, types};
+pub use lidartrack_core::{classify, detect, error, eval, motion, text, track, types};
 
 pub mod config;
 pub mod dataset;

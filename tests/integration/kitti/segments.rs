@@ -244,23 +244,28 @@ fn kitti_segments_slice_scored_by_kitti_agnostic() {
         ("vehicles", true),
     ] {
         let key = format!("{group}{}", if moving { "_moving" } else { "" });
+        // With classes, each group's rows are its own class's: data/ people, data_vehicles/.
+        let suffix = if group == "vehicles" { "_vehicles" } else { "" };
         let results = out
-            .join(if moving { "moving" } else { "data" })
+            .join(format!(
+                "{}{suffix}",
+                if moving { "moving" } else { "data" }
+            ))
             .join("0000.txt");
         check_against_scripts(&scripts, &results, group, moving, &ours[&key]);
     }
     // Pinned at commit time (frames 0..30, the paper's parameters, enhanced association, the
-    // default amodal boxes, free-space motion evidence; `[idsw, fp, fn, gt]`). The 8 switches
-    // of all vehicles are among parked cars split into pieces (6 before the motion state: a
-    // static track may no longer take a piece that jumped); the moving van keeps its identity.
-    // FP of all rows are mostly unlabelled segments in view (walls, poles, trees), which the
-    // rule counts; of moving rows, the motion evidence took them from 42 and 62 to 5 and 25.
+    // default amodal boxes, free-space motion evidence, the shipped classifier; `[idsw, fp, fn,
+    // gt]`). With classes each group is scored on its own class's tracks: all rows' FP went
+    // from 402 and 424 (every track in both groups) to 21 and 7, the 8 vehicle switches
+    // (parked cars split into pieces, the pieces mostly classed other now) to 0; most of the
+    // vehicles' 26 misses are such pieces, no longer written as vehicles.
     let m = |k: &str, f: &str| ours[k][f].as_u64().unwrap();
     for (key, expected) in [
-        ("people", [0, 402, 4, 36]),
+        ("people", [0, 21, 8, 36]),
         ("people_moving", [0, 5, 8, 36]),
-        ("vehicles", [8, 424, 6, 55]),
-        ("vehicles_moving", [0, 25, 3, 31]),
+        ("vehicles", [0, 7, 26, 55]),
+        ("vehicles_moving", [0, 1, 3, 31]),
     ] {
         assert_eq!(
             [m(key, "idsw"), m(key, "fp"), m(key, "fn"), m(key, "gt")],
@@ -376,7 +381,9 @@ fn kitti_variants_are_the_runs_their_configurations_give() {
     };
     assert_eq!(van("paper"), "28/0", "{table}");
     assert_eq!(van("conventional"), "28/0", "{table}");
-    assert_eq!(van("floor-0.2"), "28/0", "{table}");
+    // With classes, the old floor's track of the van takes the strip of its side for 6 frames
+    // and is then more person than vehicle to the classifier: those rows go to the people.
+    assert_eq!(van("floor-0.2"), "22/0", "{table}");
     let floor = dir.path().join("floor.toml");
     std::fs::write(
         &floor,

@@ -1,4 +1,4 @@
-//! Feature normalisers `η_k` (docs/method.md §5.4): learned per-feature mean and spread in, normalised
+//! Feature normalisers `η_k` (docs/method.md §5.5): learned per-feature mean and spread in, normalised
 //! feature vectors out; plus the per-class separation statistics used to judge the features.
 
 use serde::{Deserialize, Serialize};

@@ -29,6 +29,7 @@ use super::geometric::GeometricParams;
 use super::kalman::Innovation;
 use super::tracked_object::Track;
 use super::{Observation, TrackingConfig};
+use crate::classify::SemanticClass;
 use crate::error::Result;
 use crate::types::Pose;
 
@@ -48,6 +49,23 @@ pub(super) struct Frame<'a> {
     /// Per track: where it was last observed and how far from there it may be (`None`:
     /// unbounded); farther observations are not candidates.
     pub reach: &'a [Option<([f64; 2], f64)>],
+}
+
+/// Whether `track` is `class` at `[tracking] class_decided_probability` (never with
+/// `class_aware` off or before a classified segment).
+pub(super) fn is_decided(track: &Track, class: SemanticClass, cfg: &TrackingConfig) -> bool {
+    cfg.class_aware && track.class.is(class, cfg.class_decided_probability)
+}
+
+/// False when a track decided person is offered a segment that is a vehicle at the decided
+/// probability, or the other way round: one cannot turn into the other.
+fn class_compatible(track: &Track, obs: &Observation, cfg: &TrackingConfig) -> bool {
+    let (p, Some(q)) = (cfg.class_decided_probability, obs.class_probs) else {
+        return true;
+    };
+    let (person, vehicle) = (SemanticClass::Person, SemanticClass::Vehicle);
+    !((track.class.is(person, p) && q[vehicle.index()] >= p)
+        || (track.class.is(vehicle, p) && q[person.index()] >= p))
 }
 
 /// One frame's association, with its buffers kept between frames.
@@ -144,6 +162,11 @@ impl FrameAssociation {
             cfg.gate_chi2,
             &mut self.pairs,
         );
+        if cfg.class_aware {
+            let (tracks, obs) = (f.tracks, f.observations);
+            self.pairs
+                .retain(|p| class_compatible(&tracks[p.track], &obs[p.obs], cfg));
+        }
         let (reach, obs_world) = (f.reach, f.obs_world);
         self.pairs
             .retain(|p| match reach.get(p.track).copied().flatten() {

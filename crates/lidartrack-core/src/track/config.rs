@@ -157,6 +157,17 @@ pub struct TrackingConfig {
     /// detections with size and heading); unset: off, centres only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub box_cost_weight: Option<f64>,
+    /// Let a track's class (docs/method.md §5.5) limit it: a person track moves at most
+    /// `person_max_speed_mps`, and a person track takes no segment that is a vehicle at
+    /// `class_decided_probability`, nor a vehicle track a person (false: classes do not change
+    /// tracking).
+    pub class_aware: bool,
+    /// A track's (and a segment's) class probability at which it counts as that class, in
+    /// (1/3, 1].
+    pub class_decided_probability: f64,
+    /// Fastest a person track moves, m/s (a running adult, with margin): its prediction and
+    /// reach are capped at it.
+    pub person_max_speed_mps: f64,
 }
 
 impl Default for TrackingConfig {
@@ -198,6 +209,9 @@ impl Default for TrackingConfig {
             second_stage_below_score: None,
             confirm_min_score: None,
             box_cost_weight: None,
+            class_aware: true,
+            class_decided_probability: 0.8,
+            person_max_speed_mps: 4.0,
         }
     }
 }
@@ -209,6 +223,7 @@ impl TrackingConfig {
             ("process_noise_psd_m2_s3", self.process_noise_psd_m2_s3),
             ("measurement_noise_m2", self.measurement_noise_m2),
             ("gate_chi2", self.gate_chi2),
+            ("person_max_speed_mps", self.person_max_speed_mps),
             (
                 "initial_velocity_variance_m2_s2",
                 self.initial_velocity_variance_m2_s2,
@@ -308,6 +323,13 @@ impl TrackingConfig {
                     ));
                 }
             }
+        }
+        let p = self.class_decided_probability;
+        if !(p > 1.0 / 3.0 && p <= 1.0) {
+            return Err(Error::invalid(
+                "tracking.class_decided_probability",
+                format!("must be in (1/3, 1], got {p}"),
+            ));
         }
         if let Some(w) = self.box_cost_weight {
             if !(w.is_finite() && w >= 0.0) {

@@ -58,6 +58,8 @@ pub struct Observation {
     pub yaw_rad: Option<f64>,
     /// Index of this observation in the caller's list, reported back on the track.
     pub source_index: usize,
+    /// The segment's class probabilities ([`crate::classify`]), when it was classified.
+    pub class_probs: Option<crate::classify::ClassProbs>,
 }
 
 impl Observation {

@@ -7,6 +7,7 @@ use super::geometric::{GeometricKind, GeometricModel};
 use super::kalman::{self, Covariance, State};
 use super::motion_state::{MotionMemory, MotionState};
 use super::{Observation, TrackingConfig};
+use crate::classify::ClassBelief;
 use crate::types::Pose;
 
 /// Where a track is in its life cycle.
@@ -51,6 +52,8 @@ pub struct Track {
     pub time_since_update_s: f64,
     /// `source_index` of the observation assigned in this frame.
     pub last_observation: Option<usize>,
+    /// The class evidence of its observed segments (none for unclassified observations).
+    pub class: ClassBelief,
     pub(super) geometric: GeometricModel,
     pub(super) history: u32,
     /// Occluded at some point since the last observation: keeps the longer coasting limit while
@@ -117,6 +120,10 @@ impl Track {
         cov[(3, 3)] = cfg.initial_velocity_variance_m2_s2;
         let mut geometric = GeometricModel::new(cfg.geometric_window);
         geometric.push(obs);
+        let mut class = ClassBelief::default();
+        if let Some(p) = &obs.class_probs {
+            class.observe(p);
+        }
         Self {
             id,
             state: State::new(z[0], z[1], 0.0, 0.0),
@@ -130,6 +137,7 @@ impl Track {
             misses: 0,
             time_since_update_s: 0.0,
             last_observation: Some(obs.source_index),
+            class,
             geometric,
             history: 1,
             occluded_this_coast: false,
@@ -160,6 +168,9 @@ impl Track {
             self.geometric.push(obs);
         }
         self.last_observation = Some(obs.source_index);
+        if let Some(p) = &obs.class_probs {
+            self.class.observe(p);
+        }
         self.box_heading_rad = obs.yaw_rad.map(|y| y + ego.yaw_rad);
     }
 }

@@ -10,12 +10,13 @@
 //! new tracks.
 
 use super::assignment::AssociationStats;
-use super::association::{Frame, FrameAssociation};
+use super::association::{self, Frame, FrameAssociation};
 use super::kalman::{self, Innovation};
 use super::lifecycle::{self, DuplicateMerge, OcclusionIndex};
 use super::motion_state::{self, MotionState};
 use super::tracked_object::Track;
 use super::{Observation, TrackingConfig};
+use crate::classify::SemanticClass;
 use crate::error::{Error, Result};
 use crate::motion::{FrameMotion, MotionEvidence};
 use crate::types::Pose;
@@ -135,12 +136,21 @@ impl Tracker {
                     t.state[2] = 0.0;
                     t.state[3] = 0.0;
                 }
-                let speed = t.state[2].hypot(t.state[3]);
-                if speed > cfg.max_speed_mps {
-                    let k = cfg.max_speed_mps / speed;
-                    t.state[2] *= k;
-                    t.state[3] *= k;
-                }
+            }
+            // No track is predicted faster than its class allows (with motion evidence, than
+            // any object: `max_speed_mps`).
+            let person = association::is_decided(t, SemanticClass::Person, cfg);
+            let cap = match (self.motion_aware, person) {
+                (true, true) => cfg.max_speed_mps.min(cfg.person_max_speed_mps),
+                (true, false) => cfg.max_speed_mps,
+                (false, true) => cfg.person_max_speed_mps,
+                (false, false) => f64::INFINITY,
+            };
+            let speed = t.state[2].hypot(t.state[3]);
+            if speed > cap {
+                let k = cap / speed;
+                t.state[2] *= k;
+                t.state[3] *= k;
             }
             if dt > 0.0 {
                 kalman::predict(&mut t.state, &mut t.covariance, dt, q);
@@ -150,7 +160,11 @@ impl Tracker {
             t.last_observation = None;
             let reach = match (self.motion_aware, t.anchor_m()) {
                 (true, Some(anchor)) => {
-                    let reach = motion_state::reach_m(t.motion, t.time_since_update_s + dt, cfg);
+                    let unseen_s = t.time_since_update_s + dt;
+                    let mut reach = motion_state::reach_m(t.motion, unseen_s, cfg);
+                    if person {
+                        reach = reach.min(cfg.reach_base_m + cfg.person_max_speed_mps * unseen_s);
+                    }
                     let p = motion_state::within_reach(t.position_m(), anchor, reach);
                     t.state[0] = p[0];
                     t.state[1] = p[1];

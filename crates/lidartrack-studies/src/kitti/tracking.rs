@@ -77,6 +77,7 @@ fn observations(seq: &Sequence, dets: &[&Detection], obs: &mut Vec<Observation>)
             score: Some(d.score),
             yaw_rad: Some(kt::rot_y_to_velo_yaw(d.rot_y)),
             source_index: i,
+            class_probs: None,
         });
     }
 }

@@ -1,8 +1,10 @@
 //! Track files: what a run writes for each frame and each non-tentative track.
 //!
 //! In: [`TrackRow`]s (world frame). Out: `tracks.csv` (one row per track per frame; columns
-//! `frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s`, metres, m/s, seconds; `motion`
-//! is the track's motion state: undetermined, static, moving or stopped; `frame,id,x,y`
+//! `frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s,class,class_p`, metres, m/s,
+//! seconds; `motion` is the track's motion state: undetermined, static, moving or stopped;
+//! `class` its most likely class (person, vehicle, other) and `class_p` that class's
+//! probability, accumulated over its segments; `frame,id,x,y`
 //! first, so `lidartrack eval` reads it directly) and `tracks.jsonl` (one JSON object per row
 //! with the full 4×4 state covariance, row-major, m² / m²/s / m²/s²).
 
@@ -11,6 +13,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::classify::SemanticClass;
 use crate::error::{Error, Result};
 use crate::pipeline::{Frame, FrameSink};
 use crate::track::{MotionState, Track, TrackStatus};
@@ -44,6 +47,11 @@ pub struct TrackRow {
     pub hits: u64,
     /// Seconds since creation.
     pub age_s: f64,
+    /// Most likely class (`other` at 1/3 before any classified segment).
+    #[serde(serialize_with = "class_name")]
+    pub class: SemanticClass,
+    /// Its probability.
+    pub class_probability: f64,
     /// State covariance `[x, y, ẋ, ẏ]`, row-major.
     pub covariance: [[f64; 4]; 4],
 }
@@ -53,6 +61,13 @@ fn status_name<S: serde::Serializer>(
     ser: S,
 ) -> std::result::Result<S::Ok, S::Error> {
     ser.serialize_str(status_str(*s))
+}
+
+fn class_name<S: serde::Serializer>(
+    c: &SemanticClass,
+    ser: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    ser.serialize_str(c.as_str())
 }
 
 fn motion_name<S: serde::Serializer>(
@@ -83,10 +98,13 @@ impl TrackRow {
                 *v = track.covariance[(r, c)];
             }
         }
+        let (class, class_probability) = track.class.most_likely();
         Self {
             frame,
             time_s,
             id: track.id,
+            class,
+            class_probability,
             x_m: p[0],
             y_m: p[1],
             vx_mps: v[0],
@@ -179,13 +197,13 @@ pub fn write_csv(path: &Path, rows: &[TrackRow]) -> Result<()> {
     let io = |e| Error::io(path, e);
     writeln!(
         w,
-        "frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s"
+        "frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s,class,class_p"
     )
     .map_err(io)?;
     for r in rows {
         writeln!(
             w,
-            "{},{},{:.4},{:.4},{:.6},{:.4},{:.4},{},{},{},{},{:.3}",
+            "{},{},{:.4},{:.4},{:.6},{:.4},{:.4},{},{},{},{},{:.3},{},{:.3}",
             r.frame,
             r.id,
             r.x_m,
@@ -197,7 +215,9 @@ pub fn write_csv(path: &Path, rows: &[TrackRow]) -> Result<()> {
             u8::from(r.moving),
             r.motion.as_str(),
             r.hits,
-            r.age_s
+            r.age_s,
+            r.class.as_str(),
+            r.class_probability
         )
         .map_err(io)?;
     }
@@ -236,6 +256,8 @@ mod tests {
             motion: MotionState::Moving,
             hits: 4,
             age_s: 0.3,
+            class: SemanticClass::Person,
+            class_probability: 0.875,
             covariance: [[0.0; 4]; 4],
         };
         let path = dir.path().join("tracks.csv");
@@ -248,12 +270,21 @@ mod tests {
         );
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.contains(",coasting,1,moving,4,"));
+        assert!(
+            text.lines()
+                .nth(1)
+                .unwrap()
+                .ends_with(",0.300,person,0.875"),
+            "{text}"
+        );
         let jl = dir.path().join("tracks.jsonl");
         write_jsonl(&jl, &[row]).unwrap();
         let v: serde_json::Value =
             serde_json::from_str(std::fs::read_to_string(&jl).unwrap().trim()).unwrap();
         assert_eq!(v["status"], "coasting");
         assert_eq!(v["motion"], "moving");
+        assert_eq!(v["class"], "person");
+        assert_eq!(v["class_probability"], 0.875);
         assert_eq!(v["covariance"][3][3], 0.0);
     }
 }

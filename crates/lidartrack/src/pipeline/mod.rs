@@ -44,6 +44,9 @@ pub struct Frame<'a> {
     pub segments: &'a [Segment],
     /// The observations the trackers were given (vehicle frame of `ego`).
     pub observations: &'a [Observation],
+    /// Each segment's class probabilities (empty for external observations or with
+    /// `[classification] enabled = false`).
+    pub classes: &'a [crate::classify::ClassProbs],
     /// The segments' free-space motion evidence, when perception gathered it.
     pub motion: Option<&'a FrameMotion>,
     trackers: &'a [Tracker],
@@ -150,6 +153,7 @@ impl Pipeline {
         })?;
         let p = perception.perceive(scan, poses)?;
         let (ego, segments, observations, motion) = (p.ego, p.segments, p.observations, p.motion);
+        let classes = p.classes;
         let index = self.frames;
         Self::update_trackers(
             &mut self.trackers,
@@ -167,6 +171,7 @@ impl Pipeline {
             scan: Some(scan),
             segments,
             observations,
+            classes,
             motion,
             trackers: &self.trackers,
             update_s: &self.update_s,
@@ -211,6 +216,7 @@ impl Pipeline {
             scan: None,
             segments: &[],
             observations,
+            classes: &[],
             motion,
             trackers: &self.trackers,
             update_s: &self.update_s,

@@ -17,6 +17,7 @@
 //! about `lag_s`, with the sensor's world pose at each firing (the same poses, the mounting
 //! offset applied), and each scan's segments are tested against the scan `lag_s` before it.
 
+use crate::classify::{ClassProbs, Classifier, LinearModel};
 use crate::config::Config;
 use crate::detect::{Detector, Normaliser, Segment};
 use crate::error::{Error, Result};
@@ -34,6 +35,9 @@ pub struct Perceived<'a> {
     pub segments: &'a [Segment],
     /// One observation per segment, same order (vehicle frame of `ego`, normalised features).
     pub observations: &'a [Observation],
+    /// Each segment's class probabilities, same order (empty with `[classification] enabled =
+    /// false`).
+    pub classes: &'a [ClassProbs],
     /// The segments' free-space motion evidence (`None` with `[motion] enabled = false`).
     pub motion: Option<&'a FrameMotion>,
 }
@@ -47,6 +51,24 @@ pub struct Perception {
     free_space: Option<FreeSpace>,
     motion: FrameMotion,
     rings_inferred: Option<rings::RingSource>,
+    classifier: Option<Classifier>,
+}
+
+/// The classifier `[classification]` asks for: none when disabled, else the model file it
+/// names (errors name the file) or the shipped model.
+pub fn classifier_of(cfg: &Config) -> Result<Option<Classifier>> {
+    let c = &cfg.classification;
+    if !c.enabled {
+        return Ok(None);
+    }
+    let model = if c.model.is_empty() {
+        LinearModel::shipped()?
+    } else {
+        let path = std::path::Path::new(&c.model);
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        LinearModel::from_json(&text, &c.model)?
+    };
+    Ok(Some(Classifier::new(model)))
 }
 
 impl Perception {
@@ -60,6 +82,7 @@ impl Perception {
             free_space: cfg.motion.enabled.then(|| FreeSpace::new(&cfg.motion)),
             motion: FrameMotion::default(),
             rings_inferred: None,
+            classifier: classifier_of(cfg)?,
         })
     }
 
@@ -94,7 +117,8 @@ impl Perception {
     /// clamped outside).
     pub fn perceive(&mut self, scan: &mut Scan, poses: &PoseTrack) -> Result<Perceived<'_>> {
         self.prepare(scan)?;
-        let segments = self.detector.detect(scan)?;
+        self.detector.detect(scan)?;
+        let segments = self.detector.segments();
         let ego = observations_from_segments(
             scan,
             segments,
@@ -103,6 +127,16 @@ impl Perception {
             &self.normaliser,
             &mut self.observations,
         );
+        let classes: &[ClassProbs] = match &mut self.classifier {
+            Some(c) => {
+                let probs = c.classify(&scan.points, self.detector.ground_mask(), segments);
+                for (o, p) in self.observations.iter_mut().zip(probs) {
+                    o.class_probs = Some(*p);
+                }
+                probs
+            }
+            None => &[],
+        };
         let motion = match &mut self.free_space {
             Some(free_space) => {
                 let sensor = &self.sensor;
@@ -131,6 +165,7 @@ impl Perception {
             ego,
             segments,
             observations: &self.observations,
+            classes,
             motion,
         })
     }
@@ -190,6 +225,7 @@ pub fn observations_from_segments(
             score: None,
             yaw_rad: None,
             source_index: i,
+            class_probs: None,
         });
     }
     reference

@@ -126,6 +126,7 @@ pub(super) fn track_pointrcnn(
                 score: Some(d.score),
                 yaw_rad: Some(b.heading_rad),
                 source_index: i,
+                class_probs: None,
             });
         }
         let tracked = pipeline

@@ -169,7 +169,21 @@ pub fn run_arms(opts: &SegmentsOptions, arms: &[Arm]) -> Result<Vec<SegmentsRepo
                 Some((p, b, m)) => (Some(p), Some(b), Some(m)),
                 None => (None, None, None),
             };
-            let per_arm = rows.into_iter().map(|r| vec![(None, r)]).collect();
+            // With classes, each group is scored on the rows of its own class's tracks (and
+            // data/ holds the people rows, data_vehicles/ the vehicles'); without, both on all.
+            let per_arm = rows
+                .into_iter()
+                .map(|(all, [people, vehicles])| {
+                    if opts.config.classification.enabled {
+                        vec![
+                            (Some(Group::People), people),
+                            (Some(Group::Vehicles), vehicles),
+                        ]
+                    } else {
+                        vec![(None, all)]
+                    }
+                })
+                .collect();
             (per_arm, points, boxes, motion, frames, n)
         }
         DetectorKind::PointRcnn => {
@@ -309,6 +323,20 @@ impl Scored<'_> {
                 &rows.world,
             )?;
         }
+        // (Segments only: PointRCNN's two runs number their tracks independently.)
+        if opts.detector == DetectorKind::Segments
+            && per_group.len() == 2
+            && per_group.iter().all(|(g, _)| g.is_some())
+        {
+            // Both groups' rows in one file, with their type column, for the per-class rule
+            // (kitti_to_bev.py + mot_oracle.py).
+            let mut both: Vec<KittiObject> = per_group
+                .iter()
+                .flat_map(|(_, r)| r.all.iter().cloned())
+                .collect();
+            both.sort_by_key(|o| (o.frame, o.track_id));
+            results::write_results(&out_dir.join("data_classes").join(self.name), &both)?;
+        }
         let rows_for = |g: Group| -> &TrackRows {
             per_group
                 .iter()
@@ -351,7 +379,7 @@ impl Scored<'_> {
 /// What [`track_segments`] returns: each arm's rows, the detection reports (by points, by
 /// boxes) if asked, frames and segments.
 type SegmentsRun = (
-    Vec<TrackRows>,
+    Vec<(TrackRows, [TrackRows; 2])>,
     Option<(DetectionReport, BoxReport, MotionReport)>,
     usize,
     usize,
@@ -375,7 +403,15 @@ fn track_segments(
         .collect::<Result<Vec<_>>>()?;
     let mut pipeline = Pipeline::with_trackings(&opts.config, &trackings)?;
     let mut rows: Vec<SegmentRowsSink> = (0..arms.len())
-        .map(|i| SegmentRowsSink::new(&seq.calib, range.start, i, opts.amodal))
+        .map(|i| {
+            SegmentRowsSink::new(
+                &seq.calib,
+                range.start,
+                i,
+                opts.amodal,
+                opts.config.tracking.class_decided_probability,
+            )
+        })
         .collect();
     let speeds = if opts.detection_report {
         let objects: Vec<&KittiObject> = labels.iter().collect();
@@ -436,7 +472,7 @@ fn track_segments(
         opts.detection_report
             .then_some((report.report, report.box_report, report.motion_report));
     Ok((
-        rows.into_iter().map(|r| r.rows).collect(),
+        rows.into_iter().map(|r| (r.rows, r.by_class)).collect(),
         detection,
         summary.frames,
         summary.segments,

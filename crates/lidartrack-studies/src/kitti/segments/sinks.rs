@@ -10,6 +10,7 @@ use super::box_report::BoxReport;
 use super::motion_report::MotionReport;
 use super::report::{DetectionReport, LabelBox};
 use crate::kitti::dataset::{Calib, KittiObject};
+use lidartrack::classify::SemanticClass;
 use lidartrack::detect::GroundFilter;
 use lidartrack::error::{Error, Result};
 use lidartrack::eval::Row;
@@ -57,26 +58,59 @@ fn observed_share(track: &Track) -> f64 {
     track.hits as f64 / (track.age_frames + 1) as f64
 }
 
+/// The class a track's rows are written as: a moving track is a person or a vehicle, whichever
+/// its segments make more likely (what moves is not a wall); a still one only when its class
+/// reaches probability `decided`; `None`: no row.
+pub(super) fn row_class(track: &Track, decided: f64) -> Option<SemanticClass> {
+    let p = track.class.probabilities();
+    let (person, vehicle) = (
+        SemanticClass::Person.index(),
+        SemanticClass::Vehicle.index(),
+    );
+    if track.moving {
+        return Some(if p[person] >= p[vehicle] {
+            SemanticClass::Person
+        } else {
+            SemanticClass::Vehicle
+        });
+    }
+    [SemanticClass::Person, SemanticClass::Vehicle]
+        .into_iter()
+        .find(|c| track.class.is(*c, decided))
+}
+
 /// A [`FrameSink`] that writes the KITTI rows of one tracker's tracks from segment frames.
 pub(super) struct SegmentRowsSink<'a> {
     calib: &'a Calib,
     first_frame: i64,
     tracker: usize,
     memory: Option<ExtentMemory>,
+    decided: f64,
     /// The rows so far.
     pub rows: TrackRows,
+    /// The rows of tracks whose most likely class is person (type `Pedestrian`), then vehicle
+    /// (type `Car`), so far.
+    pub by_class: [TrackRows; 2],
 }
 
 impl<'a> SegmentRowsSink<'a> {
     /// Rows of tracker `tracker` of a pipeline whose frame 0 is KITTI frame `first_frame`;
     /// with `amodal`, each track's amodal box ([`ExtentMemory`]) instead of its segment's.
-    pub(super) fn new(calib: &'a Calib, first_frame: i64, tracker: usize, amodal: bool) -> Self {
+    pub(super) fn new(
+        calib: &'a Calib,
+        first_frame: i64,
+        tracker: usize,
+        amodal: bool,
+        decided: f64,
+    ) -> Self {
         Self {
+            decided,
             calib,
             first_frame,
             tracker,
             memory: amodal.then(ExtentMemory::new),
             rows: TrackRows::default(),
+            by_class: Default::default(),
         }
     }
 }
@@ -101,7 +135,16 @@ impl FrameSink for SegmentRowsSink<'_> {
             if let Some(m) = &mut self.memory {
                 b = m.amodal(t.id, &b, heading);
             }
-            let row = result_row(self.calib, kitti_frame, t.id as i64, &b, observed_share(t));
+            let mut row = result_row(self.calib, kitti_frame, t.id as i64, &b, observed_share(t));
+            let k = match row_class(t, self.decided) {
+                Some(SemanticClass::Person) => Some((0, "Pedestrian")),
+                Some(SemanticClass::Vehicle) => Some((1, "Car")),
+                _ => None,
+            };
+            if let Some((k, name)) = k {
+                row.class = name.to_string();
+                self.by_class[k].push(&frame.ego, t, &b, row.clone());
+            }
             self.rows.push(&frame.ego, t, &b, row);
         }
         if let Some(m) = &mut self.memory {

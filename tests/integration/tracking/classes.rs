@@ -1,0 +1,184 @@
+//! Segment and track classes end to end (docs/method.md §5.5), on a simulated street that is
+//! none of the built-in scenarios the shipped model was trained on (other layout, sizes and
+//! seed): the per-point labels say what each segment is, and each track's accumulated class must
+//! agree with what it follows. On the real data: the shipped model is what the documented
+//! training command writes.
+
+use std::collections::HashMap;
+
+use lidartrack::classify::{LinearModel, SemanticClass};
+use lidartrack::config::Config;
+use lidartrack::pipeline::Pipeline;
+use lidartrack::sim::sim_source::SimSource;
+use lidartrack::sim::{Label, ObjectClass, Scenario};
+use lidartrack::source::ScanSource;
+use lidartrack::types::PoseTrack;
+
+const STREET: &str = r#"
+name = "held-out street"
+duration_s = 12.0
+[ego]
+path = [[-6.0, 0.0], [6.0, 0.0]]
+speed_mps = 1.0
+
+[[person]]
+height_m = 1.80
+width_m = 0.45
+depth_m = 0.30
+path = [[-10.0, 5.0], [10.0, 5.5]]
+speed_mps = 1.3
+
+[[person]]
+height_m = 1.62
+width_m = 0.42
+depth_m = 0.28
+path = [[8.0, -4.0], [-8.0, -6.0]]
+speed_mps = 1.1
+
+[[car]]
+x_m = 0.0
+y_m = 9.0
+yaw_rad = 0.1
+length_m = 4.2
+width_m = 1.75
+height_m = 1.45
+
+[[car]]
+x_m = -7.0
+y_m = -9.5
+yaw_rad = -0.05
+length_m = 4.8
+width_m = 1.9
+height_m = 1.6
+
+[[pole]]
+x_m = 5.0
+y_m = -3.0
+radius_m = 0.1
+height_m = 5.0
+
+[[tree]]
+x_m = -3.0
+y_m = -4.0
+trunk_radius_m = 0.2
+trunk_height_m = 2.5
+crown_radius_m = 1.5
+crown_half_height_m = 1.2
+
+[[wall]]
+x_m = 0.0
+y_m = 14.0
+yaw_rad = 0.0
+length_m = 20.0
+width_m = 0.3
+height_m = 2.2
+"#;
+
+/// The label most of a segment's points carry, if more than 70 % do.
+fn segment_label(labels: &[Label], indices: &[u32]) -> Option<Label> {
+    let mut count: HashMap<Label, usize> = HashMap::new();
+    for &i in indices {
+        if let Some(l) = labels.get(i as usize) {
+            *count.entry(*l).or_default() += 1;
+        }
+    }
+    count
+        .into_iter()
+        .find(|(_, n)| 10 * n > 7 * indices.len())
+        .map(|(l, _)| l)
+}
+
+#[test]
+fn confirmed_tracks_take_the_class_of_what_they_follow() {
+    let scenario = Scenario::from_toml_str(STREET, "street.toml").unwrap();
+    let mut source = SimSource::spawn(&scenario, 11, None).unwrap();
+    let classes: HashMap<u32, ObjectClass> = lidartrack::sim::Simulator::new(&scenario, 11)
+        .unwrap()
+        .scene()
+        .objects
+        .iter()
+        .map(|o| (o.id, o.class))
+        .collect();
+    let mut pipeline = Pipeline::new(&Config::default()).unwrap();
+    // (truth, the track's class) for every confirmed, observed track older than 1 s.
+    let mut pairs: Vec<(SemanticClass, SemanticClass)> = Vec::new();
+    while let Some(scan) = source.next_scan() {
+        let mut scan = scan.unwrap();
+        let Some(poses) = source.live_poses() else {
+            continue;
+        };
+        let poses: PoseTrack = poses.clone();
+        let labels = source.last_labels().to_vec();
+        let frame = pipeline.process(&mut scan, &poses).unwrap();
+        assert_eq!(frame.classes.len(), frame.segments.len());
+        for t in frame.tracks() {
+            let (Some(o), true) = (t.last_observation, t.is_confirmed() && t.age_s >= 1.0) else {
+                continue;
+            };
+            let truth = match segment_label(&labels, &frame.segments[o].point_indices) {
+                Some(Label::Person(_)) => SemanticClass::Person,
+                Some(Label::Static(id)) => match classes[&id] {
+                    ObjectClass::Car => SemanticClass::Vehicle,
+                    _ => SemanticClass::Other,
+                },
+                _ => continue,
+            };
+            pairs.push((truth, t.class.most_likely().0));
+        }
+    }
+    for class in SemanticClass::ALL {
+        let of: Vec<_> = pairs.iter().filter(|(t, _)| *t == class).collect();
+        let right = of.iter().filter(|(t, p)| t == p).count();
+        eprintln!("{class}: {right} of {} track-frames right", of.len());
+        assert!(of.len() >= 20, "{class}: only {} track-frames", of.len());
+        // People and cars are the point (measured: 100 % and 93 %). Structure is the known
+        // weakness (measured 63 %: the pole, the tree and wall ends taken for people or cars;
+        // docs/evaluation.md, "Segment classes"); this guards it from getting worse.
+        let need = if class == SemanticClass::Other {
+            0.5
+        } else {
+            0.8
+        };
+        assert!(
+            right as f64 >= need * of.len() as f64,
+            "{class}: {right} of {} right",
+            of.len()
+        );
+    }
+}
+
+#[test]
+fn the_shipped_model_is_what_the_documented_training_writes() {
+    let Some(root) = crate::common::data_file(
+        "the_shipped_model_is_what_the_documented_training_writes",
+        "objects/lidarnet",
+    ) else {
+        return;
+    };
+    let samples =
+        lidartrack_studies::classifier::gather(&lidartrack_studies::classifier::SampleOptions {
+            lidarnet: Some((root.clone(), 0.2)),
+            simulator_step: Some(10),
+            kitti: None,
+            kitti_block_frames: 31,
+        })
+        .unwrap();
+    let about = format!(
+        "{:?}, trained on {} segments: LiDARNet {} at 0.2 m/unit; the simulator's built-in \
+         scenarios, every 10th frame",
+        lidartrack_studies::classifier::SHIPPED_FAMILY,
+        samples.len(),
+        root.display()
+    );
+    let trained = lidartrack_studies::classifier::train(&samples, &about).unwrap();
+    let shipped = LinearModel::shipped().unwrap();
+    let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+    assert!(close(&trained.mean, &shipped.mean) && close(&trained.std, &shipped.std));
+    for (a, b) in trained.weights.iter().zip(&shipped.weights) {
+        assert!(
+            close(a, b),
+            "weights differ: retrain with the command in docs/evaluation.md"
+        );
+    }
+    assert!(close(&trained.bias, &shipped.bias));
+}
