@@ -36,6 +36,9 @@ struct SourceArgs {
     /// Take the simulator's built-in scenarios, every N-th frame.
     #[arg(long, value_name = "N")]
     sim_step: Option<usize>,
+    /// Seed of the simulated scans; the clutter yards' layouts are seeds SEED − 1 on.
+    #[arg(long, default_value_t = 1, value_name = "SEED")]
+    sim_seed: u64,
     /// KITTI tracking folder (label_02, calib, oxts, velodyne).
     #[arg(long, value_name = "DIR")]
     kitti: Option<PathBuf>,
@@ -91,6 +94,7 @@ impl SourceArgs {
         SampleOptions {
             lidarnet: self.lidarnet.clone().map(|p| (p, self.unit_m)),
             simulator_step: self.sim_step,
+            simulator_seed: self.sim_seed,
             kitti: self.kitti.clone().map(|p| (p, self.seq.clone())),
             kitti_block_frames: self.block_frames,
         }

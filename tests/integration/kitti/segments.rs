@@ -257,14 +257,14 @@ fn kitti_segments_slice_scored_by_kitti_agnostic() {
     // Pinned at commit time (frames 0..30, the paper's parameters, enhanced association, the
     // default amodal boxes, free-space motion evidence, the shipped classifier; `[idsw, fp, fn,
     // gt]`). With classes each group is scored on its own class's tracks: all rows' FP went
-    // from 402 and 424 (every track in both groups) to 21 and 7, the 8 vehicle switches
+    // from 402 and 424 (every track in both groups) to 12 and 10, the 8 vehicle switches
     // (parked cars split into pieces, the pieces mostly classed other now) to 0; most of the
     // vehicles' 26 misses are such pieces, no longer written as vehicles.
     let m = |k: &str, f: &str| ours[k][f].as_u64().unwrap();
     for (key, expected) in [
-        ("people", [0, 21, 8, 36]),
+        ("people", [0, 12, 8, 36]),
         ("people_moving", [0, 5, 8, 36]),
-        ("vehicles", [0, 7, 26, 55]),
+        ("vehicles", [0, 10, 26, 55]),
         ("vehicles_moving", [0, 1, 3, 31]),
     ] {
         assert_eq!(

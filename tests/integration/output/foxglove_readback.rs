@@ -30,6 +30,7 @@ fn frames() -> Vec<Frame> {
                     trail_m: (0..=k).map(|s| [s as f64, 0.0, 0.0]).collect(),
                     label: if j == 0 { "car".into() } else { String::new() },
                     moving: true,
+                    class: lidartrack::classify::SemanticClass::Vehicle,
                 })
                 .collect();
             let ego = Pose {

@@ -159,6 +159,7 @@ fn the_shipped_model_is_what_the_documented_training_writes() {
         lidartrack_studies::classifier::gather(&lidartrack_studies::classifier::SampleOptions {
             lidarnet: Some((root.clone(), 0.2)),
             simulator_step: Some(10),
+            simulator_seed: 1,
             kitti: None,
             kitti_block_frames: 31,
         })

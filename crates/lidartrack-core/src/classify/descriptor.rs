@@ -35,6 +35,9 @@ pub const DESCRIPTOR_NAMES: [&str; DESCRIPTOR_LEN] = [
 /// coplanar points).
 const LN_FLOOR: f64 = 1e-4;
 
+/// One return in this many is counted by [`AngularResolution::of_scan`].
+const RING_STRIDE: usize = 4;
+
 /// A scan's angular sampling: the angle between neighbouring columns and between neighbouring
 /// rings, radians. It turns a segment's size at its range into the number of returns a fully
 /// reflecting surface of that size would give.
@@ -62,7 +65,9 @@ impl AngularResolution {
     /// or too few returns to say.
     pub fn of_scan(points: &[Point], counts: &mut Vec<(u32, f64)>) -> Option<Self> {
         counts.clear();
-        for p in points {
+        // Every RING_STRIDE-th return: the counts scale back, and a ring's most populated
+        // count is all that is read of them.
+        for p in points.iter().step_by(RING_STRIDE) {
             let r = p.ring as usize;
             if counts.len() <= r {
                 counts.resize(r + 1, (0, f64::NAN));
@@ -81,11 +86,11 @@ impl AngularResolution {
                 continue;
             }
             rings += 1;
-            most = most.max(n);
+            most = most.max(n * RING_STRIDE as u32);
             lo = lo.min(el);
             hi = hi.max(el);
         }
-        (rings >= 2 && most >= 16 && hi > lo).then(|| Self {
+        (rings >= 2 && most >= 64 && hi > lo).then(|| Self {
             horizontal_rad: std::f64::consts::TAU / most as f64,
             vertical_rad: (hi - lo) / (rings - 1) as f64,
         })
@@ -93,11 +98,13 @@ impl AngularResolution {
 }
 
 /// The descriptor of one segment: its points `xyz` (sensor frame, metres, the sensor at the
-/// origin, z up), its eight raw features (`docs/method.md` §5.2), the number of rings it
-/// covers, the scan's resolution and the ground height under it (`None`: unknown, the segment
+/// origin, z up; all of them, or an even subset for a large segment), its number of points
+/// `num_points` (all of them), its eight raw features (`docs/method.md` §5.2), the number of
+/// rings it covers, the scan's resolution and the ground height under it (`None`: unknown, the segment
 /// is taken to stand on its lowest point). An empty point set gives zeros (and a model's bias).
 pub fn describe(
     xyz: &[[f64; 3]],
+    num_points: usize,
     features: &FeatureVector,
     layers: usize,
     res: &AngularResolution,
@@ -163,7 +170,7 @@ pub fn describe(
         ln(features[5]),
         ln(features[6]),
         ln(features[7].max(0.0).sqrt()),
-        ln(nf / (columns * rows)),
+        ln(num_points.max(n) as f64 / (columns * rows)),
         layers as f64 / rows,
         if height > 0.0 {
             (c[2] - zlo) / height
@@ -201,7 +208,7 @@ mod tests {
         let f = FeatureExtractor::new()
             .compute(xyz.iter().copied())
             .features;
-        describe(xyz, &f, layers, res, None)
+        describe(xyz, xyz.len(), &f, layers, res, None)
     }
 
     #[test]

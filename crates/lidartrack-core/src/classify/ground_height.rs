@@ -8,6 +8,8 @@ use crate::types::Point;
 /// Grid cell size, metres: coarse enough that most cells around an object hold ground returns,
 /// fine enough for a road's camber and a kerb.
 const CELL_M: f64 = 2.0;
+/// One return in this many is read.
+const GROUND_STRIDE: usize = 4;
 /// Half the grid's side, cells (±64 m).
 const HALF: i64 = 32;
 const SIDE: usize = (2 * HALF) as usize;
@@ -24,7 +26,13 @@ impl GroundHeight {
     pub fn build(&mut self, points: &[Point], ground: &[bool]) {
         self.cells.clear();
         self.cells.resize(SIDE * SIDE, (0.0, 0));
-        for (p, _) in points.iter().zip(ground).filter(|(_, &g)| g) {
+        // Every GROUND_STRIDE-th return: a cell's mean height needs no more.
+        for (p, _) in points
+            .iter()
+            .zip(ground)
+            .step_by(GROUND_STRIDE)
+            .filter(|(_, &g)| g)
+        {
             if let Some(i) = Self::cell(p.x as f64, p.y as f64) {
                 let c = &mut self.cells[i];
                 c.0 += p.z as f64;
@@ -79,14 +87,19 @@ mod tests {
 
     #[test]
     fn the_ground_under_a_point_is_the_mean_of_the_nearest_cell_with_ground() {
-        let pts = vec![
-            Point::from_xyz(1.0, 1.0, -1.8, 0.0),
-            Point::from_xyz(1.5, 0.5, -1.6, 0.0),
-            Point::from_xyz(1.2, 0.2, 5.0, 0.0), // not ground
-            Point::from_xyz(7.0, 1.0, -1.0, 0.0),
+        // Each return four times over: the grid reads one in GROUND_STRIDE.
+        let one = [
+            (Point::from_xyz(1.0, 1.0, -1.8, 0.0), true),
+            (Point::from_xyz(1.5, 0.5, -1.6, 0.0), true),
+            (Point::from_xyz(1.2, 0.2, 5.0, 0.0), false), // not ground
+            (Point::from_xyz(7.0, 1.0, -1.0, 0.0), true),
         ];
+        let (pts, mask): (Vec<Point>, Vec<bool>) = one
+            .iter()
+            .flat_map(|&(p, g)| std::iter::repeat_n((p, g), GROUND_STRIDE))
+            .unzip();
         let mut g = GroundHeight::default();
-        g.build(&pts, &[true, true, false, true]);
+        g.build(&pts, &mask);
         assert!((g.at(0.5, 1.9).unwrap() + 1.7).abs() < 1e-6);
         // Next to the first cell only (cells are 2 m): the ring at distance 1 holds it alone.
         assert!((g.at(3.0, 1.0).unwrap() + 1.7).abs() < 1e-6);

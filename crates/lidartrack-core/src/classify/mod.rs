@@ -77,6 +77,9 @@ impl std::str::FromStr for SemanticClass {
     }
 }
 
+/// Points of a segment its descriptor is computed from, at most.
+const MAX_DESCRIBED: usize = 512;
+
 /// Classifies a frame's segments with one model, keeping its buffers between frames.
 #[derive(Debug, Clone)]
 pub struct Classifier {
@@ -127,13 +130,24 @@ impl Classifier {
         self.descriptors.clear();
         for s in segments {
             self.xyz.clear();
-            self.xyz.extend(s.point_indices.iter().filter_map(|&i| {
-                points
-                    .get(i as usize)
-                    .map(|p| [p.x as f64, p.y as f64, p.z as f64])
-            }));
+            // Past MAX_DESCRIBED points an even subset describes a segment as well (sizes to
+            // within its point spacing) at a bounded cost per segment.
+            let step = s.point_indices.len().div_ceil(MAX_DESCRIBED).max(1);
+            self.xyz
+                .extend(s.point_indices.iter().step_by(step).filter_map(|&i| {
+                    points
+                        .get(i as usize)
+                        .map(|p| [p.x as f64, p.y as f64, p.z as f64])
+                }));
             let g = self.ground.at(s.centroid_m[0], s.centroid_m[1]);
-            let d = describe(&self.xyz, &s.features, s.num_layers, &res, g);
+            let d = describe(
+                &self.xyz,
+                s.point_indices.len(),
+                &s.features,
+                s.num_layers,
+                &res,
+                g,
+            );
             self.probs.push(self.model.predict(&d));
             self.descriptors.push(d);
         }

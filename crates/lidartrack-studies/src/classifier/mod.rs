@@ -18,9 +18,11 @@ use lidartrack::error::{Error, Result};
 pub use learn::{Confusion, Family, Fitted};
 pub use samples::{Sample, Source};
 
-/// The family and setting the shipped model uses: the best mean macro F1 over the study's three
-/// train-on-two, test-on-the-third protocols (0.583, tied with α = 0.1; the stronger
-/// regularisation taken; docs/evaluation.md).
+/// The family and setting the shipped model uses: of the families that give probabilities (a
+/// track's belief needs them), the best mean macro F1 over the study's three train-on-two,
+/// test-on-the-third rows (α = 1: 0.607; α = 0.1: 0.602, α = 0.01: 0.595; within 0.01 the most
+/// regularised would be taken, the differences being the folds' noise). Decision trees do
+/// better there (0.637–0.652) but give a class, not a probability (docs/evaluation.md).
 pub const SHIPPED_FAMILY: Family = Family::Logistic {
     quadratic: false,
     alpha: 1.0,
@@ -33,6 +35,9 @@ pub struct SampleOptions {
     pub lidarnet: Option<(PathBuf, f64)>,
     /// The simulator's built-in scenarios, every `n`-th frame.
     pub simulator_step: Option<usize>,
+    /// Seed of the simulator's scans and of its first clutter yard (the yards take the seeds
+    /// from it on).
+    pub simulator_seed: u64,
     /// KITTI tracking data and the sequences to take.
     pub kitti: Option<(PathBuf, Vec<u32>)>,
     /// Frames per KITTI fold block.
@@ -46,7 +51,11 @@ pub fn gather(opts: &SampleOptions) -> Result<Vec<Sample>> {
         out.extend(samples::lidarnet(root, *unit)?);
     }
     if let Some(step) = opts.simulator_step {
-        out.extend(samples::simulator(&Config::default(), step, 1)?);
+        out.extend(samples::simulator(
+            &Config::default(),
+            step,
+            opts.simulator_seed,
+        )?);
     }
     if let Some((data, seqs)) = &opts.kitti {
         for &s in seqs {

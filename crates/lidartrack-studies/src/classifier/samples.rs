@@ -108,6 +108,7 @@ pub fn lidarnet(root: &Path, unit_m: f64) -> Result<Vec<Sample>> {
         out.push(Sample {
             descriptor: describe(
                 &xyz,
+                xyz.len(),
                 &features,
                 rings.len(),
                 &res,
@@ -129,7 +130,8 @@ const MAJORITY: f64 = 0.7;
 pub const CLUTTER_YARDS: u64 = 8;
 
 /// The segments of every `step`-th frame of the simulator's built-in scenarios and of
-/// [`CLUTTER_YARDS`] yards of clutter, detected with
+/// [`CLUTTER_YARDS`] yards of clutter (layouts `seed − 1` on; the scans' noise `seed`), detected
+/// with
 /// `cfg`'s detection section and labelled by their points' majority label: people are
 /// persons, parked cars vehicles, walls, poles and trees other.
 pub fn simulator(cfg: &Config, step: usize, seed: u64) -> Result<Vec<Sample>> {
@@ -141,7 +143,7 @@ pub fn simulator(cfg: &Config, step: usize, seed: u64) -> Result<Vec<Sample>> {
         scenarios.push(Scenario::builtin(name)?);
     }
     for k in 0..CLUTTER_YARDS {
-        let text = clutter_scenario(k);
+        let text = clutter_scenario(seed.wrapping_sub(1).wrapping_add(k));
         scenarios.push(Scenario::from_toml_str(
             &text,
             &format!("clutter yard {k}"),
@@ -302,7 +304,7 @@ pub fn clutter_scenario(seed: u64) -> String {
              height_m = {:.2}\n",
             p[0],
             p[1],
-            rng.gen_range(0.0..3.14),
+            rng.gen_range(0.0..std::f64::consts::PI),
             rng.gen_range(0.3..5.0),
             rng.gen_range(0.1..1.2),
             rng.gen_range(0.3..3.0)
@@ -338,7 +340,7 @@ pub fn clutter_scenario(seed: u64) -> String {
              height_m = {:.2}\n",
             p[0],
             p[1],
-            rng.gen_range(0.0..3.14),
+            rng.gen_range(0.0..std::f64::consts::PI),
             rng.gen_range(3.6..5.2),
             rng.gen_range(1.6..2.0),
             rng.gen_range(1.35..1.9)
@@ -347,7 +349,7 @@ pub fn clutter_scenario(seed: u64) -> String {
     // A row of cars parked nose to tail, as along a kerb: each hides part of the next.
     {
         let p = spot(&mut rng, 12.0);
-        let yaw: f64 = rng.gen_range(0.0..3.14);
+        let yaw: f64 = rng.gen_range(0.0..std::f64::consts::PI);
         let mut along = -6.0;
         for _ in 0..4 {
             let length: f64 = rng.gen_range(3.6..5.2);
@@ -371,7 +373,7 @@ pub fn clutter_scenario(seed: u64) -> String {
              height_m = {:.2}\n",
             p[0],
             p[1],
-            rng.gen_range(0.0..3.14),
+            rng.gen_range(0.0..std::f64::consts::PI),
             rng.gen_range(4.8..6.5),
             rng.gen_range(1.9..2.1),
             rng.gen_range(1.9..2.6)

@@ -41,6 +41,7 @@ use foxglove::messages::{
 };
 use foxglove::{Channel, Context, McapWriter, McapWriterHandle};
 
+use crate::classify::SemanticClass;
 use crate::error::{Error, Result};
 use crate::types::{Point, Pose};
 
@@ -93,8 +94,12 @@ pub struct TrackBox {
     /// Optional class or status text shown after the id.
     pub label: String,
     /// Whether the track moves: moving tracks are drawn in their own colour, the others
-    /// (static structure, parked cars, people standing) in grey, so what moves stands out.
+    /// (static structure, parked cars, people standing) in their class's pale tint, so what
+    /// moves stands out.
     pub moving: bool,
+    /// The track's most likely class (docs/method.md §5.5): a still person is drawn pale
+    /// orange, a still vehicle pale blue, other still tracks grey; the class is in the label.
+    pub class: SemanticClass,
 }
 
 /// Everything written for one scan.
@@ -171,13 +176,16 @@ fn pose(x: f64, y: f64, z: f64, yaw: f64) -> Option<FgPose> {
     })
 }
 
-/// The cube of a track that does not move.
-const STILL_GREY: Color = Color {
-    r: 0.6,
-    g: 0.6,
-    b: 0.6,
-    a: 0.2,
-};
+/// The cube of a track that does not move, by class: people and vehicles keep a pale tint of
+/// their own, the rest is grey.
+fn still_colour(class: SemanticClass) -> Color {
+    let (r, g, b) = match class {
+        SemanticClass::Person => (1.0, 0.7, 0.4),
+        SemanticClass::Vehicle => (0.5, 0.7, 1.0),
+        SemanticClass::Other => (0.6, 0.6, 0.6),
+    };
+    Color { r, g, b, a: 0.25 }
+}
 
 /// A stable, well-spread colour per track id (golden-ratio hue steps).
 fn track_colour(id: u64, alpha: f64) -> Option<Color> {
@@ -426,7 +434,7 @@ impl FoxgloveWriter {
                 color: if t.moving {
                     track_colour(t.id, 0.35)
                 } else {
-                    Some(STILL_GREY)
+                    Some(still_colour(t.class))
                 },
             }],
             texts: vec![TextPrimitive {
@@ -490,5 +498,36 @@ impl Drop for FoxgloveWriter {
     fn drop(&mut self) {
         // Best effort: a writer dropped without `finish` still leaves a readable file.
         let _ = self.close();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_still_track_is_tinted_by_its_class_and_a_moving_one_keeps_its_own_colour() {
+        let dir = tempfile::tempdir().unwrap();
+        let w =
+            FoxgloveWriter::create(dir.path().join("t.mcap"), FoxgloveOptions::default()).unwrap();
+        let stamp = Timestamp::new(1, 0);
+        let colour = |class: SemanticClass, moving: bool| {
+            let t = TrackBox {
+                id: 3,
+                size_m: [0.5, 0.5, 1.7],
+                moving,
+                class,
+                ..Default::default()
+            };
+            w.track_entity(&t, stamp).cubes[0].color.unwrap()
+        };
+        let person = colour(SemanticClass::Person, false);
+        let vehicle = colour(SemanticClass::Vehicle, false);
+        let other = colour(SemanticClass::Other, false);
+        assert_eq!((person.r, person.g, person.b), (1.0, 0.7, 0.4));
+        assert_eq!((vehicle.r, vehicle.g, vehicle.b), (0.5, 0.7, 1.0));
+        assert_eq!((other.r, other.g, other.b), (0.6, 0.6, 0.6));
+        let moving = colour(SemanticClass::Person, true);
+        assert_eq!(Some(moving), track_colour(3, 0.35));
     }
 }

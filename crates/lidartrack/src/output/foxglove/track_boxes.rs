@@ -61,8 +61,10 @@ impl TrackBoxes {
                 yaw_rad: if speed > 0.3 { v[1].atan2(v[0]) } else { 0.0 },
                 velocity_mps: v,
                 trail_m: trail.iter().copied().collect(),
-                label: format!("{:?} {}", t.status, t.motion).to_lowercase(),
+                label: format!("{:?} {} {}", t.status, t.motion, t.class.most_likely().0)
+                    .to_lowercase(),
                 moving: t.moving,
+                class: t.class.most_likely().0,
             });
         }
         let live: HashSet<u64> = tracks.iter().map(|t| t.id).collect();
