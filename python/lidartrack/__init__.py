@@ -363,7 +363,8 @@ class Tracks(dict):
     """Track rows as columns (the columns of ``tracks.csv``): ``frame``, ``id``, ``x``, ``y``
     (world frame, metres), ``time_s``, ``vx``, ``vy`` (m/s), ``status`` (list of str),
     ``moving``, ``motion`` (list of str: undetermined, static, moving, stopped), ``hits``,
-    ``age_s``, ``covariance`` (R, 4, 4)."""
+    ``age_s``, ``class`` (list of str: person, vehicle, other; the most likely class of the
+    track's segments), ``class_p`` (its probability), ``covariance`` (R, 4, 4)."""
 
     def __len__(self) -> int:  # rows, not columns
         return int(len(self["id"]))
