@@ -107,7 +107,9 @@ class Config:
     :meth:`validate`), with the CLI's messages.
     """
 
-    SECTIONS: Tuple[str, ...] = ("sensor", "detection", "motion", "tracking", "velodyne")
+    SECTIONS: Tuple[str, ...] = (
+        "sensor", "detection", "classification", "motion", "tracking", "velodyne",
+    )
 
     def __init__(self, **sections: Mapping[str, Any]):
         data = json.loads(_rs.config_default_json())
@@ -137,6 +139,11 @@ class Config:
     def detection(self) -> Section:
         """Ground removal, RBNN-2 clustering, segmentation, feature normalisers."""
         return self._sections["detection"]
+
+    @property
+    def classification(self) -> Section:
+        """Segment classes (person, vehicle, other) and the model that gives them."""
+        return self._sections["classification"]
 
     @property
     def motion(self) -> Section:
