@@ -108,7 +108,8 @@ class Config:
     """
 
     SECTIONS: Tuple[str, ...] = (
-        "sensor", "detection", "classification", "motion", "tracking", "velodyne",
+        "sensor", "detection", "classification", "motion", "resegmentation", "tracking",
+        "velodyne",
     )
 
     def __init__(self, **sections: Mapping[str, Any]):
@@ -149,6 +150,11 @@ class Config:
     def motion(self) -> Section:
         """Free-space motion evidence: segments against the scan ``lag_s`` earlier."""
         return self._sections["motion"]
+
+    @property
+    def resegmentation(self) -> Section:
+        """Track-assisted re-segmentation: a segment holding several bodies is split."""
+        return self._sections["resegmentation"]
 
     @property
     def tracking(self) -> Section:

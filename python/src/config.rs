@@ -81,6 +81,7 @@ pub(crate) fn config_docs(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     use lidartrack::classify::ClassifyConfig;
     use lidartrack::detect::DetectionConfig;
     use lidartrack::motion::MotionConfig;
+    use lidartrack::resegment::ResegmentConfig;
     use lidartrack::sensor::velodyne::VelodyneConfig;
     use lidartrack::sensor::SensorConfig;
     use lidartrack::track::TrackingConfig;
@@ -107,6 +108,7 @@ pub(crate) fn config_docs(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     section::<DetectionConfig>(py, &out, "detection", &cfg.detection)?;
     section::<ClassifyConfig>(py, &out, "classification", &cfg.classification)?;
     section::<MotionConfig>(py, &out, "motion", &cfg.motion)?;
+    section::<ResegmentConfig>(py, &out, "resegmentation", &cfg.resegmentation)?;
     section::<TrackingConfig>(py, &out, "tracking", &cfg.tracking)?;
     section::<VelodyneConfig>(py, &out, "velodyne", &cfg.velodyne)?;
     Ok(out)

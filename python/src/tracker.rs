@@ -143,6 +143,7 @@ impl Tracker {
                 yaw_rad: yaws.as_ref().map(|y| y[i]),
                 source_index: i,
                 class_probs: None,
+                keep_out_of_model: false,
             })
             .collect();
         self.step(time_s, &ego, &obs)?;

@@ -9,7 +9,10 @@ def test_defaults_and_docs_are_the_cli_s(cli):
     assert cfg.detection.radius_m == 0.3  # the paper's r
     assert "RBNN-2" in cfg.detection.help("radius_m")
     docs = lidartrack.Config.docs()
-    assert set(docs) == {"sensor", "detection", "classification", "motion", "tracking", "velodyne"}
+    assert set(docs) == {
+        "sensor", "detection", "classification", "motion", "resegmentation", "tracking", "velodyne",
+    }
+    assert cfg.resegmentation.method == "kmeans"
 
 
 def test_toml_round_trip(tmp_path):

@@ -149,7 +149,15 @@ fn module_violations(crate_dir: &Path, above: &[&str]) -> Vec<String> {
 fn every_module_uses_only_the_layers_above_it() {
     let crates = workspace().join("crates");
     let core = [
-        "error", "text", "types", "detect", "classify", "motion", "track", "eval",
+        "error",
+        "text",
+        "types",
+        "detect",
+        "classify",
+        "motion",
+        "resegment",
+        "track",
+        "eval",
     ];
     let mut violations = module_violations(&crates.join("lidartrack-core"), &[]);
     violations.extend(module_violations(&crates.join("lidartrack"), &core));

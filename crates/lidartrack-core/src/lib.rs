@@ -20,6 +20,7 @@
 //! | detection | [`detect`] | scan → segments |
 //! | classification | [`classify`] | segments + their scan → a class probability per segment |
 //! | motion evidence | [`motion`] | scans + their poses + segments → free-space evidence per segment |
+//! | re-segmentation | [`resegment`] | segments + the tracks' predicted positions → segments split where one holds several bodies |
 //! | tracking, metrics | [`track`], [`eval`] | observations + ego pose → tracks; tracks + truth → metrics |
 //!
 
@@ -28,6 +29,7 @@ pub mod detect;
 pub mod error;
 pub mod eval;
 pub mod motion;
+pub mod resegment;
 pub mod text;
 pub mod track;
 pub mod types;

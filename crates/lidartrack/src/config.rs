@@ -16,6 +16,7 @@ use crate::classify::ClassifyConfig;
 use crate::detect::DetectionConfig;
 use crate::error::{Error, Result};
 use crate::motion::MotionConfig;
+use crate::resegment::ResegmentConfig;
 use crate::sensor::velodyne::VelodyneConfig;
 use crate::sensor::SensorConfig;
 use crate::track::{AssociationMode, TrackingConfig};
@@ -37,6 +38,10 @@ pub struct Config {
     /// through, and does that scan's segment leave space this one sees through
     /// (docs/method.md §6.4).
     pub motion: MotionConfig,
+    /// Track-assisted re-segmentation: a segment that two or more tracks claim, or whose
+    /// footprint holds two bodies, is split between them before association (docs/method.md
+    /// §6.5).
+    pub resegmentation: ResegmentConfig,
     /// Kalman-filter GNN tracking with the paper's geometric model, and the track life cycle
     /// (`docs/tracking.md`).
     pub tracking: TrackingConfig,
@@ -132,6 +137,7 @@ impl Config {
             ));
         }
         self.motion.validate()?;
+        self.resegmentation.validate()?;
         self.tracking.validate()?;
         let v = &self.velodyne;
         if !(v.cut_azimuth_deg.is_finite() && (0.0..360.0).contains(&v.cut_azimuth_deg)) {
@@ -163,6 +169,7 @@ impl Config {
         section(&mut out, "detection", &self.detection)?;
         section(&mut out, "classification", &self.classification)?;
         section(&mut out, "motion", &self.motion)?;
+        section(&mut out, "resegmentation", &self.resegmentation)?;
         section(&mut out, "tracking", &self.tracking)?;
         section(&mut out, "velodyne", &self.velodyne)?;
         Ok(out)

@@ -34,7 +34,7 @@
 //!
 //! ## Modules, by layer
 //!
-//! The core's modules ([`error`], [`types`], [`detect`], [`track`], [`eval`]) are
+//! The core's modules ([`error`], [`types`], [`detect`], [`resegment`], [`track`], [`eval`]) are
 //! `lidartrack-core`'s, re-exported here under the same names. Each module of this crate uses
 //! only those and modules of the rows above its own (`tests/integration/layering.rs` checks this
 //! table against the code), so data flows one way and nothing imports what imports it back:
@@ -53,7 +53,7 @@
 //! | application | [`run`] | one input → track files (what `lidartrack run` does) |
 //!
 
-pub use lidartrack_core::{classify, detect, error, eval, motion, text, track, types};
+pub use lidartrack_core::{classify, detect, error, eval, motion, resegment, text, track, types};
 
 pub mod config;
 pub mod dataset;

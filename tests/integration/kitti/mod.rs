@@ -2,6 +2,7 @@
 
 mod cli;
 mod cv;
+mod resegment;
 mod results;
 mod segments;
 mod tracking;

@@ -60,6 +60,10 @@ pub struct Observation {
     pub source_index: usize,
     /// The segment's class probabilities ([`crate::classify`]), when it was classified.
     pub class_probs: Option<crate::classify::ClassProbs>,
+    /// Used for association but kept out of the track's geometric model: a part of a split
+    /// segment ([`crate::resegment`]) when `[resegmentation] parts_update_geometric_model` is
+    /// false.
+    pub keep_out_of_model: bool,
 }
 
 impl Observation {

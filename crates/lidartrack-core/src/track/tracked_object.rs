@@ -119,7 +119,9 @@ impl Track {
         cov[(2, 2)] = cfg.initial_velocity_variance_m2_s2;
         cov[(3, 3)] = cfg.initial_velocity_variance_m2_s2;
         let mut geometric = GeometricModel::new(cfg.geometric_window);
-        geometric.push(obs);
+        if !obs.keep_out_of_model {
+            geometric.push(obs);
+        }
         let mut class = ClassBelief::default();
         if let Some(p) = &obs.class_probs {
             class.observe(p);
@@ -164,7 +166,7 @@ impl Track {
         ego: &Pose,
     ) {
         kalman::update(&mut self.state, &mut self.covariance, z, r);
-        if update_shape {
+        if update_shape && !obs.keep_out_of_model {
             self.geometric.push(obs);
         }
         self.last_observation = Some(obs.source_index);

@@ -73,6 +73,40 @@ impl Tracker {
         &self.tracks
     }
 
+    /// Where the tracks that may claim a segment expect to be at `time_s`, world frame, metres,
+    /// appended to `out` (the claims of [`crate::resegment`]): every track seen at least twice
+    /// (confirmed, or a tentative one past its birth) that is not decided a vehicle, predicted
+    /// with constant velocity as [`Tracker::update`] will (a still track that coasts stays
+    /// where it is; speeds capped as there). Nothing before the first frame.
+    pub fn predicted_positions(&self, time_s: f64, out: &mut Vec<[f64; 2]>) {
+        let Some(t0) = self.last_time_s else {
+            return;
+        };
+        let dt = (time_s - t0).max(0.0);
+        let cfg = &self.cfg;
+        for t in &self.tracks {
+            if t.hits < 2 || association::is_decided(t, SemanticClass::Vehicle, cfg) {
+                continue;
+            }
+            let mut v = t.velocity_mps();
+            if self.motion_aware && t.motion.is_still() && t.misses > 0 {
+                v = [0.0, 0.0];
+            }
+            let person = association::is_decided(t, SemanticClass::Person, cfg);
+            let cap = match (self.motion_aware, person) {
+                (true, true) => cfg.max_speed_mps.min(cfg.person_max_speed_mps),
+                (true, false) => cfg.max_speed_mps,
+                (false, true) => cfg.person_max_speed_mps,
+                (false, false) => f64::INFINITY,
+            };
+            let speed = v[0].hypot(v[1]);
+            if speed > cap {
+                v = [v[0] * cap / speed, v[1] * cap / speed];
+            }
+            out.push([t.state[0] + v[0] * dt, t.state[1] + v[1] * dt]);
+        }
+    }
+
     /// Group statistics of the last frame's association.
     pub fn last_association_stats(&self) -> AssociationStats {
         self.association.stats()

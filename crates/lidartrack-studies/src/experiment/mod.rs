@@ -28,6 +28,7 @@ pub mod figures;
 pub mod geometry_study;
 pub mod real_motion;
 pub mod report;
+pub mod resegment;
 pub mod stats;
 pub mod table;
 pub mod windows;
@@ -141,7 +142,7 @@ impl FrameSink for Recorder<'_> {
                 }
                 if let Some(f) = tr
                     .last_observation
-                    .and_then(|i| frame.observations.get(i))
+                    .and_then(|i| frame.observations_of(m).get(i))
                     .and_then(|o| o.features)
                 {
                     let q = self.models.entry(tr.id).or_default();

@@ -23,6 +23,7 @@ use super::windows::{
 use lidartrack::config::Config;
 use lidartrack::error::{Error, Result};
 use lidartrack::eval::Metrics;
+use lidartrack::resegment::ResegmentConfig;
 use lidartrack::track::TrackingConfig;
 
 /// A tracker configuration under comparison.
@@ -32,6 +33,8 @@ pub struct Arm {
     pub name: String,
     /// The configuration, association mode included.
     pub tracking: TrackingConfig,
+    /// Its re-segmentation (`enabled = false`: every segment is one observation).
+    pub resegmentation: ResegmentConfig,
 }
 
 /// One window's result for every arm.
@@ -213,7 +216,7 @@ fn run_window(
     let detected = detect_window_cached(rec, spec, cfg, opts)?;
     let mut tracked = Vec::with_capacity(arms.len());
     for a in arms {
-        tracked.push(track_window(&detected, &a.tracking, opts).map_err(|e| {
+        tracked.push(track_window(&detected, a, cfg, opts).map_err(|e| {
             e.in_context(format_args!("{}, arm {}", detected.scenario.name, a.name))
         })?);
     }

@@ -16,8 +16,9 @@ use super::real_motion::{run_real_motion, Arm, Comparison, Fold, RealMotionRun};
 use super::windows::{both_modes, RealMotionOptions, Recording};
 use lidartrack::config::Config;
 use lidartrack::error::Result;
+use lidartrack::resegment::{ResegmentConfig, SplitMethod};
 use lidartrack::track::geometric::GeometricParams;
-use lidartrack::track::{variants, TrackingConfig};
+use lidartrack::track::variants;
 
 /// What the report runs besides the windows themselves.
 #[derive(Debug, Clone, Default)]
@@ -60,18 +61,56 @@ pub struct RealMotionReport {
     pub cross_validation: Option<CrossValidation>,
 }
 
+/// Re-segmentation arms: `NAME-conventional` / `NAME-enhanced` applies NAME's change of the
+/// `[resegmentation]` section to that mode (names and what each changes).
+pub const RESEGMENT_VARIANTS: [(&str, &str); 5] = [
+    ("whole", "no re-segmentation: every segment is one observation (the paper's)"),
+    ("kmeans", "re-segmentation on, k-means split"),
+    ("gap-cut", "re-segmentation on, split at the widest empty interval"),
+    ("tracked-only", "re-segmentation on, k-means, only where two tracks claim a segment (no split by shape alone)"),
+    ("parts-frozen", "re-segmentation on, k-means, parts do not update the geometric model"),
+];
+
+fn resegment_variant(name: &str, base: &ResegmentConfig) -> Option<ResegmentConfig> {
+    let mut r = ResegmentConfig {
+        enabled: true,
+        ..base.clone()
+    };
+    match name {
+        "whole" => r.enabled = false,
+        "kmeans" => r.method = SplitMethod::Kmeans,
+        "gap-cut" => r.method = SplitMethod::GapCut,
+        "tracked-only" => {
+            r.method = SplitMethod::Kmeans;
+            r.min_pair_extent_m = 0.0;
+        }
+        "parts-frozen" => {
+            r.method = SplitMethod::Kmeans;
+            r.parts_update_geometric_model = false;
+        }
+        _ => return None,
+    }
+    Some(r)
+}
+
 /// The arms compared: conventional (the baseline), enhanced, then each variant asked for, in
-/// order, built on the enhanced configuration.
-pub fn arms(tracking: &TrackingConfig, variant_names: &[String]) -> Result<Vec<Arm>> {
-    let [conventional, enhanced] = both_modes(tracking);
+/// order: a tracking variant ([`variants::VARIANTS`]) built on the enhanced configuration, or
+/// a re-segmentation variant (`kmeans-conventional`, `whole-enhanced`, …:
+/// [`RESEGMENT_VARIANTS`]) on the mode it names. Every arm but the re-segmentation variants
+/// takes `cfg`'s `[resegmentation]`.
+pub fn arms(cfg: &Config, variant_names: &[String]) -> Result<Vec<Arm>> {
+    let [conventional, enhanced] = both_modes(&cfg.tracking);
+    let reseg = &cfg.resegmentation;
     let mut arms = vec![
         Arm {
             name: "conventional".into(),
-            tracking: conventional,
+            tracking: conventional.clone(),
+            resegmentation: reseg.clone(),
         },
         Arm {
             name: "enhanced".into(),
             tracking: enhanced.clone(),
+            resegmentation: reseg.clone(),
         },
     ];
     let wanted: Vec<&str> = if variant_names.iter().any(|v| v == "all") {
@@ -83,9 +122,22 @@ pub fn arms(tracking: &TrackingConfig, variant_names: &[String]) -> Result<Vec<A
         if name == "paper" {
             continue; // the paper's model is the `enhanced` arm
         }
+        let split = name.rsplit_once('-').and_then(|(change, mode)| {
+            let tracking = match mode {
+                "conventional" => &conventional,
+                "enhanced" => &enhanced,
+                _ => return None,
+            };
+            Some((tracking, resegment_variant(change, reseg)?))
+        });
+        let (tracking, resegmentation) = match split {
+            Some((t, r)) => (t.clone(), r),
+            None => (variants::variant(name, &enhanced)?, reseg.clone()),
+        };
         arms.push(Arm {
             name: name.to_string(),
-            tracking: variants::variant(name, &enhanced)?,
+            tracking,
+            resegmentation,
         });
     }
     Ok(arms)
@@ -100,7 +152,7 @@ pub fn run_report(
     opts: &ReportOptions,
     progress: impl FnMut(usize, usize) + Send,
 ) -> Result<RealMotionReport> {
-    let arms = arms(&cfg.tracking, &opts.variants)?;
+    let arms = arms(cfg, &opts.variants)?;
     let started = Instant::now();
     // The study reads every window's detections again.
     let keep = opts.keep_windows || opts.descriptor_study;

@@ -26,6 +26,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::events::{self, AmbiguousEvent, MERGED_MIN_POINTS};
+use super::real_motion::Arm;
+use super::resegment::{ArmResegmenter, SegmentCloud};
 use lidartrack::config::Config;
 use lidartrack::dataset::trajectories::Trajectories;
 use lidartrack::error::{Error, Result};
@@ -205,6 +207,8 @@ pub struct DetectedFrame {
     pub truth_ids: Vec<Option<i64>>,
     /// The observations' free-space motion evidence (`None` with `[motion] enabled = false`).
     pub motion: Option<FrameMotion>,
+    /// Per observation, the points of its segment when it could be split (re-segmentation).
+    pub clouds: Vec<Option<SegmentCloud>>,
 }
 
 /// A window simulated and detected.
@@ -270,7 +274,7 @@ fn cache_key(rec: &Recording, spec: &WindowSpec, cfg: &Config, opts: &RealMotion
         .map(|m| format!("{} {:?}", m.len(), m.modified().ok()))
         .unwrap_or_default();
     format!(
-        "v2 {} {stamp} {} {} {} {} {} {:?} {} {} {} {} {}",
+        "v3 {} {stamp} {} {} {} {} {} {:?} {} {} {} {} {}",
         rec.file.display(),
         spec.start_s,
         opts.window_s,
@@ -305,10 +309,14 @@ pub fn detect_window_cached(
         spec.index,
         fnv1a(&key)
     ));
-    if let Ok(text) = std::fs::read_to_string(&path) {
+    let clouds_path = path.with_extension("clouds");
+    if let (Ok(text), Ok(clouds)) = (
+        std::fs::read_to_string(&path),
+        super::resegment::read_clouds(&clouds_path),
+    ) {
         if let Ok(c) = serde_json::from_str::<CachedWindow>(&text) {
-            if c.key == key {
-                return Ok(DetectedWindow {
+            if c.key == key && clouds.len() == c.frames.len() {
+                let mut w = DetectedWindow {
                     spec: c.spec,
                     scenario: c.scenario,
                     frames: c
@@ -331,12 +339,22 @@ pub fn detect_window_cached(
                                 })
                                 .collect(),
                             motion: f.motion,
+                            clouds: Vec::new(),
                         })
                         .collect(),
                     truth: c.truth,
                     events: c.events,
                     true_poses: c.true_poses,
-                });
+                };
+                for (f, clouds) in w.frames.iter_mut().zip(clouds) {
+                    f.clouds = clouds;
+                }
+                if w.frames
+                    .iter()
+                    .all(|f| f.clouds.len() == f.observations.len())
+                {
+                    return Ok(w);
+                }
             }
         }
     }
@@ -375,6 +393,8 @@ pub fn detect_window_cached(
     let text = serde_json::to_string(&c)
         .map_err(|e| Error::invalid("cache", format!("cannot serialise a window: {e}")))?;
     std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+    let clouds: Vec<_> = w.frames.iter().map(|f| f.clouds.clone()).collect();
+    super::resegment::write_clouds(&clouds_path, &clouds)?;
     Ok(w)
 }
 
@@ -414,6 +434,16 @@ pub fn detect_window(
             .map_err(|e| e.in_context(format_args!("{name}, frame {frame}")))?;
         let labels = source.last_labels();
         let mut truth_ids = Vec::with_capacity(p.segments.len());
+        let vehicle = lidartrack::classify::SemanticClass::Vehicle.index();
+        let clouds = p
+            .segments
+            .iter()
+            .enumerate()
+            .map(|(s, seg)| {
+                let vehicle_p = p.classes.get(s).map_or(0.0, |c| c[vehicle]);
+                SegmentCloud::of(seg, &scan.points, cfg.detection.min_points, vehicle_p)
+            })
+            .collect();
         for seg in p.segments {
             counts.clear();
             for &i in &seg.point_indices {
@@ -445,6 +475,7 @@ pub fn detect_window(
             observations: p.observations.to_vec(),
             truth_ids,
             motion: p.motion.cloned(),
+            clouds,
         });
     }
     let true_poses = source.true_poses().to_vec();
@@ -488,17 +519,32 @@ pub struct TrackedWindow {
     pub rows: Vec<Row>,
 }
 
-/// Tracks `w` with `tracking` (its association mode included) and scores it.
+/// Tracks `w` with `arm` (its association mode and re-segmentation included; `cfg` gives the
+/// detection and sensor settings re-segmentation needs) and scores it.
 pub fn track_window(
     w: &DetectedWindow,
-    tracking: &TrackingConfig,
+    arm: &Arm,
+    cfg: &Config,
     opts: &RealMotionOptions,
 ) -> Result<TrackedWindow> {
+    let tracking = &arm.tracking;
     let mut pipeline = Pipeline::trackers_only(tracking, &[tracking.association])?;
+    let mut reseg = match arm.resegmentation.enabled {
+        true => Some(ArmResegmenter::new(cfg, &arm.resegmentation)?),
+        false => None,
+    };
     let mut rows = Vec::new();
     for f in &w.frames {
-        let frame =
-            pipeline.track_with_motion(f.time_s, &f.ego, &f.observations, f.motion.as_ref())?;
+        let frame = match &mut reseg {
+            Some(r) => {
+                let has_motion = r.frame(pipeline.tracker(), f);
+                let motion = has_motion.then_some(&r.motion);
+                pipeline.track_with_motion(f.time_s, &f.ego, &r.observations, motion)?
+            }
+            None => {
+                pipeline.track_with_motion(f.time_s, &f.ego, &f.observations, f.motion.as_ref())?
+            }
+        };
         for t in frame.tracks() {
             if t.status != TrackStatus::Tentative {
                 rows.push(Row {

@@ -78,6 +78,7 @@ fn observations(seq: &Sequence, dets: &[&Detection], obs: &mut Vec<Observation>)
             yaw_rad: Some(kt::rot_y_to_velo_yaw(d.rot_y)),
             source_index: i,
             class_probs: None,
+            keep_out_of_model: false,
         });
     }
 }

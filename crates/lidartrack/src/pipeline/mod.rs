@@ -14,9 +14,11 @@
 //! Every buffer is reused from frame to frame, so a stream of scans allocates next to nothing
 //! after the first frames.
 
+pub mod feedback;
 pub mod frame_loop;
 pub mod perception;
 
+pub use feedback::Feedback;
 pub use frame_loop::{process_source, FrameLoopOptions, FrameLoopSummary, FrameSink};
 pub use perception::{observations_from_segments, Perceived, Perception};
 
@@ -40,9 +42,10 @@ pub struct Frame<'a> {
     pub ego: Pose,
     /// The scan, when the frame came from one.
     pub scan: Option<&'a Scan>,
-    /// The object segments, sensor frame (empty for external observations).
+    /// The object segments the first tracker was given, sensor frame (empty for external
+    /// observations): as detected, or re-segmented by its tracks ([`Frame::segments_of`]).
     pub segments: &'a [Segment],
-    /// The observations the trackers were given (vehicle frame of `ego`).
+    /// The observations the first tracker was given (vehicle frame of `ego`).
     pub observations: &'a [Observation],
     /// Each segment's class probabilities (empty for external observations or with
     /// `[classification] enabled = false`).
@@ -51,9 +54,43 @@ pub struct Frame<'a> {
     pub motion: Option<&'a FrameMotion>,
     trackers: &'a [Tracker],
     update_s: &'a [f64],
+    /// Per tracker, its re-segmentation (empty when `[resegmentation]` is off).
+    feedback: &'a [Feedback],
 }
 
 impl<'a> Frame<'a> {
+    /// The segments tracker `i` was given (its tracks' `last_observation` index them).
+    pub fn segments_of(&self, i: usize) -> &'a [Segment] {
+        self.feedback
+            .get(i)
+            .map_or(self.segments, Feedback::segments)
+    }
+
+    /// The observations tracker `i` was given.
+    pub fn observations_of(&self, i: usize) -> &'a [Observation] {
+        self.feedback
+            .get(i)
+            .map_or(self.observations, Feedback::observations)
+    }
+
+    /// The class probabilities of [`Frame::segments_of`]`(i)`.
+    pub fn classes_of(&self, i: usize) -> &'a [crate::classify::ClassProbs] {
+        self.feedback.get(i).map_or(self.classes, Feedback::classes)
+    }
+
+    /// The motion evidence of [`Frame::segments_of`]`(i)`.
+    pub fn motion_of(&self, i: usize) -> Option<&'a FrameMotion> {
+        match self.feedback.get(i) {
+            Some(f) => f.motion(),
+            None => self.motion,
+        }
+    }
+
+    /// Tracker `i`'s re-segmentation, when `[resegmentation]` is on.
+    pub fn feedback_of(&self, i: usize) -> Option<&'a Feedback> {
+        self.feedback.get(i)
+    }
+
     /// The tracks of the first (or only) tracker after this frame, world frame.
     pub fn tracks(&self) -> &'a [Track] {
         self.trackers[0].tracks()
@@ -84,6 +121,7 @@ impl<'a> Frame<'a> {
 pub struct Pipeline {
     perception: Option<Perception>,
     trackers: Vec<Tracker>,
+    feedback: Vec<Feedback>,
     update_s: Vec<f64>,
     frames: usize,
 }
@@ -106,6 +144,11 @@ impl Pipeline {
     pub fn with_trackings(cfg: &Config, trackings: &[TrackingConfig]) -> Result<Self> {
         let mut p = Self::trackers_for(trackings)?;
         p.perception = Some(Perception::new(cfg)?);
+        for _ in trackings {
+            if let Some(f) = Feedback::of(cfg)? {
+                p.feedback.push(f);
+            }
+        }
         Ok(p)
     }
 
@@ -136,6 +179,7 @@ impl Pipeline {
             .collect::<Result<Vec<_>>>()?;
         Ok(Self {
             perception: None,
+            feedback: Vec::new(),
             update_s: vec![0.0; trackers.len()],
             trackers,
             frames: 0,
@@ -152,22 +196,36 @@ impl Pipeline {
             )
         })?;
         let p = perception.perceive(scan, poses)?;
-        let (ego, segments, observations, motion) = (p.ego, p.segments, p.observations, p.motion);
-        let classes = p.classes;
         let index = self.frames;
-        Self::update_trackers(
-            &mut self.trackers,
-            &mut self.update_s,
-            scan.timestamp_s,
-            &ego,
-            observations,
-            motion,
-        )?;
+        let time_s = scan.timestamp_s;
+        if self.feedback.is_empty() {
+            Self::update_trackers(
+                &mut self.trackers,
+                &mut self.update_s,
+                time_s,
+                &p.ego,
+                p.observations,
+                p.motion,
+            )?;
+        } else {
+            let inputs = self.trackers.iter_mut().zip(&mut self.feedback);
+            for ((tracker, f), took) in inputs.zip(self.update_s.iter_mut()) {
+                let started = Instant::now();
+                f.apply(tracker, time_s, &scan.points, &p);
+                tracker.update_with_motion(time_s, &p.ego, f.observations(), f.motion())?;
+                *took = started.elapsed().as_secs_f64();
+            }
+        }
         self.frames += 1;
+        let shared = (p.segments, p.observations, p.classes, p.motion);
+        let (segments, observations, classes, motion) = match self.feedback.first() {
+            Some(f) => (f.segments(), f.observations(), f.classes(), f.motion()),
+            None => shared,
+        };
         Ok(Frame {
             index,
-            time_s: scan.timestamp_s,
-            ego,
+            time_s,
+            ego: p.ego,
             scan: Some(scan),
             segments,
             observations,
@@ -175,6 +233,7 @@ impl Pipeline {
             motion,
             trackers: &self.trackers,
             update_s: &self.update_s,
+            feedback: &self.feedback,
         })
     }
 
@@ -220,6 +279,7 @@ impl Pipeline {
             motion,
             trackers: &self.trackers,
             update_s: &self.update_s,
+            feedback: &[],
         })
     }
 

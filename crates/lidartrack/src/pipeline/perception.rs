@@ -40,6 +40,8 @@ pub struct Perceived<'a> {
     pub classes: &'a [ClassProbs],
     /// The segments' free-space motion evidence (`None` with `[motion] enabled = false`).
     pub motion: Option<&'a FrameMotion>,
+    /// Per point of the scan, whether ground removal took it.
+    pub ground_mask: &'a [bool],
 }
 
 /// Scan → segments → observations, with every buffer reused from scan to scan.
@@ -167,6 +169,7 @@ impl Perception {
             observations: &self.observations,
             classes,
             motion,
+            ground_mask: self.detector.ground_mask(),
         })
     }
 
@@ -226,6 +229,7 @@ pub fn observations_from_segments(
             yaw_rad: None,
             source_index: i,
             class_probs: None,
+            keep_out_of_model: false,
         });
     }
     reference

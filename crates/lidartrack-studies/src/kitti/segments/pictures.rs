@@ -173,7 +173,7 @@ impl FrameSink for FrameViewSink {
         let mut view = FrameView {
             title: format!(
                 "frame {kitti_frame}: {} segments, {} confirmed tracks observed",
-                frame.segments.len(),
+                frame.segments_of(self.tracker).len(),
                 frame
                     .tracks_of(self.tracker)
                     .iter()
@@ -182,7 +182,7 @@ impl FrameSink for FrameViewSink {
             ),
             ..FrameView::default()
         };
-        for s in frame.segments {
+        for s in frame.segments_of(self.tracker) {
             let mut pts = Vec::with_capacity(s.point_indices.len());
             for &i in &s.point_indices {
                 let p = &scan.points[i as usize];
@@ -206,7 +206,7 @@ impl FrameSink for FrameViewSink {
             let (true, Some(j)) = (t.is_confirmed(), t.last_observation) else {
                 continue;
             };
-            let Some(s) = frame.segments.get(j) else {
+            let Some(s) = frame.segments_of(self.tracker).get(j) else {
                 continue;
             };
             if let Some(b) = fit_box(&scan.points, &s.point_indices, None) {

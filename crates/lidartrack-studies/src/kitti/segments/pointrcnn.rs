@@ -127,6 +127,7 @@ pub(super) fn track_pointrcnn(
                 yaw_rad: Some(b.heading_rad),
                 source_index: i,
                 class_probs: None,
+                keep_out_of_model: false,
             });
         }
         let tracked = pipeline

@@ -125,7 +125,7 @@ impl FrameSink for SegmentRowsSink<'_> {
             let (true, Some(j)) = (t.is_confirmed(), t.last_observation) else {
                 continue;
             };
-            let seg = frame.segments.get(j).ok_or_else(|| {
+            let seg = frame.segments_of(self.tracker).get(j).ok_or_else(|| {
                 Error::invalid("KITTI rows", format!("track {} names no segment {j}", t.id))
             })?;
             let heading = velocity_heading(t, &frame.ego);

@@ -66,14 +66,15 @@ impl FrameSink for FoxgloveSink {
         let points = frame.scan.map_or(&[][..], |s| &s.points[..]);
         self.labels.clear();
         self.labels.resize(points.len(), -1);
-        for (i, seg) in frame.segments.iter().enumerate() {
+        let segments = frame.segments_of(self.tracker);
+        for (i, seg) in segments.iter().enumerate() {
             for &k in &seg.point_indices {
                 self.labels[k as usize] = i as i32;
             }
         }
         let boxes = self.boxes.update(
             frame.tracks_of(self.tracker),
-            frame.segments,
+            segments,
             &frame.ego,
             self.sensor_height_m,
         );
