@@ -3,3 +3,4 @@
 mod cli;
 mod crosscheck;
 mod real_motion_stats;
+mod resegment;

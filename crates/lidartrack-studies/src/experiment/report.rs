@@ -63,12 +63,17 @@ pub struct RealMotionReport {
 
 /// Re-segmentation arms: `NAME-conventional` / `NAME-enhanced` applies NAME's change of the
 /// `[resegmentation]` section to that mode (names and what each changes).
-pub const RESEGMENT_VARIANTS: [(&str, &str); 5] = [
+pub const RESEGMENT_VARIANTS: [(&str, &str); 10] = [
     ("whole", "no re-segmentation: every segment is one observation (the paper's)"),
     ("kmeans", "re-segmentation on, k-means split"),
     ("gap-cut", "re-segmentation on, split at the widest empty interval"),
     ("tracked-only", "re-segmentation on, k-means, only where two tracks claim a segment (no split by shape alone)"),
     ("parts-frozen", "re-segmentation on, k-means, parts do not update the geometric model"),
+    ("height-0.5", "k-means, a body spans 0.5 m of height (not 0.8): 3 rings of an HDL-32E at 11 m"),
+    ("gap-narrow", "k-means, empty bands of 0.03 m tracked and 0.08 m by shape (not 0.05, 0.12)"),
+    ("claims-0.5", "k-means, a claim within 0.5 m of the segment's points (not 0.3)"),
+    ("extent-1.2", "k-means, a body's footprint up to 1.2 m long (not 0.9)"),
+    ("pair-0.6", "k-means, a footprint from 0.6 m may be two bodies (not 0.8)"),
 ];
 
 fn resegment_variant(name: &str, base: &ResegmentConfig) -> Option<ResegmentConfig> {
@@ -88,6 +93,14 @@ fn resegment_variant(name: &str, base: &ResegmentConfig) -> Option<ResegmentConf
             r.method = SplitMethod::Kmeans;
             r.parts_update_geometric_model = false;
         }
+        "height-0.5" => r.min_body_height_m = 0.5,
+        "gap-narrow" => {
+            r.min_gap_tracked_m = 0.03;
+            r.min_gap_untracked_m = 0.08;
+        }
+        "claims-0.5" => r.claim_radius_m = 0.5,
+        "extent-1.2" => r.max_body_extent_m = 1.2,
+        "pair-0.6" => r.min_pair_extent_m = 0.6,
         _ => return None,
     }
     Some(r)

@@ -236,6 +236,9 @@ struct CachedObservation {
     s: Option<[f64; 3]>,
     i: usize,
     t: Option<i64>,
+    /// Class probabilities (before v3 the cache dropped them, so a window read back was
+    /// tracked without classes where a fresh one had them).
+    c: Option<lidartrack::classify::ClassProbs>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -274,7 +277,7 @@ fn cache_key(rec: &Recording, spec: &WindowSpec, cfg: &Config, opts: &RealMotion
         .map(|m| format!("{} {:?}", m.len(), m.modified().ok()))
         .unwrap_or_default();
     format!(
-        "v3 {} {stamp} {} {} {} {} {} {:?} {} {} {} {} {}",
+        "v4 {} {stamp} {} {} {} {} {} {:?} {} {} {} {} {} {}",
         rec.file.display(),
         spec.start_s,
         opts.window_s,
@@ -287,6 +290,7 @@ fn cache_key(rec: &Recording, spec: &WindowSpec, cfg: &Config, opts: &RealMotion
         toml::to_string(&cfg.detection).unwrap_or_default(),
         toml::to_string(&cfg.sensor).unwrap_or_default(),
         toml::to_string(&cfg.motion).unwrap_or_default(),
+        toml::to_string(&cfg.classification).unwrap_or_default(),
     )
 }
 
@@ -335,6 +339,7 @@ pub fn detect_window_cached(
                                     features: o.f,
                                     size_m: o.s,
                                     source_index: o.i,
+                                    class_probs: o.c,
                                     ..Observation::default()
                                 })
                                 .collect(),
@@ -380,6 +385,7 @@ pub fn detect_window_cached(
                         s: o.size_m,
                         i: o.source_index,
                         t: *t,
+                        c: o.class_probs,
                     })
                     .collect(),
                 motion: f.motion.clone(),
