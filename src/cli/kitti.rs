@@ -110,6 +110,7 @@ pub fn run(args: KittiArgs) -> anyhow::Result<()> {
                 grid,
                 folds: args.folds,
                 threads: args.threads,
+                pool_with: args.cv_pool.clone(),
                 out_dir: Some(args.out),
             },
             &|done, total| bar.set(done, total),

@@ -83,6 +83,12 @@ pub struct KittiArgs {
     /// `birth_min_score=none,3`; repeat for several. `--cv-knob list` names them.
     #[arg(long, value_name = "NAME=V1,V2")]
     pub(super) cv_knob: Vec<String>,
+    /// With --cv: rank the candidates by the class's training criterion plus that of this
+    /// class on the same sequences (repeat for several), e.g. `--class Cyclist --cv-pool
+    /// Pedestrian`: a class with few objects takes the choice that holds for its kin too.
+    #[arg(long, value_name = "CLASS",
+          value_parser = PossibleValuesParser::new(DetectionClass::NAMES).try_map(|s| s.parse::<DetectionClass>()))]
+    pub(super) cv_pool: Vec<DetectionClass>,
     /// With --cv: worker threads.
     #[arg(long, value_name = "N", default_value_t = 2)]
     pub(super) threads: usize,

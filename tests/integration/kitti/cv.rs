@@ -204,3 +204,59 @@ fn cross_validation_folds_and_errors() {
         assert!(err.contains(msg), "{err}");
     }
 }
+
+/// `--cv-pool`: the candidates are ranked by the class's training criterion plus its kin's on
+/// the same sequences, each candidate's setting applied to both. Rebuilt here from the two
+/// classes cross-validated alone with the same grid: every fold's training scores are their
+/// sums, and the held-out figures are still the class's own.
+#[test]
+fn pooled_cross_validation_ranks_by_the_sum_of_the_classes_criteria() {
+    use lidartrack_studies::kitti::{grid, run_cv, CvOptions, DetectionClass, Latency};
+    let Some(data) = crate::common::data_file("kitti_cv_pool", "kitti-tracking") else {
+        return;
+    };
+    let g = grid(DetectionClass::Cyclist, Latency::Lag(10));
+    let opts = |class, pool_with| CvOptions {
+        data: data.clone(),
+        sequences: vec![0, 4, 17],
+        class,
+        grid: g.clone(),
+        folds: None,
+        threads: 2,
+        pool_with,
+        out_dir: None,
+    };
+    let cyclist = run_cv(&opts(DetectionClass::Cyclist, vec![])).unwrap();
+    let pedestrian = run_cv(&opts(DetectionClass::Pedestrian, vec![])).unwrap();
+    let pooled = run_cv(&opts(
+        DetectionClass::Cyclist,
+        vec![DetectionClass::Pedestrian],
+    ))
+    .unwrap();
+    assert_eq!(pooled.pooled_with, vec![DetectionClass::Pedestrian]);
+    for ((p, c), q) in pooled
+        .folds
+        .iter()
+        .zip(&cyclist.folds)
+        .zip(&pedestrian.folds)
+    {
+        for ((a, b), d) in p
+            .train_scores
+            .iter()
+            .zip(&c.train_scores)
+            .zip(&q.train_scores)
+        {
+            assert!((a - (b + d)).abs() < 1e-12, "{a} != {b} + {d}");
+        }
+    }
+    // Pooling a class with itself is the class alone.
+    let same = run_cv(&opts(
+        DetectionClass::Cyclist,
+        vec![DetectionClass::Cyclist],
+    ))
+    .unwrap();
+    assert_eq!(same.pooled.mota, cyclist.pooled.mota);
+    assert!(same.pooled_with.is_empty());
+    // The held-out figures are the cyclists': the ground truth is theirs.
+    assert_eq!(pooled.pooled.gt, cyclist.pooled.gt);
+}

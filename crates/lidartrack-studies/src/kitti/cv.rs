@@ -40,6 +40,11 @@ pub struct CvOptions {
     pub folds: Option<usize>,
     /// Worker threads (candidates are spread over them).
     pub threads: usize,
+    /// Classes whose training criterion is added to the class's own when candidates are ranked
+    /// (each with the same candidate's setting), so that a class with few objects takes the
+    /// choice that holds for its kin too; the held-out figures are still the class's own.
+    /// Empty: the class alone.
+    pub pool_with: Vec<DetectionClass>,
     /// Where to write the held-out results (`data/SSSS.txt`, each sequence from its fold's
     /// choice) and `cv.json`; `None`: nothing is written.
     pub out_dir: Option<PathBuf>,
@@ -85,6 +90,8 @@ pub struct CvReport {
     pub elapsed_s: f64,
     /// The class tracked and scored.
     pub class: DetectionClass,
+    /// The classes whose training criterion was added ([`CvOptions::pool_with`]).
+    pub pooled_with: Vec<DetectionClass>,
 }
 
 /// The ranks whose held-out figures show how flat the optimum is.
@@ -150,7 +157,37 @@ pub fn run_cv_with_progress(
     let folds = fold_indices(inputs.len(), opts.folds)?;
     let pools = Pools::new(&folds, &gt);
     let candidates = checked_candidates(&opts.grid)?;
-    let scores = score_candidates(opts, &inputs, &pools, &candidates, &gate, progress)?;
+    let mut scores = score_candidates(opts, &inputs, &pools, &candidates, &gate, progress)?;
+    for &kin in opts.pool_with.iter().filter(|&&c| c != opts.class) {
+        let kin_opts = CvOptions {
+            class: kin,
+            ..opts.clone()
+        };
+        let kin_inputs: Vec<SequenceInput> = opts
+            .sequences
+            .iter()
+            .map(|&s| SequenceInput::load(&opts.data, s, kin))
+            .collect::<Result<_>>()?;
+        let kin_gt: Vec<Vec<Row>> = kin_inputs
+            .iter()
+            .map(|i| i.gt_rows(true))
+            .collect::<Result<_>>()?;
+        let kin_pools = Pools::new(&folds, &kin_gt);
+        let kin_gate = score::options(kin);
+        let kin_scores = score_candidates(
+            &kin_opts,
+            &kin_inputs,
+            &kin_pools,
+            &candidates,
+            &kin_gate,
+            progress,
+        )?;
+        for (s, k) in scores.iter_mut().zip(&kin_scores) {
+            for (a, b) in s.iter_mut().zip(k) {
+                *a += b;
+            }
+        }
+    }
     let per_pool = |p: usize| -> Vec<f64> { scores.iter().map(|s| s[p]).collect() };
     let fold_reports: Vec<Fold> = folds
         .iter()
@@ -186,6 +223,12 @@ pub fn run_cv_with_progress(
         by_rank: held.by_rank,
         elapsed_s: t0.elapsed().as_secs_f64(),
         class: opts.class,
+        pooled_with: opts
+            .pool_with
+            .iter()
+            .copied()
+            .filter(|&c| c != opts.class)
+            .collect(),
     };
     if let Some(dir) = &opts.out_dir {
         write_json(&dir.join("cv.json"), &report)?;

@@ -67,10 +67,15 @@ impl Display for CvReport {
     /// best), and what all sequences together choose.
     fn fmt(&self, f: &mut Formatter<'_>) -> fmt::Result {
         let pct = |v: f64| 100.0 * v;
+        let kin: String = self
+            .pooled_with
+            .iter()
+            .map(|c| format!(", plus {}'s on the same sequences", c.name()))
+            .collect();
         writeln!(
             f,
             "cross-validation, class {}: {} candidates, {} folds, criterion MOTA + IDF1 + HOTA \
-             (%) of the training sequences pooled",
+             (%) of the training sequences pooled{kin}",
             self.class.name(),
             self.candidates.len(),
             self.folds.len()
