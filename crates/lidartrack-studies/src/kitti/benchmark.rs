@@ -64,6 +64,7 @@ impl SequenceInput {
             &self.others,
             preset.min_score,
             preset.cross_class_nms,
+            preset.cross_class_nms_margin,
         );
         track_sequence(&self.seq, &dets, self.class, &preset.tracking, preset.rule)
     }

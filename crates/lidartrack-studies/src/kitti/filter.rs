@@ -63,6 +63,7 @@ pub fn select_detections(
     others: &[Detection],
     min_score: f64,
     cross_class_nms: bool,
+    nms_margin: f64,
 ) -> Vec<Detection> {
     let mut by_frame: HashMap<i64, Vec<&Detection>> = HashMap::new();
     if cross_class_nms {
@@ -79,7 +80,7 @@ pub fn select_detections(
             let b = bev_box(d);
             !rivals
                 .iter()
-                .any(|o| o.score > d.score && intersection_m2(&b, &bev_box(o)) > 0.0)
+                .any(|o| o.score > d.score + nms_margin && intersection_m2(&b, &bev_box(o)) > 0.0)
         })
         .cloned()
         .collect()
@@ -122,11 +123,15 @@ mod tests {
             det(0, Cyclist, 5.0, 10.0, 2.0),
             det(0, Cyclist, -6.5, 10.0, 9.0), // x from −7.4 to −5.6; the pedestrian −5.4 … −4.6
         ];
-        let kept = select_detections(&own, &others, 1.0, true);
+        let kept = select_detections(&own, &others, 1.0, true, 0.0);
         let xs: Vec<(i64, f64)> = kept.iter().map(|d| (d.frame, d.loc_cam[0])).collect();
         assert_eq!(xs, vec![(0, 5.0), (0, -5.0), (1, 0.0)]);
+        // With a margin of 1 the cyclist 1 above the first pedestrian no longer suppresses it;
+        // with 0.99 it does.
+        assert_eq!(select_detections(&own, &others, 1.0, true, 1.0).len(), 4);
+        assert_eq!(select_detections(&own, &others, 1.0, true, 0.99).len(), 3);
         // Without suppression only the score threshold applies.
-        assert_eq!(select_detections(&own, &others, 1.0, false).len(), 4);
+        assert_eq!(select_detections(&own, &others, 1.0, false, 0.0).len(), 4);
     }
 
     #[test]

@@ -51,6 +51,9 @@ pub struct Preset {
     /// higher-scoring detection of another class is dropped (PointRCNN suppresses overlaps only
     /// within a class; a cyclist is often also detected as a pedestrian).
     pub cross_class_nms: bool,
+    /// With `cross_class_nms`: a detection is dropped only when the overlapping one of another
+    /// class scores more than this above it (PointRCNN logits; 0: any higher score).
+    pub cross_class_nms_margin: f64,
     /// What is written of the tracks.
     pub rule: OutputRule,
 }
@@ -176,6 +179,7 @@ fn base(class: DetectionClass, latency: Latency) -> Preset {
         tracking,
         min_score: 0.0,
         cross_class_nms: true,
+        cross_class_nms_margin: 0.0,
         rule,
     }
 }
@@ -228,6 +232,10 @@ pub const KNOBS: &[(&str, &str)] = &[
         "1: drop detections overlapping a higher-scoring one of another class",
     ),
     (
+        "nms_margin",
+        "cross-class NMS drops a detection only below another class's by more than this",
+    ),
+    (
         "min_confidence",
         "rule.min_confidence: mean score a track needs",
     ),
@@ -268,6 +276,7 @@ pub fn knob(name: &str, values: &[f64]) -> Result<Knob> {
         "box_cost_weight" => |p, v| p.tracking.box_cost_weight = opt(v),
         "min_score" => |p, v| p.min_score = v,
         "cross_class_nms" => |p, v| p.cross_class_nms = v != 0.0,
+        "nms_margin" => |p, v| p.cross_class_nms_margin = v,
         "min_confidence" => |p, v| p.rule.min_confidence = v,
         "min_evidence" => |p, v| p.rule.min_evidence = v,
         "max_mean_height_m" => |p, v| p.rule.max_mean_height_m = opt(v),
