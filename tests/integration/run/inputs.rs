@@ -231,17 +231,38 @@ fn simulated_pcap_decodes_to_the_simulated_points_and_tracks() {
 
 /// A free loopback port (released just before the run binds it).
 pub(super) fn free_port() -> u16 {
-    std::net::UdpSocket::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    free_ports::<1>()[0]
+}
+
+/// `N` distinct free loopback ports: all held at once while they are chosen, so two calls
+/// cannot return the same port the way two `free_port()` calls in a row can.
+pub(super) fn free_ports<const N: usize>() -> [u16; N] {
+    let sockets: Vec<std::net::UdpSocket> = (0..N)
+        .map(|_| std::net::UdpSocket::bind("127.0.0.1:0").unwrap())
+        .collect();
+    let mut ports = [0u16; N];
+    for (p, s) in ports.iter_mut().zip(&sockets) {
+        *p = s.local_addr().unwrap().port();
+    }
+    ports
 }
 
 /// Starts `run` with `run_args` (a live input) writing to `out`, waits until it listens,
 /// replays `pcap` with `replay_args` at the recorded rate, waits for the run's idle timeout
 /// and returns its stdout and stderr (panics if it fails).
 fn run_live(run_args: &[&str], out: &Path, pcap: &Path, replay_args: &[&str]) -> (String, String) {
+    try_run_live(run_args, out, pcap, replay_args)
+        .unwrap_or_else(|stderr| panic!("run did not start listening: {stderr}"))
+}
+
+/// [`run_live`], but `Err(stderr)` when the run could not bind its ports because another
+/// process took them between `free_ports` and the run (the caller may pick others).
+fn try_run_live(
+    run_args: &[&str],
+    out: &Path,
+    pcap: &Path,
+    replay_args: &[&str],
+) -> Result<(String, String), String> {
     let mut child = bin()
         .arg("run")
         .args(run_args)
@@ -264,8 +285,15 @@ fn run_live(run_args: &[&str], out: &Path, pcap: &Path, replay_args: &[&str]) ->
         }
         all
     });
-    rx.recv_timeout(Duration::from_secs(30))
-        .expect("run did not start listening");
+    if rx.recv_timeout(Duration::from_secs(30)).is_err() {
+        let _ = child.kill();
+        let _ = child.wait();
+        let stderr = reader.join().unwrap_or_default();
+        if stderr.contains("in use") {
+            return Err(stderr);
+        }
+        panic!("run did not start listening: {stderr}");
+    }
     ok(bin()
         .arg("replay")
         .arg(pcap)
@@ -286,7 +314,7 @@ fn run_live(run_args: &[&str], out: &Path, pcap: &Path, replay_args: &[&str]) ->
     std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut stdout).unwrap();
     let stderr = reader.join().unwrap();
     assert!(status.success(), "{stdout}\n{stderr}");
-    (stdout, stderr)
+    Ok((stdout, stderr))
 }
 
 #[test]
@@ -343,17 +371,28 @@ fn live_gps_poses_track_within_two_metres_of_the_file() {
         .arg("--out")
         .arg(&file_out));
     assert!(log.contains("GPRMC fixes of the capture"), "{log}");
-    let (data, gps) = (
-        format!("127.0.0.1:{}", free_port()),
-        format!("127.0.0.1:{}", free_port()),
-    );
     let live_out = tmp.path().join("live");
-    let (stdout, stderr) = run_live(
-        &["--udp", &data, "--gps-udp", &gps],
-        &live_out,
-        &pcap,
-        &["--to", &data, "--gps-to", &gps],
-    );
+    let mut attempt = 0;
+    let (stdout, stderr) = loop {
+        let [data_port, gps_port] = free_ports::<2>();
+        let (data, gps) = (
+            format!("127.0.0.1:{data_port}"),
+            format!("127.0.0.1:{gps_port}"),
+        );
+        match try_run_live(
+            &["--udp", &data, "--gps-udp", &gps],
+            &live_out,
+            &pcap,
+            &["--to", &data, "--gps-to", &gps],
+        ) {
+            Ok(r) => break r,
+            Err(e) if attempt < 3 => {
+                eprintln!("ports taken, trying others: {e}");
+                attempt += 1;
+            }
+            Err(e) => panic!("run did not start listening: {e}"),
+        }
+    };
     assert!(stderr.contains("position packets on udp"), "{stderr}");
     if stdout.contains("lost packet") || stdout.contains("before the first GPS fix") {
         // Datagrams dropped or late on a loaded machine: counted, not fatal; nothing to compare.
