@@ -2,7 +2,9 @@
 //! detection of the same frames as the reference of the same run (quote the ratio: this
 //! machine's speed varies). The frames are perceived once with the tracker of the default
 //! configuration and re-segmentation off; each frame's claims are that tracker's predictions
-//! for it, so the bench splits what a running tracker would ask to be split.
+//! for it, so the bench splits what a running tracker would ask to be split. `feedback` is the
+//! whole per-tracker stage of the pipeline (re-segmentation, the parts classified again and
+//! refused unless each is a person, the observations rebuilt).
 //! `cargo bench --bench resegment`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -10,12 +12,13 @@ use lidartrack::classify::ClassProbs;
 use lidartrack::config::Config;
 use lidartrack::detect::Detector;
 use lidartrack::detect::Segment;
-use lidartrack::pipeline::Pipeline;
+use lidartrack::pipeline::{Feedback, Perceived, Pipeline};
 use lidartrack::resegment::{Resegmenter, SegmentLimits};
 use lidartrack::sim::sim_source::SimSource;
 use lidartrack::sim::Scenario;
 use lidartrack::source::ScanSource;
-use lidartrack::types::{Point, Scan};
+use lidartrack::track::{Observation, Tracker};
+use lidartrack::types::{Point, Pose, Scan};
 
 struct Recorded {
     scan: Scan,
@@ -23,6 +26,12 @@ struct Recorded {
     segments: Vec<Segment>,
     classes: Vec<ClassProbs>,
     claims: Vec<[f64; 2]>,
+    /// What the pipeline's feedback stage is given: the tracker before this scan, the scan's
+    /// ego pose, observations and ground mask.
+    tracker: Tracker,
+    ego: Pose,
+    observations: Vec<Observation>,
+    ground: Vec<bool>,
 }
 
 fn record(cfg: &Config) -> Vec<Recorded> {
@@ -39,9 +48,8 @@ fn record(cfg: &Config) -> Vec<Recorded> {
             continue;
         };
         world.clear();
-        pipeline
-            .tracker()
-            .predicted_positions(scan.timestamp_s, &mut world);
+        let tracker = pipeline.tracker().clone();
+        tracker.predicted_positions(scan.timestamp_s, &mut world);
         let frame = pipeline.process(&mut scan, &poses).unwrap();
         let claims = world
             .iter()
@@ -51,12 +59,21 @@ fn record(cfg: &Config) -> Vec<Recorded> {
             })
             .collect();
         let (segments, classes) = (frame.segments.to_vec(), frame.classes.to_vec());
+        let (ego, observations) = (frame.ego, frame.observations.to_vec());
+        let ground = pipeline
+            .perception()
+            .map(|p| p.detector().ground_mask().to_vec())
+            .unwrap_or_default();
         out.push(Recorded {
             points: scan.points.clone(),
             scan,
             segments,
             classes,
             claims,
+            tracker,
+            ego,
+            observations,
+            ground,
         });
     }
     out
@@ -90,6 +107,34 @@ fn bench(c: &mut Criterion) {
             detector.detect(&f.scan).unwrap().len()
         })
     });
+    // What the pipeline spends per tracker: re-segmentation with the tracker's own claims, the
+    // parts classified again and refused unless each is a person, the observations rebuilt.
+    let mut feedback = Feedback::of(&cfg).unwrap().unwrap();
+    let mut l = 0;
+    group.bench_function("feedback", |b| {
+        b.iter(|| {
+            let f = &frames[l % frames.len()];
+            l += 1;
+            let perceived = Perceived {
+                ego: f.ego,
+                segments: &f.segments,
+                observations: &f.observations,
+                classes: &f.classes,
+                motion: None,
+                ground_mask: &f.ground,
+            };
+            feedback.apply(&f.tracker, f.scan.timestamp_s, &f.points, &perceived);
+            feedback.observations().len()
+        })
+    });
+    let kept = feedback.stats();
+    eprintln!(
+        "feedback, {} frames: {} split by tracks, {} by shape, {} undone by the classifier",
+        frames.len(),
+        kept.split_tracked,
+        kept.split_untracked,
+        kept.undone
+    );
     let splits = r.stats();
     eprintln!(
         "crowd, {} frames: {} candidates looked at, {} split by tracks, {} by shape, {} refused",
