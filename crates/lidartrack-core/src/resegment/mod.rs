@@ -116,15 +116,15 @@ impl Resegmenter {
             let vehicle_p = classes
                 .get(s)
                 .map_or(0.0, |p| p[SemanticClass::Vehicle.index()]);
-            claims_here.clear();
-            let m = self.cfg.claim_radius_m;
-            claims_here.extend(claims.iter().copied().filter(|c| {
-                c[0] >= seg.bbox_min_m[0] - m
-                    && c[0] <= seg.bbox_max_m[0] + m
-                    && c[1] >= seg.bbox_min_m[1] - m
-                    && c[1] <= seg.bbox_max_m[1] + m
-            }));
-            let outcome = if self.may_split(seg, claims_here.len()) {
+            let xy = |v: [f64; 3]| [v[0], v[1]];
+            self.claims_in_box(
+                xy(seg.bbox_min_m),
+                xy(seg.bbox_max_m),
+                claims,
+                &mut claims_here,
+            );
+            let diagonal = seg.extent_m[0].hypot(seg.extent_m[1]);
+            let outcome = if self.is_candidate(seg.num_points, diagonal, claims_here.len()) {
                 self.xyz.clear();
                 self.rings.clear();
                 for &i in &seg.point_indices {
@@ -230,13 +230,34 @@ impl Resegmenter {
         changed
     }
 
-    /// Whether a segment is worth gathering: two claims on it, or a footprint for two bodies.
-    fn may_split(&self, seg: &Segment, claims: usize) -> bool {
-        if !self.cfg.enabled || seg.num_points < 2 * self.limits.min_points {
+    /// The claims within `claim_radius_m` of a segment's ground-plane box (`min`, `max`, sensor
+    /// frame), into `out` (cleared): the only ones that may lie on its points.
+    pub fn claims_in_box(
+        &self,
+        min: [f64; 2],
+        max: [f64; 2],
+        claims: &[[f64; 2]],
+        out: &mut Vec<[f64; 2]>,
+    ) {
+        let m = self.cfg.claim_radius_m;
+        out.clear();
+        out.extend(
+            claims
+                .iter()
+                .copied()
+                .filter(|c| (0..2).all(|a| c[a] >= min[a] - m && c[a] <= max[a] + m)),
+        );
+    }
+
+    /// Whether a segment of `num_points` points, whose box has this ground-plane `diagonal_m`,
+    /// with `claims` claims in its box, is worth gathering: points for two segments, and two
+    /// claims on it or a footprint for two bodies.
+    pub fn is_candidate(&self, num_points: usize, diagonal_m: f64, claims: usize) -> bool {
+        if !self.cfg.enabled || num_points < 2 * self.limits.min_points {
             return false;
         }
-        let diagonal = seg.extent_m[0].hypot(seg.extent_m[1]);
-        claims >= 2 || (self.cfg.min_pair_extent_m > 0.0 && diagonal >= self.cfg.min_pair_extent_m)
+        claims >= 2
+            || (self.cfg.min_pair_extent_m > 0.0 && diagonal_m >= self.cfg.min_pair_extent_m)
     }
 
     fn count(&mut self, outcome: Outcome) {

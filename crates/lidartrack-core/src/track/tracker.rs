@@ -93,12 +93,7 @@ impl Tracker {
                 v = [0.0, 0.0];
             }
             let person = association::is_decided(t, SemanticClass::Person, cfg);
-            let cap = match (self.motion_aware, person) {
-                (true, true) => cfg.max_speed_mps.min(cfg.person_max_speed_mps),
-                (true, false) => cfg.max_speed_mps,
-                (false, true) => cfg.person_max_speed_mps,
-                (false, false) => f64::INFINITY,
-            };
+            let cap = speed_cap(cfg, self.motion_aware, person);
             let speed = v[0].hypot(v[1]);
             if speed > cap {
                 v = [v[0] * cap / speed, v[1] * cap / speed];
@@ -174,12 +169,7 @@ impl Tracker {
             // No track is predicted faster than its class allows (with motion evidence, than
             // any object: `max_speed_mps`).
             let person = association::is_decided(t, SemanticClass::Person, cfg);
-            let cap = match (self.motion_aware, person) {
-                (true, true) => cfg.max_speed_mps.min(cfg.person_max_speed_mps),
-                (true, false) => cfg.max_speed_mps,
-                (false, true) => cfg.person_max_speed_mps,
-                (false, false) => f64::INFINITY,
-            };
+            let cap = speed_cap(cfg, self.motion_aware, person);
             let speed = t.state[2].hypot(t.state[3]);
             if speed > cap {
                 let k = cap / speed;
@@ -374,6 +364,17 @@ impl Tracker {
             }
         }
         Ok(())
+    }
+}
+
+/// The fastest a track may be predicted to move, m/s: a decided person's class limit, and
+/// with motion evidence the limit of any object.
+fn speed_cap(cfg: &TrackingConfig, motion_aware: bool, person: bool) -> f64 {
+    match (motion_aware, person) {
+        (true, true) => cfg.max_speed_mps.min(cfg.person_max_speed_mps),
+        (true, false) => cfg.max_speed_mps,
+        (false, true) => cfg.person_max_speed_mps,
+        (false, false) => f64::INFINITY,
     }
 }
 

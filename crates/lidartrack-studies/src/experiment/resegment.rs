@@ -14,6 +14,7 @@ use lidartrack::config::Config;
 use lidartrack::detect::{Normaliser, Segment};
 use lidartrack::error::{Error, Result};
 use lidartrack::motion::FrameMotion;
+use lidartrack::pipeline::feedback::part_observation;
 use lidartrack::resegment::{ResegmentConfig, Resegmenter, SegmentLimits};
 use lidartrack::track::{Observation, Tracker};
 use lidartrack::types::Point;
@@ -120,21 +121,22 @@ impl ArmResegmenter {
         }
         self.observations.clear();
         self.parents.clear();
-        let r = self.resegmenter.config().claim_radius_m;
         for (s, o) in f.observations.iter().enumerate() {
             let cloud = f.clouds.get(s).and_then(Option::as_ref);
             let parts = match cloud {
                 Some(c) => {
-                    self.here.clear();
-                    self.here.extend(self.claims.iter().copied().filter(|p| {
-                        (0..2).all(|a| p[a] >= c.bbox_m[0][a] - r && p[a] <= c.bbox_m[1][a] + r)
-                    }));
+                    self.resegmenter.claims_in_box(
+                        c.bbox_m[0],
+                        c.bbox_m[1],
+                        &self.claims,
+                        &mut self.here,
+                    );
                     let diagonal =
                         (c.bbox_m[1][0] - c.bbox_m[0][0]).hypot(c.bbox_m[1][1] - c.bbox_m[0][1]);
-                    let cfg = self.resegmenter.config();
-                    let candidate = self.here.len() >= 2
-                        || (cfg.min_pair_extent_m > 0.0 && diagonal >= cfg.min_pair_extent_m);
-                    if candidate {
+                    if self
+                        .resegmenter
+                        .is_candidate(c.xyz.len(), diagonal, self.here.len())
+                    {
                         self.resegmenter
                             .split_cloud(&c.xyz, &c.rings, &self.here, c.vehicle_p)
                     } else {
@@ -152,15 +154,23 @@ impl ArmResegmenter {
             }
             let Some(c) = cloud else { continue };
             for part in parts {
-                let mut p = o.clone();
-                p.source_index = self.observations.len();
-                p.position_vehicle_m[0] += part.shape.centroid[0] - c.centroid_m[0];
-                p.position_vehicle_m[1] += part.shape.centroid[1] - c.centroid_m[1];
-                p.features = Some(self.normaliser.apply(&part.shape.features));
-                p.size_m = Some(part.extent_m);
-                p.class_probs = None;
-                p.keep_out_of_model = !self.parts_in_model;
-                self.observations.push(p);
+                let offset = [
+                    part.shape.centroid[0] - c.centroid_m[0],
+                    part.shape.centroid[1] - c.centroid_m[1],
+                ];
+                let p = part_observation(
+                    o,
+                    offset,
+                    &part.shape.features,
+                    part.extent_m,
+                    &self.normaliser,
+                    !self.parts_in_model,
+                );
+                self.observations.push(Observation {
+                    source_index: self.observations.len(),
+                    class_probs: None,
+                    ..p
+                });
                 self.parents.push(s);
             }
         }

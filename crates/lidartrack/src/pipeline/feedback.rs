@@ -14,9 +14,31 @@ use crate::error::Result;
 use crate::motion::FrameMotion;
 use crate::resegment::{ResegmentStats, Resegmenter, SegmentLimits};
 use crate::track::{Observation, Tracker};
-use crate::types::Point;
+use crate::types::{FeatureVector, Point};
 
 use super::perception::{classifier_of, Perceived};
+
+/// The observation of a part of a split segment: its parent's (`whole`) moved by the part's
+/// centroid offset from the parent's (`offset_m`, x and y, metres: the parent's deskewing
+/// carries over), with the part's own raw `features` (normalised here) and box `extent_m`;
+/// `keep_out_of_model` as `[resegmentation] parts_update_geometric_model` is false. The class
+/// is left as the parent's for the caller to replace.
+pub fn part_observation(
+    whole: &Observation,
+    offset_m: [f64; 2],
+    features: &FeatureVector,
+    extent_m: [f64; 3],
+    normaliser: &Normaliser,
+    keep_out_of_model: bool,
+) -> Observation {
+    let mut o = whole.clone();
+    o.position_vehicle_m[0] += offset_m[0];
+    o.position_vehicle_m[1] += offset_m[1];
+    o.features = Some(normaliser.apply(features));
+    o.size_m = Some(extent_m);
+    o.keep_out_of_model = keep_out_of_model;
+    o
+}
 
 /// One tracker's re-segmentation and what it made of the last scan.
 #[derive(Debug)]
@@ -27,6 +49,8 @@ pub struct Feedback {
     offset_m: [f64; 2],
     parts_in_model: bool,
     min_part_person: f64,
+    /// Parents of the parts the classifier refused this scan.
+    no_body: Vec<usize>,
     claims_world: Vec<[f64; 2]>,
     claims: Vec<[f64; 2]>,
     observations: Vec<Observation>,
@@ -52,6 +76,7 @@ impl Feedback {
             offset_m: [cfg.sensor.offset_x_m, cfg.sensor.offset_y_m],
             parts_in_model: cfg.resegmentation.parts_update_geometric_model,
             min_part_person: cfg.resegmentation.min_part_person_probability,
+            no_body: Vec::new(),
             claims_world: Vec::new(),
             claims: Vec::new(),
             observations: Vec::new(),
@@ -74,24 +99,36 @@ impl Feedback {
         }));
         self.resegmenter
             .resegment(points, p.segments, p.classes, &self.claims);
+        // Classes of the output segments: the detected ones' unless a split happened, when the
+        // parts are classified; a part the classifier does not take for a person is no body, so
+        // its segment is made whole again (docs/method.md §6.5) and the rest classified anew.
+        self.classes.clear();
+        let mut classified = false;
         if let Some(c) = &mut self.classifier {
-            // A part the classifier does not take for a person is no body: its segment stays
-            // whole (docs/method.md §6.5).
-            if self.resegmenter.is_part().iter().any(|&b| b) {
-                let probs = c.classify(points, ground, self.resegmenter.segments());
-                let min_p = self.min_part_person;
-                let person = SemanticClass::Person.index();
-                let no_body: Vec<usize> = probs
-                    .iter()
-                    .zip(self.resegmenter.parents())
-                    .zip(self.resegmenter.is_part())
-                    .filter(|((q, _), &part)| part && q[person] < min_p)
-                    .map(|((_, &parent), _)| parent)
-                    .collect();
-                if !no_body.is_empty() {
-                    self.resegmenter
-                        .undo_splits(p.segments, |parent| no_body.contains(&parent));
+            // Each round that refuses a part makes at least one segment whole again: it ends.
+            loop {
+                if !self.resegmenter.is_part().iter().any(|&b| b) {
+                    break;
                 }
+                let probs = c.classify(points, ground, self.resegmenter.segments());
+                let person = SemanticClass::Person.index();
+                self.no_body.clear();
+                self.no_body.extend(
+                    probs
+                        .iter()
+                        .zip(self.resegmenter.parents())
+                        .zip(self.resegmenter.is_part())
+                        .filter(|((q, _), &part)| part && q[person] < self.min_part_person)
+                        .map(|((_, &parent), _)| parent),
+                );
+                if self.no_body.is_empty() {
+                    self.classes.extend_from_slice(probs);
+                    classified = true;
+                    break;
+                }
+                let no_body = &self.no_body;
+                self.resegmenter
+                    .undo_splits(p.segments, |parent| no_body.contains(&parent));
             }
         }
         let segments = self.resegmenter.segments();
@@ -99,31 +136,32 @@ impl Feedback {
         let is_part = self.resegmenter.is_part();
         self.observations.clear();
         for (k, (seg, &parent)) in segments.iter().zip(parents).enumerate() {
-            let mut o = p.observations[parent].clone();
-            o.source_index = k;
-            if is_part[k] {
-                let whole = &p.segments[parent];
-                o.position_vehicle_m[0] += seg.centroid_m[0] - whole.centroid_m[0];
-                o.position_vehicle_m[1] += seg.centroid_m[1] - whole.centroid_m[1];
-                o.features = Some(self.normaliser.apply(&seg.features));
-                o.size_m = Some(seg.extent_m);
-                o.keep_out_of_model = !self.parts_in_model;
-            }
-            self.observations.push(o);
+            let whole = &p.observations[parent];
+            let o = if is_part[k] {
+                let c = p.segments[parent].centroid_m;
+                part_observation(
+                    whole,
+                    [seg.centroid_m[0] - c[0], seg.centroid_m[1] - c[1]],
+                    &seg.features,
+                    seg.extent_m,
+                    &self.normaliser,
+                    !self.parts_in_model,
+                )
+            } else {
+                whole.clone()
+            };
+            self.observations.push(Observation {
+                source_index: k,
+                ..o
+            });
         }
-        self.classes.clear();
-        let any_part = is_part.iter().any(|&b| b);
-        match (&mut self.classifier, any_part) {
-            (Some(c), true) => {
-                let probs = c.classify(points, ground, segments);
-                self.classes.extend_from_slice(probs);
-                for (o, q) in self.observations.iter_mut().zip(probs) {
-                    o.class_probs = Some(*q);
-                }
+        if classified {
+            for (o, q) in self.observations.iter_mut().zip(&self.classes) {
+                o.class_probs = Some(*q);
             }
-            _ => self
-                .classes
-                .extend(parents.iter().filter_map(|&s| p.classes.get(s).copied())),
+        } else {
+            self.classes
+                .extend(parents.iter().filter_map(|&s| p.classes.get(s).copied()));
         }
         self.has_motion = p.motion.is_some();
         if let Some(m) = p.motion {
