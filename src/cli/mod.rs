@@ -16,6 +16,8 @@ mod kitti;
 mod kitti_args;
 mod progress;
 mod replay;
+#[cfg(feature = "ros2")]
+mod ros2;
 mod run;
 mod simulate;
 
@@ -58,6 +60,9 @@ enum Command {
     Convert(convert::ConvertArgs),
     /// Send a capture's Velodyne packets over UDP with their recorded timing.
     Replay(replay::ReplayArgs),
+    /// Live ROS 2 node: PointCloud2/VelodyneScan and Odometry or /tf in, Autoware TrackedObjects, markers and diagnostics out.
+    #[cfg(feature = "ros2")]
+    Ros2(ros2::Ros2Args),
     /// List the topics, types and message counts of a ROS 2 bag.
     Info(info::InfoArgs),
     /// Track KITTI tracking detections and score them with kitti-score's rule.
@@ -80,6 +85,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Convert(args) => convert::run(args),
         Command::Replay(args) => replay::run(args),
+        #[cfg(feature = "ros2")]
+        Command::Ros2(args) => ros2::run(args),
         Command::Info(args) => info::run(args),
         Command::Kitti(args) => kitti::run(args),
     }

@@ -13,6 +13,8 @@ mod kitti;
 mod layering;
 mod output;
 mod profiles;
+#[cfg(feature = "ros2")]
+mod ros2;
 mod run;
 mod simulation;
 mod tracking;

@@ -50,7 +50,7 @@
 //! | pipeline | [`pipeline`] | scan (or external boxes) + ego poses → segments, observations, tracks; the frame loop |
 //! | output | [`output`] | frames → track files, Foxglove MCAP and live view (WebSocket) |
 //! | inputs | [`input`] | whatever the user names (file, folder, bag, socket) → a scan source and its poses |
-//! | application | [`run`] | one input → track files (what `lidartrack run` does) |
+//! | application | [`run`], [`ros2`] | one input → track files (what `lidartrack run` does); DDS topics → a live ROS 2 node's tracked objects (feature `ros2`) |
 //!
 
 pub use lidartrack_core::{classify, detect, error, eval, motion, resegment, text, track, types};
@@ -61,6 +61,8 @@ pub mod formats;
 pub mod input;
 pub mod output;
 pub mod pipeline;
+#[cfg(feature = "ros2")]
+pub mod ros2;
 pub mod run;
 pub mod sensor;
 pub mod sim;

@@ -24,6 +24,7 @@ pub mod writer;
 use std::path::{Path, PathBuf};
 
 pub use crate::types::PoseSelector;
+pub use pose::TfChain;
 pub use storage::{BagMetadata, MessageReader, RawMessage, StorageKind, TopicInfo};
 pub use velodyne_source::VelodyneBagSource;
 pub use writer::BagWriter;

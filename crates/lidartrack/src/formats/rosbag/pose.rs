@@ -91,7 +91,7 @@ fn tf_poses(
         .vehicle_frame
         .clone()
         .unwrap_or_else(|| "base_link".into());
-    let mut edges: HashMap<String, (String, Transform)> = HashMap::new();
+    let mut chain = TfChain::new(&vehicle, sel.world_frame.clone());
     let mut poses = Vec::new();
     for raw in bag.messages(&names) {
         let raw = raw.map_err(|e| ctx.storage_error(e))?;
@@ -103,14 +103,8 @@ fn tf_poses(
                 continue;
             }
         };
-        for t in &msg.transforms {
-            edges.insert(
-                t.child_frame_id.clone(),
-                (t.header.frame_id.clone(), t.transform),
-            );
-        }
-        if let Some((stamp, total)) = chain_to_world(&edges, &msg, &vehicle, &sel.world_frame) {
-            poses.push(to_pose(stamp, &total.translation, &total.rotation));
+        if let Some(pose) = chain.update(&msg) {
+            poses.push(pose);
         }
     }
     if poses.is_empty() {
@@ -123,6 +117,41 @@ fn tf_poses(
         ));
     }
     Ok(poses)
+}
+
+/// The `/tf` tree as far as it has been seen, and the vehicle's pose in the world frame
+/// whenever a message changes a link of the chain between them. Used for bags and by the live
+/// ROS 2 node.
+#[derive(Debug, Clone)]
+pub struct TfChain {
+    /// child → (parent, child → parent transform).
+    edges: HashMap<String, (String, Transform)>,
+    vehicle: String,
+    world_frame: Option<String>,
+}
+
+impl TfChain {
+    /// A chain from `vehicle` up to `world_frame` (`None`: `map`, else `odom`).
+    pub fn new(vehicle: &str, world_frame: Option<String>) -> Self {
+        Self {
+            edges: HashMap::new(),
+            vehicle: vehicle.to_string(),
+            world_frame,
+        }
+    }
+
+    /// Takes the transforms of `msg` (from `/tf` or `/tf_static`); the vehicle's new pose when
+    /// the chain reaches the world frame and `msg` changed a link on it.
+    pub fn update(&mut self, msg: &cdr::TfMessage) -> Option<Pose> {
+        for t in &msg.transforms {
+            self.edges.insert(
+                t.child_frame_id.clone(),
+                (t.header.frame_id.clone(), t.transform),
+            );
+        }
+        let (stamp, total) = chain_to_world(&self.edges, msg, &self.vehicle, &self.world_frame)?;
+        Some(to_pose(stamp, &total.translation, &total.rotation))
+    }
 }
 
 /// Walks from the `vehicle` frame up the `edges` (child → parent and transform) to the world

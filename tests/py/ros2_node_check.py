@@ -1,0 +1,353 @@
+"""Drives `lidartrack ros2` over DDS with Cyclone DDS (an independent implementation) and checks
+what it publishes. Run by tests/integration/ros2/ inside a network namespace of its own.
+
+  codec    OUT                 : writes Cyclone's CDR bytes of hand-built messages (no DDS)
+  equality SCANS WORK -- NODE  : publishes the scans of a `lidartrack convert` folder as
+                                 PointCloud2 at 10 Hz with Odometry, records the node's
+                                 TrackedObjects in WORK/received.csv and every message's bytes in
+                                 WORK/msgs/ (for the bag the reference `run` reads)
+  hostile  SCANS WORK -- NODE  : sends bad clouds, stamps going back and a publisher restart
+                                 between good scans; checks the node's /diagnostics counts rise
+                                 and that it keeps publishing
+NODE is the node's command line; this script starts it and stops it with SIGINT."""
+
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+import ros2_msgs as m
+
+RELIABLE = Qos(
+    Policy.Reliability.Reliable(duration(seconds=1)),
+    Policy.History.KeepLast(50),
+    Policy.DataRepresentation(use_cdrv0_representation=True),
+)
+PCD_TYPES = {("F", 4): 7, ("F", 8): 8, ("U", 1): 2, ("U", 2): 4, ("U", 4): 6, ("I", 1): 1, ("I", 2): 3, ("I", 4): 5}
+
+
+def read_pcd(path):
+    """A binary PCD as (PointField list, point_step, record bytes, count)."""
+    with open(path, "rb") as f:
+        header = {}
+        while True:
+            line = f.readline().decode("ascii").strip()
+            if line.startswith("#") or not line:
+                continue
+            key, *vals = line.split()
+            header[key] = vals
+            if key == "DATA":
+                break
+        assert header["DATA"] == ["binary"], path
+        fields, offset = [], 0
+        for name, size, ty, count in zip(header["FIELDS"], header["SIZE"], header["TYPE"], header["COUNT"]):
+            fields.append(m.PointField(name=name, offset=offset, datatype=PCD_TYPES[(ty, int(size))], count=int(count)))
+            offset += int(size) * int(count)
+        n = int(header["POINTS"][0])
+        data = f.read(n * offset)
+        assert len(data) == n * offset, path
+    return fields, offset, data, n
+
+
+def stamp(t):
+    ns = round(t * 1e9)
+    return m.Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def cloud(fields, step, data, n, t, frame="velodyne"):
+    return m.PointCloud2(
+        header=m.Header(stamp=stamp(t), frame_id=frame), height=1, width=n, fields=fields,
+        is_bigendian=False, point_step=step, row_step=step * n, data=data, is_dense=True)
+
+
+def ego(t, t0):
+    """The synthetic ego trajectory: 4 m/s along a gentle left curve."""
+    dt = t - t0
+    return 4.0 * dt, 0.3 * dt, 0.05 * dt
+
+
+def odometry(t, t0):
+    x, y, yaw = ego(t, t0)
+    msg = m.Odometry(header=m.Header(stamp=stamp(t), frame_id="map"), child_frame_id="base_link")
+    msg.pose.pose.position = m.Point(x=x, y=y, z=0.0)
+    msg.pose.pose.orientation = m.Quaternion(z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+    return msg
+
+
+def load_scans(folder):
+    rows = list(csv.DictReader(open(os.path.join(folder, "scans.csv"))))
+    return [(float(r["timestamp_s"]), read_pcd(os.path.join(folder, r["file"]))) for r in rows]
+
+
+class Bus:
+    def __init__(self):
+        self.dp = DomainParticipant(0)
+        self.points_topic = Topic(self.dp, "rt/points", m.PointCloud2)
+        self.points = DataWriter(self.dp, self.points_topic, qos=RELIABLE)
+        self.odom = DataWriter(self.dp, Topic(self.dp, "rt/odom", m.Odometry), qos=RELIABLE)
+        self.objects = DataReader(self.dp, Topic(self.dp, "rt/lidartrack/objects", m.TrackedObjects), qos=RELIABLE)
+        self.markers = DataReader(self.dp, Topic(self.dp, "rt/lidartrack/markers", m.MarkerArray), qos=RELIABLE)
+        self.diag = DataReader(self.dp, Topic(self.dp, "rt/diagnostics", m.DiagnosticArray), qos=RELIABLE)
+        self.received, self.n_markers, self.counts, self.message = [], 0, {}, ""
+
+    def wait_matched(self, timeout=30.0):
+        end = time.time() + timeout
+        while time.time() < end:
+            if (self.points.get_publication_matched_status().current_count > 0
+                    and self.odom.get_publication_matched_status().current_count > 0
+                    and self.objects.get_subscription_matched_status().current_count > 0):
+                return
+            time.sleep(0.05)
+        raise SystemExit("the node's subscriptions and publications were not discovered in 30 s")
+
+    def poll(self):
+        for s in self.objects.take(N=1000):
+            self.received.append(s)
+        self.n_markers += len(self.markers.take(N=1000))
+        for d in self.diag.take(N=1000):
+            for st in d.status:
+                self.counts = {kv.key: kv.value for kv in st.values}
+                self.message = st.message
+
+    def count(self, key):
+        return int(self.counts.get(key, "0"))
+
+    def wait(self, cond, timeout, what):
+        end = time.time() + timeout
+        while time.time() < end:
+            self.poll()
+            if cond():
+                return
+            time.sleep(0.02)
+        raise TimeoutError(f"timed out waiting for {what}; diagnostics: {self.counts}; last problem: {self.message}")
+
+
+NODES = []
+
+
+def start_node(cmd):
+    node = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    NODES.append(node)
+    return node
+
+
+def stop_node(node):
+    node.send_signal(signal.SIGINT)
+    out, err = node.communicate(timeout=30)
+    sys.stderr.write(err)
+    if node.returncode != 0:
+        raise SystemExit(f"node exited with {node.returncode}:\n{err}")
+    return out
+
+
+def equality(scans_dir, work, node_cmd):
+    scans = load_scans(scans_dir)
+    t0 = scans[0][0]
+    os.makedirs(os.path.join(work, "msgs"), exist_ok=True)
+    node = start_node(node_cmd)
+    bus = Bus()
+    bus.wait_matched()
+    index = []
+    for i, (t, (fields, step, data, n)) in enumerate(scans):
+        # Odometry at the scan's stamp and just after, so the node and the bag reference
+        # interpolate the same two poses.
+        for j, tp in enumerate((t, t + 0.05)):
+            od = odometry(tp, t0)
+            name = f"{i:04d}_odom{j}.cdr"
+            open(os.path.join(work, "msgs", name), "wb").write(od.serialize())
+            index.append(("/odom", round(tp * 1e9), name))
+            bus.odom.write(od)
+        pc = cloud(fields, step, data, n, t)
+        name = f"{i:04d}_points.cdr"
+        open(os.path.join(work, "msgs", name), "wb").write(pc.serialize())
+        index.append(("/points", round(t * 1e9), name))
+        bus.points.write(pc)
+        time.sleep(0.1)
+        bus.poll()
+    bus.wait(lambda: len(bus.received) >= len(scans), 20, f"{len(scans)} TrackedObjects messages")
+    out = stop_node(node)
+    print(out, end="")
+    with open(os.path.join(work, "index.csv"), "w") as f:
+        f.write("topic,stamp_ns,file\n")
+        for row in index:
+            f.write(",".join(map(str, row)) + "\n")
+    with open(os.path.join(work, "received.csv"), "w") as f:
+        f.write("stamp_ns,uuid,x,y,vx,vy,label,stationary\n")
+        for msg in bus.received:
+            s = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            assert msg.header.frame_id == "map", msg.header.frame_id
+            for o in msg.objects:
+                p = o.kinematics.pose_with_covariance.pose.position
+                tw = o.kinematics.twist_with_covariance.twist.linear
+                f.write(f"{s},{bytes(o.object_id.uuid).hex()},{p.x!r},{p.y!r},{tw.x!r},{tw.y!r},"
+                        f"{o.classification[0].label if o.classification else -1},{int(o.kinematics.is_stationary)}\n")
+    print(f"received {len(bus.received)} TrackedObjects, {bus.n_markers} MarkerArrays")
+    if bus.n_markers < len(scans):
+        raise SystemExit(f"only {bus.n_markers} MarkerArray messages for {len(scans)} scans")
+
+
+def hostile(scans_dir, work, node_cmd):
+    scans = load_scans(scans_dir)
+    t0 = scans[0][0]
+    fields, step, data, n = scans[1][1]
+    node = start_node(node_cmd)
+    bus = Bus()
+    bus.wait_matched()
+    clock = [t0]
+    published = [0]
+
+    def good():
+        clock[0] += 0.1
+        bus.odom.write(odometry(clock[0], t0))
+        bus.odom.write(odometry(clock[0] + 0.05, t0))
+        bus.points.write(cloud(fields, step, data, n, clock[0]))
+        published[0] += 1
+        want = published[0]
+        bus.wait(lambda: len(bus.received) >= want, 10, f"objects for good scan {want}")
+
+    def bad(key, msg, writer=None):
+        before = bus.count(key)
+        (writer or bus.points).write(msg)
+        bus.wait(lambda: bus.count(key) > before, 10, f"the count '{key}' to rise")
+        print(f"{key}: {before} -> {bus.count(key)}")
+        good()  # and the node goes on
+
+    good()
+    good()
+    no_x = [f for f in fields if f.name != "x"]
+    bad("skipped: cloud without usable x/y/z fields", cloud(no_x, step, data, n, clock[0] + 0.01))
+    lying = cloud(fields, step, data, n, clock[0] + 0.01)
+    lying.row_step = step * n // 2
+    bad("skipped: cloud whose sizes or times are inconsistent", lying)
+    short = cloud(fields, step, data[: len(data) // 2], n, clock[0] + 0.01)
+    bad("skipped: cloud whose sizes or times are inconsistent", short)
+    unknown = [m.PointField(name=f.name, offset=f.offset, datatype=(42 if f.name == "x" else f.datatype), count=f.count) for f in fields]
+    bad("skipped: cloud without usable x/y/z fields", cloud(unknown, step, data, n, clock[0] + 0.01))
+    arr = np.frombuffer(data, dtype=np.uint8).copy()
+    rec = arr.reshape(n, step)
+    nan = np.frombuffer(np.float32(np.nan).tobytes(), dtype=np.uint8)
+    rec[: n // 2, 0:4] = nan  # x of half the points
+    clock[0] += 0.1
+    bus.odom.write(odometry(clock[0], t0))
+    bus.odom.write(odometry(clock[0] + 0.05, t0))
+    before = bus.count("invalid points dropped")
+    bus.points.write(cloud(fields, step, rec.tobytes(), n, clock[0]))
+    published[0] += 1
+    want = published[0]
+    bus.wait(lambda: len(bus.received) >= want and bus.count("invalid points dropped") >= before + n // 2, 10, "NaN points counted")
+    print(f"invalid points dropped: {before} -> {bus.count('invalid points dropped')}")
+    good()
+    bad("skipped: cloud stamped at or before the previous one", cloud(fields, step, data, n, clock[0] - 0.05))
+    # A publisher that goes away and comes back: a new participant, same topic.
+    bus.points = None
+    time.sleep(0.5)
+    dp2 = DomainParticipant(0)
+    bus.points = DataWriter(dp2, Topic(dp2, "rt/points", m.PointCloud2), qos=RELIABLE)
+    end = time.time() + 30
+    while bus.points.get_publication_matched_status().current_count == 0 and time.time() < end:
+        time.sleep(0.05)
+    good()
+    # A message that is not a PointCloud2 at all under its type name (cut after the header):
+    # it must not decode, and must not stop the node.
+    dp3 = DomainParticipant(0)
+    truncated = DataWriter(dp3, Topic(dp3, "rt/points", m.TruncatedPointCloud2), qos=RELIABLE)
+    end = time.time() + 30
+    while truncated.get_publication_matched_status().current_count == 0 and time.time() < end:
+        time.sleep(0.05)
+    bad("skipped: undecodable points message",
+        m.TruncatedPointCloud2(header=m.Header(stamp=stamp(clock[0] + 0.01), frame_id="velodyne")), truncated)
+    old_ids = {bytes(o.object_id.uuid) for msg in bus.received for o in msg.objects}
+    seen = len(bus.received)
+    # A recording played again: stamps back by much more than a second, tracker reset.
+    before = bus.count("tracker resets")
+    clock[0] = t0 - 100.0
+    t_back = clock[0]
+    good()
+    bus.wait(lambda: bus.count("tracker resets") > before, 10, "a tracker reset")
+    print(f"tracker resets: {before} -> {bus.count('tracker resets')} (stamps back to {t_back:.1f} s)")
+    good()
+    new_ids = {bytes(o.object_id.uuid) for msg in bus.received[seen:] for o in msg.objects}
+    if not new_ids or new_ids & old_ids:
+        raise SystemExit(f"after the reset the ids must be new ones: {sorted(new_ids & old_ids)} reused, {len(new_ids)} new")
+    print(f"ids after the reset: {len(new_ids)} new, none reused")
+    stop_node(node)
+    print(f"hostile: node went on after every case; {len(bus.received)} TrackedObjects")
+
+
+def codec(out):
+    """Hand-built messages, serialized by Cyclone, for the byte-level round trip in Rust."""
+    os.makedirs(out, exist_ok=True)
+    hdr = m.Header(stamp=m.Time(sec=1_700_000_000, nanosec=123_456_789), frame_id="map")
+    msgs = {
+        "pointcloud2": m.PointCloud2(
+            header=m.Header(stamp=m.Time(sec=12, nanosec=5), frame_id="velodyne"), height=1, width=2,
+            fields=[m.PointField("x", 0, 7, 1), m.PointField("y", 4, 7, 1), m.PointField("z", 8, 7, 1),
+                    m.PointField("ring", 12, 4, 1)],
+            is_bigendian=False, point_step=14, row_step=28, data=bytes(range(28)), is_dense=True),
+        "odometry": m.Odometry(
+            header=hdr, child_frame_id="base_link",
+            pose=m.PoseWithCovariance(pose=m.Pose(position=m.Point(1.5, -2.25, 0.125),
+                                                  orientation=m.Quaternion(0.0, 0.0, 0.6, 0.8)),
+                                      covariance=[float(i) for i in range(36)]),
+            twist=m.TwistWithCovariance(twist=m.Twist(linear=m.Vector3(3.0, 0.5, 0.0),
+                                                      angular=m.Vector3(0.0, 0.0, 0.1)),
+                                        covariance=[float(-i) for i in range(36)])),
+        "tracked_objects": m.TrackedObjects(header=hdr, objects=[m.TrackedObject(
+            object_id=m.UUID(uuid=list(b"lidartrk") + [0, 0, 0, 0, 0, 0, 1, 2]),
+            existence_probability=0.75,
+            classification=[m.ObjectClassification(label=7, probability=0.5)],
+            kinematics=m.TrackedObjectKinematics(
+                pose_with_covariance=m.PoseWithCovariance(
+                    pose=m.Pose(position=m.Point(10.0, 20.0, 0.9), orientation=m.Quaternion(0.0, 0.0, 0.0, 1.0)),
+                    covariance=[0.25 if i in (0, 7) else 0.0 for i in range(36)]),
+                twist_with_covariance=m.TwistWithCovariance(twist=m.Twist(linear=m.Vector3(1.25, 0.0, 0.0))),
+                orientation_availability=2, is_stationary=False),
+            shape=m.Shape(type=0, footprint=m.Polygon(points=[m.Point32(1.0, 2.0, 0.0)]),
+                          dimensions=m.Vector3(0.5, 0.6, 1.7)))]),
+        "marker_array": m.MarkerArray(markers=[
+            m.Marker(header=hdr, action=3),
+            m.Marker(header=hdr, ns="boxes", id=258, type=1, action=0,
+                     pose=m.Pose(position=m.Point(1.0, 2.0, 3.0)), scale=m.Vector3(0.5, 0.6, 1.7),
+                     color=m.ColorRGBA(1.0, 0.5, 0.25, 0.75), lifetime=m.Duration(1, 0),
+                     points=[m.Point(1.0, 2.0, 3.0), m.Point(2.0, 2.0, 3.0)], text="258 person")]),
+        "diagnostic_array": m.DiagnosticArray(header=hdr, status=[m.DiagnosticStatus(
+            level=1, name="lidartrack: tracker", message="a problem", hardware_id="",
+            values=[m.KeyValue("clouds received", "7"), m.KeyValue("tracker resets", "0")])]),
+    }
+    for name, msg in msgs.items():
+        open(os.path.join(out, name + ".cdr"), "wb").write(msg.serialize())
+    print(f"wrote {len(msgs)} messages to {out}")
+
+
+def main():
+    phase = sys.argv[1]
+    if phase == "codec":
+        codec(sys.argv[2])
+        return
+    sep = sys.argv.index("--")
+    scans_dir, work = sys.argv[2], sys.argv[3]
+    node_cmd = sys.argv[sep + 1:]
+    try:
+        {"equality": equality, "hostile": hostile}[phase](scans_dir, work, node_cmd)
+    except TimeoutError as e:
+        for node in NODES:
+            if node.poll() is None:
+                node.send_signal(signal.SIGINT)
+                _, err = node.communicate(timeout=30)
+                sys.stderr.write(f"node's stderr:\n{err}")
+        raise SystemExit(str(e))
+
+
+if __name__ == "__main__":
+    main()
