@@ -252,3 +252,21 @@ class DiagnosticStatus(IdlStruct, typename=_t("diagnostic_msgs", "DiagnosticStat
 class DiagnosticArray(IdlStruct, typename=_t("diagnostic_msgs", "DiagnosticArray")):
     header: Header = field(default_factory=Header)
     status: sequence[DiagnosticStatus] = field(default_factory=list)
+
+
+@dataclass
+class Transform(IdlStruct, typename=_t("geometry_msgs", "Transform")):
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename=_t("geometry_msgs", "TransformStamped")):
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)
+
+
+@dataclass
+class TFMessage(IdlStruct, typename=_t("tf2_msgs", "TFMessage")):
+    transforms: sequence[TransformStamped] = field(default_factory=list)

@@ -2,10 +2,17 @@
 what it publishes. Run by tests/integration/ros2/ inside a network namespace of its own.
 
   codec    OUT                 : writes Cyclone's CDR bytes of hand-built messages (no DDS)
+  bench    SCANS WORK SECONDS -- NODE : publishes SCANS (a convert folder, or a KITTI velodyne
+                                 folder of .bin) in a loop at 10 Hz for SECONDS; writes
+                                 WORK/bench.json: latency from each cloud's write to its
+                                 TrackedObjects' arrival (median, p99), the node's resident
+                                 memory every 10 s
   equality SCANS WORK -- NODE  : publishes the scans of a `lidartrack convert` folder as
                                  PointCloud2 at 10 Hz with Odometry, records the node's
                                  TrackedObjects in WORK/received.csv and every message's bytes in
                                  WORK/msgs/ (for the bag the reference `run` reads)
+  equality-tf ...              : the same, the ego pose sent as /tf (odom -> base_link) under a
+                                 /tf_static map -> odom (transient local), not as Odometry
   hostile  SCANS WORK -- NODE  : sends bad clouds, stamps going back and a publisher restart
                                  between good scans; checks the node's /diagnostics counts rise
                                  and that it keeps publishing
@@ -112,10 +119,14 @@ class Bus:
         raise SystemExit("the node's subscriptions and publications were not discovered in 30 s")
 
     def poll(self):
+        # Instance-state notices (InvalidSample: a writer came or went) are not messages.
         for s in self.objects.take(N=1000):
-            self.received.append(s)
-        self.n_markers += len(self.markers.take(N=1000))
+            if isinstance(s, m.TrackedObjects):
+                self.received.append(s)
+        self.n_markers += sum(isinstance(x, m.MarkerArray) for x in self.markers.take(N=1000))
         for d in self.diag.take(N=1000):
+            if not isinstance(d, m.DiagnosticArray):
+                continue
             for st in d.status:
                 self.counts = {kv.key: kv.value for kv in st.values}
                 self.message = st.message
@@ -151,12 +162,37 @@ def stop_node(node):
     return out
 
 
-def equality(scans_dir, work, node_cmd):
+TF_STATIC = Qos(
+    Policy.Reliability.Reliable(duration(seconds=1)),
+    Policy.Durability.TransientLocal,
+    Policy.History.KeepLast(1),
+    Policy.DataRepresentation(use_cdrv0_representation=True),
+)
+
+
+def tf_of(od):
+    """The Odometry's pose as map -> odom (a fixed offset, sent on /tf_static) and
+    odom -> base_link (the rest, on /tf): composed, they are the Odometry's pose."""
+    p = od.pose.pose
+    tf = m.TransformStamped(header=m.Header(stamp=od.header.stamp, frame_id="odom"), child_frame_id="base_link",
+                            transform=m.Transform(translation=m.Vector3(p.position.x - 100.0, p.position.y + 50.0, p.position.z),
+                                                  rotation=p.orientation))
+    return m.TFMessage(transforms=[tf])
+
+
+def equality(scans_dir, work, node_cmd, use_tf=False):
     scans = load_scans(scans_dir)
     t0 = scans[0][0]
     os.makedirs(os.path.join(work, "msgs"), exist_ok=True)
     node = start_node(node_cmd)
     bus = Bus()
+    if use_tf:
+        tf = DataWriter(bus.dp, Topic(bus.dp, "rt/tf", m.TFMessage), qos=RELIABLE)
+        static = DataWriter(bus.dp, Topic(bus.dp, "rt/tf_static", m.TFMessage), qos=TF_STATIC)
+        static.write(m.TFMessage(transforms=[m.TransformStamped(
+            header=m.Header(stamp=stamp(t0 - 1.0), frame_id="map"), child_frame_id="odom",
+            transform=m.Transform(translation=m.Vector3(100.0, -50.0, 0.0)))]))
+        bus.odom = tf
     bus.wait_matched()
     index = []
     for i, (t, (fields, step, data, n)) in enumerate(scans):
@@ -167,7 +203,7 @@ def equality(scans_dir, work, node_cmd):
             name = f"{i:04d}_odom{j}.cdr"
             open(os.path.join(work, "msgs", name), "wb").write(od.serialize())
             index.append(("/odom", round(tp * 1e9), name))
-            bus.odom.write(od)
+            bus.odom.write(tf_of(od) if use_tf else od)
         pc = cloud(fields, step, data, n, t)
         name = f"{i:04d}_points.cdr"
         open(os.path.join(work, "msgs", name), "wb").write(pc.serialize())
@@ -285,6 +321,103 @@ def hostile(scans_dir, work, node_cmd):
     print(f"hostile: node went on after every case; {len(bus.received)} TrackedObjects")
 
 
+def load_any(folder):
+    """Scans of a convert folder (PCD + scans.csv) or of a KITTI velodyne folder (.bin)."""
+    if os.path.exists(os.path.join(folder, "scans.csv")):
+        return [s[1] for s in load_scans(folder)]
+    fields = [m.PointField(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("x y z intensity".split())]
+    out = []
+    for name in sorted(os.listdir(folder))[:100]:
+        data = open(os.path.join(folder, name), "rb").read()
+        out.append((fields, 16, data, len(data) // 16))
+    return out
+
+
+def rss_kib(pid):
+    for line in open(f"/proc/{pid}/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return 0
+
+
+def listen(path, seconds, done):
+    """Its own process (no GIL shared with the publisher's serializer): stamps each
+    TrackedObjects' arrival on the system-wide monotonic clock."""
+    dp = DomainParticipant(0)
+    reader = DataReader(dp, Topic(dp, "rt/lidartrack/objects", m.TrackedObjects), qos=RELIABLE)
+    out = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and not done.is_set():
+        for o in reader.take(N=100):
+            if not isinstance(o, m.TrackedObjects):
+                continue  # an instance-state notice (the node's writer came or went)
+            out.append((o.header.stamp.sec, o.header.stamp.nanosec, time.monotonic()))
+        time.sleep(0.0005)
+    with open(path, "w") as f:
+        for row in out:
+            f.write(",".join(map(str, row)) + "\n")
+
+
+def bench(scans_dir, work, node_cmd, seconds):
+    import json
+    import multiprocessing
+    scans = load_any(scans_dir)
+    arrivals = os.path.join(work, "arrivals.csv")
+    ctx = multiprocessing.get_context("spawn")
+    done = ctx.Event()
+    listener = ctx.Process(target=listen, args=(arrivals, seconds + 60, done))
+    listener.start()
+    node = start_node(node_cmd)
+    bus = Bus()
+    bus.wait_matched()
+    time.sleep(2.0)  # the listener's reader discovered too
+    t0 = 1_700_000_000.0
+    sent, rss, serialize = {}, [], []
+    start = time.monotonic()
+    k, next_rss = 0, start
+    while time.monotonic() - start < seconds:
+        now = time.monotonic()
+        if now >= start + 0.1 * k:
+            t = t0 + 0.1 * k
+            fields, step, data, n = scans[k % len(scans)]
+            bus.odom.write(odometry(t, t0))
+            bus.odom.write(odometry(t + 0.05, t0))
+            msg = cloud(fields, step, data, n, t)
+            before = time.monotonic()
+            bus.points.write(msg)
+            # From when write() returns: Cyclone's Python serializer (tens of ms for a 1 MB
+            # cloud; a C++ driver's is far faster) is the publisher's cost, not the node's.
+            sent[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = time.monotonic()
+            serialize.append(sent[(msg.header.stamp.sec, msg.header.stamp.nanosec)] - before)
+            k += 1
+        bus.objects.take(N=100)
+        bus.markers.take(N=100)
+        if now >= next_rss:
+            rss.append((round(now - start, 1), rss_kib(node.pid)))
+            next_rss += 10.0
+        time.sleep(0.001)
+    rss.append((round(time.monotonic() - start, 1), rss_kib(node.pid)))
+    time.sleep(2.0)
+    stop_node(node)
+    done.set()
+    listener.join()
+    got = {}
+    for line in open(arrivals):
+        sec, ns, t = line.strip().split(",")
+        got[(int(sec), int(ns))] = float(t)
+    lat = np.array([got[k] - v for k, v in sent.items() if k in got]) * 1e3
+    report = {
+        "scans_sent": k, "answered": int(lat.size), "unanswered": k - int(lat.size),
+        "points_per_scan": int(np.mean([s[3] for s in scans])),
+        "latency_ms": {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "max": float(lat.max())},
+        "publisher_write_ms_median": float(np.median(serialize) * 1e3),
+        "rss_kib": rss,
+    }
+    json.dump(report, open(os.path.join(work, "bench.json"), "w"), indent=1)
+    print(json.dumps({k: v for k, v in report.items() if k != "rss_kib"}))
+    print(f"rss first {rss[0]}, last {rss[-1]} (KiB)")
+
+
 def codec(out):
     """Hand-built messages, serialized by Cyclone, for the byte-level round trip in Rust."""
     os.makedirs(out, exist_ok=True)
@@ -339,6 +472,12 @@ def main():
     scans_dir, work = sys.argv[2], sys.argv[3]
     node_cmd = sys.argv[sep + 1:]
     try:
+        if phase == "bench":
+            bench(scans_dir, work, node_cmd, float(sys.argv[4]))
+            return
+        if phase == "equality-tf":
+            equality(scans_dir, work, node_cmd, use_tf=True)
+            return
         {"equality": equality, "hostile": hostile}[phase](scans_dir, work, node_cmd)
     except TimeoutError as e:
         for node in NODES:

@@ -65,7 +65,32 @@ fn tracks_csv(path: &Path) -> BTreeMap<(i64, u64), (f64, f64)> {
 
 #[test]
 fn node_tracks_equal_run_on_the_same_messages_over_cyclone_dds() {
-    let test = "node_tracks_equal_run_on_the_same_messages_over_cyclone_dds";
+    equality(
+        "node_tracks_equal_run_on_the_same_messages_over_cyclone_dds",
+        "equality",
+        &[],
+    );
+}
+
+/// The same, the ego pose from `/tf` (a transient-local `/tf_static` link published before the
+/// node's subscription matched, and a dynamic link per pose) instead of Odometry.
+#[test]
+fn node_tracks_equal_run_with_the_pose_from_tf() {
+    equality(
+        "node_tracks_equal_run_with_the_pose_from_tf",
+        "equality-tf",
+        &[
+            "--pose",
+            "tf",
+            "--world-frame",
+            "map",
+            "--vehicle-frame",
+            "base_link",
+        ],
+    );
+}
+
+fn equality(test: &str, phase: &str, node_extra: &[&str]) {
     let Some(py) = super::cyclone_python(test) else {
         return;
     };
@@ -80,12 +105,13 @@ fn node_tracks_equal_run_on_the_same_messages_over_cyclone_dds() {
     let mut args: Vec<&OsStr> = vec![
         py.as_os_str(),
         super::script().into_os_string().leak(),
-        OsStr::new("equality"),
+        OsStr::new(phase),
         scan_dir.as_os_str(),
         work.as_os_str(),
         OsStr::new("--"),
     ];
-    let mut node = node_cmd(&["--out"]);
+    let mut node = node_cmd(node_extra);
+    node.push(OsStr::new("--out"));
     node.push(node_out.as_os_str());
     args.extend(node);
     let out = super::in_netns(&args);
