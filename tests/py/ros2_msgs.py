@@ -270,3 +270,15 @@ class TransformStamped(IdlStruct, typename=_t("geometry_msgs", "TransformStamped
 @dataclass
 class TFMessage(IdlStruct, typename=_t("tf2_msgs", "TFMessage")):
     transforms: sequence[TransformStamped] = field(default_factory=list)
+
+
+@dataclass
+class VelodynePacket(IdlStruct, typename=_t("velodyne_msgs", "VelodynePacket")):
+    stamp: Time = field(default_factory=Time)
+    data: array[uint8, 1206] = field(default_factory=lambda: [0] * 1206)
+
+
+@dataclass
+class VelodyneScan(IdlStruct, typename=_t("velodyne_msgs", "VelodyneScan")):
+    header: Header = field(default_factory=Header)
+    packets: sequence[VelodynePacket] = field(default_factory=list)

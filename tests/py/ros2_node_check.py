@@ -11,6 +11,8 @@ what it publishes. Run by tests/integration/ros2/ inside a network namespace of 
                                  PointCloud2 at 10 Hz with Odometry, records the node's
                                  TrackedObjects in WORK/received.csv and every message's bytes in
                                  WORK/msgs/ (for the bag the reference `run` reads)
+  equality-velodyne PCAP WORK -- NODE : the capture's data packets as VelodyneScan messages
+                                 (100 packets each) at 10 Hz, no pose; WORK/msgs/ as above
   equality-tf ...              : the same, the ego pose sent as /tf (odom -> base_link) under a
                                  /tf_static map -> odom (transient local), not as Odometry
   hostile  SCANS WORK -- NODE  : sends bad clouds, stamps going back and a publisher restart
@@ -214,21 +216,7 @@ def equality(scans_dir, work, node_cmd, use_tf=False):
     bus.wait(lambda: len(bus.received) >= len(scans), 20, f"{len(scans)} TrackedObjects messages")
     out = stop_node(node)
     print(out, end="")
-    with open(os.path.join(work, "index.csv"), "w") as f:
-        f.write("topic,stamp_ns,file\n")
-        for row in index:
-            f.write(",".join(map(str, row)) + "\n")
-    with open(os.path.join(work, "received.csv"), "w") as f:
-        f.write("stamp_ns,uuid,x,y,vx,vy,label,stationary\n")
-        for msg in bus.received:
-            s = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-            assert msg.header.frame_id == "map", msg.header.frame_id
-            for o in msg.objects:
-                p = o.kinematics.pose_with_covariance.pose.position
-                tw = o.kinematics.twist_with_covariance.twist.linear
-                f.write(f"{s},{bytes(o.object_id.uuid).hex()},{p.x!r},{p.y!r},{tw.x!r},{tw.y!r},"
-                        f"{o.classification[0].label if o.classification else -1},{int(o.kinematics.is_stationary)}\n")
-    print(f"received {len(bus.received)} TrackedObjects, {bus.n_markers} MarkerArrays")
+    write_outputs(work, index, bus)
     if bus.n_markers < len(scans):
         raise SystemExit(f"only {bus.n_markers} MarkerArray messages for {len(scans)} scans")
 
@@ -372,7 +360,9 @@ def bench(scans_dir, work, node_cmd, seconds):
     bus.wait_matched()
     time.sleep(2.0)  # the listener's reader discovered too
     t0 = 1_700_000_000.0
-    sent, rss, serialize = {}, [], []
+    import struct
+    from cyclonedds._clayer import ddspy_write
+    sent, rss, serialize, cache = {}, [], [], {}
     start = time.monotonic()
     k, next_rss = 0, start
     while time.monotonic() - start < seconds:
@@ -382,13 +372,21 @@ def bench(scans_dir, work, node_cmd, seconds):
             fields, step, data, n = scans[k % len(scans)]
             bus.odom.write(odometry(t, t0))
             bus.odom.write(odometry(t + 0.05, t0))
-            msg = cloud(fields, step, data, n, t)
+            # Cyclone's Python serializer needs ~70 ms for a 1 MB cloud, too slow for 10 Hz:
+            # each scan is serialized once, and each send patches the stamp (the first field,
+            # right after the 4-byte encapsulation header) into a copy of those bytes.
+            i = k % len(scans)
+            if i not in cache:
+                ser = cloud(fields, step, data, n, 0.0).serialize()
+                cache[i] = ser.ljust((len(ser) + 3) & ~3, b"\0")
+            st = stamp(t)
+            buf = bytearray(cache[i])
+            struct.pack_into("<iI", buf, 4, st.sec, st.nanosec)
             before = time.monotonic()
-            bus.points.write(msg)
-            # From when write() returns: Cyclone's Python serializer (tens of ms for a 1 MB
-            # cloud; a C++ driver's is far faster) is the publisher's cost, not the node's.
-            sent[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = time.monotonic()
-            serialize.append(sent[(msg.header.stamp.sec, msg.header.stamp.nanosec)] - before)
+            if ddspy_write(bus.points._ref, bytes(buf)) < 0:
+                raise SystemExit("write failed")
+            sent[(st.sec, st.nanosec)] = time.monotonic()
+            serialize.append(sent[(st.sec, st.nanosec)] - before)
             k += 1
         bus.objects.take(N=100)
         bus.markers.take(N=100)
@@ -411,11 +409,78 @@ def bench(scans_dir, work, node_cmd, seconds):
         "points_per_scan": int(np.mean([s[3] for s in scans])),
         "latency_ms": {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "max": float(lat.max())},
         "publisher_write_ms_median": float(np.median(serialize) * 1e3),
+        "rate_hz": k / seconds,
         "rss_kib": rss,
     }
     json.dump(report, open(os.path.join(work, "bench.json"), "w"), indent=1)
     print(json.dumps({k: v for k, v in report.items() if k != "rss_kib"}))
     print(f"rss first {rss[0]}, last {rss[-1]} (KiB)")
+
+
+def pcap_packets(path):
+    """(time s, 1206-byte payload) of a classic pcap's Velodyne data packets (UDP port 2368)."""
+    import struct
+    raw = open(path, "rb").read()
+    magic = raw[:4]
+    endian = "<" if magic in (b"\xd4\xc3\xb2\xa1", b"\x4d\x3c\xb2\xa1") else ">"
+    nano = magic in (b"\x4d\x3c\xb2\xa1", b"\xa1\xb2\x3c\x4d")
+    off, out = 24, []
+    while off + 16 <= len(raw):
+        sec, frac, incl, _ = struct.unpack(endian + "IIII", raw[off:off + 16])
+        frame = raw[off + 16: off + 16 + incl]
+        off += 16 + incl
+        if len(frame) == 42 + 1206 and struct.unpack(">H", frame[36:38])[0] == 2368:
+            out.append((sec + frac * (1e-9 if nano else 1e-6), frame[42:]))
+    return out
+
+
+def equality_velodyne(pcap, work, node_cmd):
+    packets = pcap_packets(pcap)
+    os.makedirs(os.path.join(work, "msgs"), exist_ok=True)
+    node = start_node(node_cmd)
+    bus = Bus()
+    bus.points = DataWriter(bus.dp, Topic(bus.dp, "rt/points", m.VelodyneScan), qos=RELIABLE)
+    end = time.time() + 30
+    while bus.points.get_publication_matched_status().current_count == 0 and time.time() < end:
+        time.sleep(0.05)
+    index = []
+    for i in range(0, len(packets), 100):
+        chunk = packets[i:i + 100]
+        msg = m.VelodyneScan(header=m.Header(stamp=stamp(chunk[0][0]), frame_id="velodyne"),
+                             packets=[m.VelodynePacket(stamp=stamp(t), data=list(d)) for t, d in chunk])
+        name = f"{i // 100:04d}_points.cdr"
+        open(os.path.join(work, "msgs", name), "wb").write(msg.serialize())
+        index.append(("/points", round(chunk[0][0] * 1e9), name))
+        bus.points.write(msg)
+        time.sleep(0.1)
+        bus.poll()
+    # The node answers per revolution its assembler completes, not per message.
+    time.sleep(2.0)
+    bus.poll()
+    out = stop_node(node)
+    # The last, partial revolution is flushed and published as the node stops.
+    time.sleep(0.5)
+    bus.poll()
+    print(out, end="")
+    write_outputs(work, index, bus)
+
+
+def write_outputs(work, index, bus):
+    with open(os.path.join(work, "index.csv"), "w") as f:
+        f.write("topic,stamp_ns,file\n")
+        for row in index:
+            f.write(",".join(map(str, row)) + "\n")
+    with open(os.path.join(work, "received.csv"), "w") as f:
+        f.write("stamp_ns,uuid,x,y,vx,vy,label,stationary\n")
+        for msg in bus.received:
+            s = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            assert msg.header.frame_id == "map", msg.header.frame_id
+            for o in msg.objects:
+                p = o.kinematics.pose_with_covariance.pose.position
+                tw = o.kinematics.twist_with_covariance.twist.linear
+                f.write(f"{s},{bytes(o.object_id.uuid).hex()},{p.x!r},{p.y!r},{tw.x!r},{tw.y!r},"
+                        f"{o.classification[0].label if o.classification else -1},{int(o.kinematics.is_stationary)}\n")
+    print(f"received {len(bus.received)} TrackedObjects, {bus.n_markers} MarkerArrays")
 
 
 def codec(out):
@@ -474,6 +539,9 @@ def main():
     try:
         if phase == "bench":
             bench(scans_dir, work, node_cmd, float(sys.argv[4]))
+            return
+        if phase == "equality-velodyne":
+            equality_velodyne(scans_dir, work, node_cmd)
             return
         if phase == "equality-tf":
             equality(scans_dir, work, node_cmd, use_tf=True)

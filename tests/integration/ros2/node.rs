@@ -72,6 +72,17 @@ fn node_tracks_equal_run_on_the_same_messages_over_cyclone_dds() {
     );
 }
 
+/// Raw packets: the capture's data packets as `velodyne_msgs/msg/VelodyneScan`, decoded and cut
+/// into revolutions by the node; no ego pose (the vehicle frame is the world frame).
+#[test]
+fn node_tracks_equal_run_on_velodyne_scan_packets() {
+    equality(
+        "node_tracks_equal_run_on_velodyne_scan_packets",
+        "equality-velodyne",
+        &["--points-type", "velodyne-scan", "--pose", "none"],
+    );
+}
+
 /// The same, the ego pose from `/tf` (a transient-local `/tf_static` link published before the
 /// node's subscription matched, and a dynamic link per pose) instead of Odometry.
 #[test]
@@ -95,10 +106,20 @@ fn equality(test: &str, phase: &str, node_extra: &[&str]) {
         return;
     };
     let tmp = tempfile::tempdir().unwrap();
-    let scan_dir = tmp.path().join("scans");
-    if scans(test, &scan_dir).is_none() {
-        return;
-    }
+    let velodyne = phase == "equality-velodyne";
+    // The publisher's input: the raw capture (packets), or its scans decoded to PCD.
+    let scan_dir = if velodyne {
+        match crate::common::data_file(test, "velodyne/hdl32e_drive.pcap") {
+            Some(p) => p,
+            None => return,
+        }
+    } else {
+        let dir = tmp.path().join("scans");
+        if scans(test, &dir).is_none() {
+            return;
+        }
+        dir
+    };
     let work = tmp.path().join("work");
     std::fs::create_dir_all(&work).unwrap();
     let node_out = work.join("node");
@@ -120,29 +141,33 @@ fn equality(test: &str, phase: &str, node_extra: &[&str]) {
     // The reference: the same bytes, as a bag, through `lidartrack run`.
     let bag = tmp.path().join("bag");
     let mut w = BagWriter::create(&bag, StorageKind::Sqlite).unwrap();
-    let points = w
-        .add_topic("/points", "sensor_msgs/msg/PointCloud2")
-        .unwrap();
-    let odom = w.add_topic("/odom", "nav_msgs/msg/Odometry").unwrap();
+    let points_type = if velodyne {
+        "velodyne_msgs/msg/VelodyneScan"
+    } else {
+        "sensor_msgs/msg/PointCloud2"
+    };
+    let points = w.add_topic("/points", points_type).unwrap();
+    let odom = (!velodyne).then(|| w.add_topic("/odom", "nav_msgs/msg/Odometry").unwrap());
     let index = std::fs::read_to_string(work.join("index.csv")).unwrap();
     for line in index.lines().skip(1) {
         let f: Vec<&str> = line.split(',').collect();
-        let topic = if f[0] == "/points" { points } else { odom };
+        let topic = if f[0] == "/points" {
+            points
+        } else {
+            odom.expect("odometry only with point clouds")
+        };
         let data = std::fs::read(work.join("msgs").join(f[2])).unwrap();
         w.write(topic, f[1].parse().unwrap(), &data).unwrap();
     }
     w.finish().unwrap();
     let reference = tmp.path().join("ref");
     let run = Command::new(bin())
-        .args([
-            "run",
-            "--sensor",
-            "hdl32e",
-            "--topic",
-            "/points",
-            "--pose-topic",
-            "/odom",
-        ])
+        .args(["run", "--sensor", "hdl32e", "--topic", "/points"])
+        .args(if velodyne {
+            &[][..]
+        } else {
+            &["--pose-topic", "/odom"][..]
+        })
         .arg("--input")
         .arg(&bag)
         .arg("--out")

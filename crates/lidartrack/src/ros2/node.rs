@@ -20,6 +20,9 @@ use crate::pipeline::{process_source, FrameLoopOptions, FrameSink, Pipeline};
 use crate::sensor::velodyne::DecodeOptions;
 use crate::types::{Pose, PoseTrack};
 
+/// How long the node stays on the bus after its last publication.
+const LINGER: Duration = Duration::from_millis(300);
+
 /// What a node run did.
 #[derive(Debug, Clone)]
 pub struct NodeReport {
@@ -167,6 +170,9 @@ pub fn run_node(
     };
     diagnostics.publish(&stats.borrow(), unix_now_s());
     (status.borrow_mut())(&status_line(&stats.borrow()));
+    // The last frame's messages (the flushed revolution's, at Ctrl-C) are reliable: give them
+    // a moment to be delivered (and resent once) before the participant goes.
+    std::thread::sleep(LINGER);
     if let Some(dir) = &opts.out_dir {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         tracks::write_csv(&dir.join("tracks.csv"), &all_rows)?;

@@ -85,6 +85,8 @@ pub(crate) struct Ros2Source {
     reset_pending: bool,
     /// The scan that revealed a reset, handed out first to the new tracker.
     held: Option<(Scan, Time)>,
+    /// True once the assembler's last revolution was handed out at the end.
+    flushed: bool,
     stats: Rc<RefCell<NodeStats>>,
     /// The header stamps of the scans handed out and not yet published, oldest first.
     pub(crate) stamps: Rc<RefCell<VecDeque<Time>>>,
@@ -196,6 +198,7 @@ impl Ros2Source {
             last_stamp_s: None,
             reset_pending: false,
             held: None,
+            flushed: false,
             stats,
             stamps: Rc::new(RefCell::new(VecDeque::new())),
             tick,
@@ -428,9 +431,30 @@ impl Ros2Source {
         }
     }
 
+    /// At the end: the packets of an unfinished revolution become a last (partial) scan, as
+    /// at the end of a bag or capture. True when there is one to hand out.
+    fn flush(&mut self) -> bool {
+        let Points::Velodyne(_, asm) = &mut self.points else {
+            return false;
+        };
+        if std::mem::replace(&mut self.flushed, true) {
+            return false;
+        }
+        if let Err(e) = asm.finish() {
+            self.stats
+                .borrow_mut()
+                .skip("Velodyne packet that does not decode", e.to_string());
+        }
+        true
+    }
+
     fn next(&mut self, stop: Option<&AtomicBool>) -> Option<Result<Scan>> {
         loop {
-            if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+            let ending = stop.is_some_and(|s| s.load(Ordering::SeqCst))
+                || self
+                    .idle_timeout
+                    .is_some_and(|t| self.last_cloud.elapsed() >= t);
+            if ending && !self.flush() {
                 return None;
             }
             self.drain_poses();
@@ -464,12 +488,6 @@ impl Ros2Source {
                 self.stamps.borrow_mut().push_back(stamp);
                 (self.tick)(&self.stats.borrow());
                 return Some(Ok(scan));
-            }
-            if self
-                .idle_timeout
-                .is_some_and(|t| self.last_cloud.elapsed() >= t)
-            {
-                return None;
             }
             (self.tick)(&self.stats.borrow());
             std::thread::sleep(Duration::from_millis(1));
