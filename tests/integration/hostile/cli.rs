@@ -1,53 +1,9 @@
 //! Bad input through the command line: exit code and the message, checked against what the
 //! input actually is.
 
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn lidartrack(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lidartrack"))
-        .args(args)
-        .output()
-        .expect("lidartrack runs")
-}
-
-/// Runs a command that must fail with `code` (within two minutes), and returns its stderr.
-fn fails(args: &[&str], code: i32) -> String {
-    fails_within(args, code, std::time::Duration::from_secs(120))
-}
-
-/// Runs a command that must fail with `code` within `limit`, and returns its stderr; a command
-/// still running then (blocked on a FIFO, say) is killed and the test fails.
-fn fails_within(args: &[&str], code: i32, limit: std::time::Duration) -> String {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lidartrack"))
-        .args(args)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("lidartrack starts");
-    // Read stderr while waiting: a child filling the pipe would otherwise block until killed.
-    let mut stderr = child.stderr.take().expect("piped stderr");
-    let reader = std::thread::spawn(move || {
-        let mut text = String::new();
-        std::io::Read::read_to_string(&mut stderr, &mut text).ok();
-        text
-    });
-    let start = std::time::Instant::now();
-    let status = loop {
-        if let Some(status) = child.try_wait().expect("wait") {
-            break status;
-        }
-        if start.elapsed() > limit {
-            child.kill().ok();
-            child.wait().ok();
-            panic!("{args:?} still running after {limit:?}");
-        }
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    };
-    let err = reader.join().expect("stderr reader");
-    assert_eq!(status.code(), Some(code), "{args:?}: {err}");
-    assert!(!err.contains("panicked"), "{args:?}: {err}");
-    err
-}
+use super::{fails, fails_within, lidartrack};
 
 #[test]
 fn devices_are_refused_not_read_forever() {
