@@ -243,21 +243,30 @@ fn open_scan_folder(path: &Path, spec: &InputSpec, sensor: SensorModel) -> Resul
         start_s: 0.0,
         rate_hz: spec.rate_hz,
     };
-    let source = FolderSource::open(path, timing.clone())?.with_sensor(sensor);
+    let source = FolderSource::open(path, timing)?.with_sensor(sensor);
     if source.files().is_empty() {
-        return Err(Error::invalid(
-            path.display().to_string(),
-            "no .pcd or .bin scans, metadata.yaml or scenario.toml in this folder",
-        ));
+        let mut why =
+            "no .pcd or .bin scans, metadata.yaml or scenario.toml in this folder".to_string();
+        if let Some(w) = source.warnings().first() {
+            why = format!("{why} ({w})");
+        }
+        return Err(Error::invalid(path.display().to_string(), why));
     }
+    // Frame times from the folder's times.txt, else its file numbers, else its file order.
+    let (source, row_timing) = source.with_folder_timing(spec.rate_hz)?;
+    let notes = source
+        .timing_note()
+        .map(str::to_string)
+        .into_iter()
+        .collect();
     Ok(OpenedInput {
         kind: InputKind::ScanFolder,
         source: Box::new(source),
-        poses: poses_file(spec, Some(&timing))?,
+        poses: poses_file(spec, Some(&row_timing))?,
         truth: None,
         moving_only: false,
         pose_skipped: SkipCounts::default(),
-        notes: Vec::new(),
+        notes,
     })
 }
 

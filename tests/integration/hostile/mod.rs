@@ -5,6 +5,9 @@
 use std::process::{Command, Output};
 
 mod cli;
+mod empty_scans;
+mod folders;
+mod poses;
 
 pub(crate) fn lidartrack(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lidartrack"))

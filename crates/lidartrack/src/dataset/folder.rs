@@ -17,6 +17,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::dataset::scan_file::require_points;
 use crate::error::{Error, Result};
 use crate::formats::{kitti_bin, pcd};
 use crate::source::{ScanSource, SkipCounts};
@@ -52,17 +53,32 @@ impl FrameTiming {
 /// The readers used by [`FolderSource::open`]: `.bin` as KITTI, `.pcd` as PCD.
 pub fn default_readers() -> Vec<(String, PointReader)> {
     vec![
-        ("bin".to_string(), kitti_bin::read as PointReader),
+        ("bin".to_string(), read_bin_points as PointReader),
         ("pcd".to_string(), read_pcd_points as PointReader),
     ]
 }
 
+/// A KITTI `.bin` scan; one without a point is an error (see [`require_points`]).
+fn read_bin_points(path: &Path) -> Result<Vec<Point>> {
+    let points = kitti_bin::read(path)?;
+    require_points(&path.display().to_string(), points.len(), points.len())?;
+    Ok(points)
+}
+
+/// A PCD scan; one without a finite point is an error (see [`require_points`]).
 fn read_pcd_points(path: &Path) -> Result<Vec<Point>> {
-    Ok(pcd::read_pcd(path)?.points)
+    let cloud = pcd::read_pcd(path)?;
+    require_points(
+        &path.display().to_string(),
+        cloud.points.len(),
+        cloud.num_records,
+    )?;
+    Ok(cloud.points)
 }
 
 /// Scans from a folder of files, one file per revolution, in file-name order.
 pub struct FolderSource {
+    dir: PathBuf,
     files: Vec<PathBuf>,
     readers: Vec<(String, PointReader)>,
     timing: FrameTiming,
@@ -70,6 +86,233 @@ pub struct FolderSource {
     next: usize,
     skipped: SkipCounts,
     errors: Vec<String>,
+    timing_note: Option<String>,
+}
+
+/// The frame times of a scan folder, as [`folder_timing`] chose them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FolderTiming {
+    /// One time per scan file, in reading order.
+    pub frames: FrameTiming,
+    /// Times by scan number, for KITTI pose rows (row `k` belongs to scan number `k`; without
+    /// numbers, to the `k`-th file).
+    pub rows: FrameTiming,
+    /// Which timing was used, in words (for the run's output).
+    pub note: String,
+    /// Gaps in the file numbering.
+    pub gaps: Vec<NumberingGap>,
+}
+
+/// Scans missing from a numbered folder: between two files whose numbers are not consecutive.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NumberingGap {
+    /// How many numbers are missing.
+    pub missing: u64,
+    /// The warning, naming the files on either side.
+    pub message: String,
+}
+
+/// Name of the frame-time file of a scan folder (KITTI's convention: one time in seconds per
+/// line, line `k` the time of scan number `k`, or of the `k`-th file when the files are not
+/// numbered).
+pub const TIMES_FILE: &str = "times.txt";
+
+/// The scan numbers of `files` (each stem all digits, in increasing order in name order), or
+/// `None` when they are not numbered so.
+fn scan_numbers(files: &[PathBuf]) -> Option<Vec<u64>> {
+    let mut out: Vec<u64> = Vec::with_capacity(files.len());
+    for f in files {
+        let stem = f.file_stem()?.to_str()?;
+        if stem.is_empty() || stem.len() > 18 || !stem.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        let n: u64 = stem.parse().ok()?;
+        if out.last().is_some_and(|&last| last >= n) {
+            return None;
+        }
+        out.push(n);
+    }
+    Some(out)
+}
+
+/// Where the `times.txt` of scan folder `dir` is: in it, or beside it when it is a KITTI
+/// `velodyne` folder (`sequences/00/times.txt` beside `sequences/00/velodyne/`).
+fn times_file(dir: &Path) -> Option<PathBuf> {
+    let here = dir.join(TIMES_FILE);
+    if here.is_file() {
+        return Some(here);
+    }
+    let name = dir.file_name()?.to_str()?;
+    if name == "velodyne" || name == "velodyne_points" {
+        let beside = dir.parent()?.join(TIMES_FILE);
+        if beside.is_file() {
+            return Some(beside);
+        }
+    }
+    None
+}
+
+/// Reads a `times.txt`: one finite time in seconds per non-empty line, strictly increasing.
+pub fn read_times(path: &Path) -> Result<Vec<f64>> {
+    let text = crate::error::read_regular_text(path)?;
+    parse_times(&text, &path.display().to_string())
+}
+
+/// As [`read_times`], from the text; `name` (the file) is used in errors.
+pub fn parse_times(text: &str, name: &str) -> Result<Vec<f64>> {
+    let mut out: Vec<f64> = Vec::new();
+    let mut prev_line = 0;
+    for (i, line) in text.lines().enumerate() {
+        let l = line.trim();
+        if l.is_empty() {
+            continue;
+        }
+        let no = i + 1;
+        let t: f64 = l
+            .parse()
+            .map_err(|_| Error::format(loc(name, no), format!("'{l}' is not a time in seconds")))?;
+        if !t.is_finite() {
+            return Err(Error::format(loc(name, no), format!("'{l}' is not finite")));
+        }
+        if let Some(&last) = out.last() {
+            if t <= last {
+                return Err(Error::format(
+                    loc(name, no),
+                    format!(
+                        "time {t} s is not after line {prev_line}'s {last} s: scan times must \
+                         increase"
+                    ),
+                ));
+            }
+        }
+        out.push(t);
+        prev_line = no;
+    }
+    if out.is_empty() {
+        return Err(Error::format(name, "no times in file"));
+    }
+    Ok(out)
+}
+
+/// The frame times of the scan `files` of folder `dir` (see [`FolderSource::with_folder_timing`]).
+/// With a `times.txt` (see [`TIMES_FILE`]) its times are used, by scan number when the files
+/// are numbered; it must have a time for every scan. Without one, numbered scans are at
+/// `(number − first number) / rate_hz`, so a missing scan does not move the later ones, and
+/// others at `index / rate_hz`.
+pub fn folder_timing(dir: &Path, files: &[PathBuf], rate_hz: f64) -> Result<FolderTiming> {
+    if !(rate_hz > 0.0 && rate_hz.is_finite()) {
+        return Err(Error::invalid("frame rate", "must be positive"));
+    }
+    let numbers = scan_numbers(files);
+    let mut gaps = Vec::new();
+    if let Some(nums) = &numbers {
+        for (k, w) in nums.windows(2).enumerate() {
+            if w[1] > w[0] + 1 {
+                let missing = w[1] - w[0] - 1;
+                gaps.push(NumberingGap {
+                    missing,
+                    message: format!(
+                        "{}: scan numbering jumps from {} to {}: {missing} scan{} missing \
+                         (the later scans keep the times of their numbers)",
+                        dir.display(),
+                        file_name(&files[k]),
+                        file_name(&files[k + 1]),
+                        if missing == 1 { "" } else { "s" }
+                    ),
+                });
+            }
+        }
+    }
+    if let Some(tf) = times_file(dir) {
+        let times = read_times(&tf)?;
+        let name = tf.display().to_string();
+        let frames = match &numbers {
+            Some(nums) => {
+                let mut per_file = Vec::with_capacity(nums.len());
+                for (f, &n) in files.iter().zip(nums) {
+                    let t = usize::try_from(n).ok().and_then(|k| times.get(k));
+                    let Some(&t) = t else {
+                        return Err(Error::format(
+                            &name,
+                            format!(
+                                "{} times, but there is scan number {n} ({}): line k + 1 is the \
+                                 time of scan k",
+                                times.len(),
+                                f.display()
+                            ),
+                        ));
+                    };
+                    per_file.push(t);
+                }
+                per_file
+            }
+            None => {
+                if times.len() != files.len() {
+                    return Err(Error::format(
+                        &name,
+                        format!(
+                            "{} times for {} scan files (the file names are not numbers, so \
+                             line k is the time of the k-th file in name order)",
+                            times.len(),
+                            files.len()
+                        ),
+                    ));
+                }
+                times.clone()
+            }
+        };
+        let how = if numbers.is_some() {
+            "by scan number"
+        } else {
+            "in file-name order"
+        };
+        return Ok(FolderTiming {
+            frames: FrameTiming::Times(frames),
+            rows: FrameTiming::Times(times),
+            note: format!("frame times: {name} ({how})"),
+            gaps,
+        });
+    }
+    match numbers {
+        Some(nums) if !nums.is_empty() => {
+            let first = nums[0];
+            let frames = nums.iter().map(|&n| (n - first) as f64 / rate_hz).collect();
+            Ok(FolderTiming {
+                frames: FrameTiming::Times(frames),
+                rows: FrameTiming::Rate {
+                    start_s: -(first as f64) / rate_hz,
+                    rate_hz,
+                },
+                note: format!(
+                    "frame times: (scan number − {first}) / {rate_hz} Hz (no {TIMES_FILE} in {})",
+                    dir.display()
+                ),
+                gaps,
+            })
+        }
+        _ => {
+            let timing = FrameTiming::Rate {
+                start_s: 0.0,
+                rate_hz,
+            };
+            Ok(FolderTiming {
+                frames: timing.clone(),
+                rows: timing,
+                note: format!(
+                    "frame times: file order / {rate_hz} Hz (no {TIMES_FILE} in {}, and the \
+                     file names are not scan numbers)",
+                    dir.display()
+                ),
+                gaps,
+            })
+        }
+    }
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
 }
 
 impl FolderSource {
@@ -91,13 +334,36 @@ impl FolderSource {
             }
         }
         let mut files = Vec::new();
+        let mut skipped = SkipCounts::default();
+        let mut errors = Vec::new();
+        let mut not_files = Vec::new();
         for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
             let path = entry.map_err(|e| Error::io(dir, e))?.path();
-            if path.is_file() && reader_for(&readers, &path).is_some() {
+            if reader_for(&readers, &path).is_none() {
+                continue;
+            }
+            if path.is_file() {
                 files.push(path);
+            } else {
+                // A folder named `001.pcd` (or a FIFO, a dangling link) is named and counted,
+                // not silently passed over: it may be the scan the user meant.
+                not_files.push(path);
             }
         }
         files.sort();
+        not_files.sort();
+        for path in not_files {
+            let what = if path.is_dir() {
+                "a directory"
+            } else {
+                "not a regular file"
+            };
+            skipped.add("scan name that is not a regular file");
+            errors.push(format!(
+                "{}: {what}, named like a scan file; skipped",
+                path.display()
+            ));
+        }
         if let FrameTiming::Times(t) = &timing {
             if t.len() != files.len() {
                 return Err(Error::invalid(
@@ -107,14 +373,37 @@ impl FolderSource {
             }
         }
         Ok(Self {
+            dir: dir.to_path_buf(),
             files,
             readers,
             timing,
             sensor: SensorModel::Unknown,
             next: 0,
-            skipped: SkipCounts::default(),
-            errors: Vec::new(),
+            skipped,
+            errors,
+            timing_note: None,
         })
+    }
+
+    /// Takes the frame times from the folder itself (see [`folder_timing`]): `times.txt` when
+    /// it is there, else the file numbers at `rate_hz`, else the file order at `rate_hz`.
+    /// Gaps in the file numbering are warned about and counted. Returns the source and the
+    /// timing of KITTI pose rows (row `k` is scan number `k`).
+    pub fn with_folder_timing(mut self, rate_hz: f64) -> Result<(Self, FrameTiming)> {
+        let t = folder_timing(&self.dir, &self.files, rate_hz)?;
+        self.timing = t.frames;
+        for gap in &t.gaps {
+            self.skipped
+                .add_n("missing scan (gap in the file numbering)", gap.missing);
+            self.errors.push(gap.message.clone());
+        }
+        self.timing_note = Some(t.note);
+        Ok((self, t.rows))
+    }
+
+    /// Which frame timing [`FolderSource::with_folder_timing`] chose, in words.
+    pub fn timing_note(&self) -> Option<&str> {
+        self.timing_note.as_deref()
     }
 
     /// Sets the sensor model the scans are tagged with (default unknown).
@@ -161,7 +450,7 @@ impl ScanSource for FolderSource {
                 Err(e) => {
                     // A bad file is skipped and reported, the others are still read.
                     self.skipped.add("unreadable scan file");
-                    self.errors.push(e.to_string());
+                    self.errors.push(format!("{e}; file skipped"));
                 }
             }
         }
@@ -249,7 +538,9 @@ pub fn parse_poses(text: &str, name: &str, timing: Option<&FrameTiming>) -> Resu
                 "KITTI pose rows carry no time: give a frame rate or frame times",
             )
         })?;
-        return kitti_rows(lines, name, timing);
+        let rows = kitti_rows(lines, name, timing)?;
+        check_poses(&rows, name)?;
+        return Ok(rows.into_iter().map(|(_, p)| p).collect());
     }
     // CSV: columns from the header or positional.
     let (cols, scales) = if numeric {
@@ -264,7 +555,67 @@ pub fn parse_poses(text: &str, name: &str, timing: Option<&FrameTiming>) -> Resu
     if out.is_empty() {
         return Err(Error::format(name, "no poses in file"));
     }
-    Ok(out)
+    check_poses(&out, name)?;
+    Ok(out.into_iter().map(|(_, p)| p).collect())
+}
+
+/// Largest position coordinate of an ego pose, metres: ten times the Earth's circumference, far
+/// beyond any map frame (UTM northings reach 10⁷ m). Larger is a corrupt row (x = 10³⁰⁰ was
+/// taken, and made every world coordinate meaningless).
+pub const MAX_POSE_COORD_M: f64 = 4.0e8;
+
+/// Largest |yaw| of an ego pose, radians: an unwrapped heading of 10⁵ turns. Beyond it an f64
+/// yaw has lost the precision of a heading (at 10³⁰⁰ the angle is noise).
+pub const MAX_POSE_YAW_RAD: f64 = 1.0e6;
+
+/// `v` as an error message shows it: 1e300 rather than three hundred digits.
+fn short(v: f64) -> String {
+    if v.abs() >= 1e6 {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Refuses pose rows (`(line, pose)` of file `name`) that cannot be right: a coordinate beyond
+/// [`MAX_POSE_COORD_M`], a yaw beyond [`MAX_POSE_YAW_RAD`], or two rows at the same time at
+/// different places (which one would the vehicle be at?). Two identical rows are kept.
+fn check_poses(rows: &[(usize, Pose)], name: &str) -> Result<()> {
+    for (no, p) in rows {
+        for (what, v) in [("x", p.x_m), ("y", p.y_m), ("z", p.z_m)] {
+            if v.abs() > MAX_POSE_COORD_M {
+                return Err(Error::format(
+                    loc(name, *no),
+                    format!("{what} = {} m is beyond ±{MAX_POSE_COORD_M:e} m", short(v)),
+                ));
+            }
+        }
+        if p.yaw_rad.abs() > MAX_POSE_YAW_RAD {
+            return Err(Error::format(
+                loc(name, *no),
+                format!(
+                    "yaw = {} rad is beyond ±{MAX_POSE_YAW_RAD:e} rad",
+                    short(p.yaw_rad)
+                ),
+            ));
+        }
+    }
+    let mut by_time: Vec<&(usize, Pose)> = rows.iter().collect();
+    by_time.sort_by(|a, b| a.1.time_s.total_cmp(&b.1.time_s).then(a.0.cmp(&b.0)));
+    for w in by_time.windows(2) {
+        let ((la, a), (lb, b)) = (w[0], w[1]);
+        if a.time_s == b.time_s && a != b {
+            return Err(Error::format(
+                loc(name, *lb),
+                format!(
+                    "a second pose at time {} s (line {la}) at another place or heading: \
+                     (x, y, z, yaw) = ({}, {}, {}, {}) and ({}, {}, {}, {})",
+                    a.time_s, a.x_m, a.y_m, a.z_m, a.yaw_rad, b.x_m, b.y_m, b.z_m, b.yaw_rad
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Where line `line` of file `name` is, for errors.
@@ -286,7 +637,7 @@ fn kitti_rows<'a>(
     lines: impl Iterator<Item = (usize, &'a str)>,
     name: &str,
     timing: &FrameTiming,
-) -> Result<Vec<Pose>> {
+) -> Result<Vec<(usize, Pose)>> {
     let mut out = Vec::new();
     for (i, (no, line)) in lines.enumerate() {
         let v: Vec<f64> = split_fields(line)
@@ -307,13 +658,16 @@ fn kitti_rows<'a>(
         let time_s = timing
             .time_s(i)
             .ok_or_else(|| Error::format(loc(name, no), "more pose rows than frame times"))?;
-        out.push(Pose {
-            time_s,
-            x_m: v[11],
-            y_m: -v[3],
-            z_m: -v[7],
-            yaw_rad: (-v[2]).atan2(v[10]),
-        });
+        out.push((
+            no,
+            Pose {
+                time_s,
+                x_m: v[11],
+                y_m: -v[3],
+                z_m: -v[7],
+                yaw_rad: (-v[2]).atan2(v[10]),
+            },
+        ));
     }
     Ok(out)
 }
@@ -366,7 +720,7 @@ fn csv_rows<'a>(
     name: &str,
     cols: &[Col],
     scales: &[f64],
-) -> Result<Vec<Pose>> {
+) -> Result<Vec<(usize, Pose)>> {
     let mut out = Vec::new();
     for (no, line) in lines {
         let fields = split_fields(line);
@@ -393,7 +747,7 @@ fn csv_rows<'a>(
                 Col::Yaw => p.yaw_rad = v,
             }
         }
-        out.push(p);
+        out.push((no, p));
     }
     Ok(out)
 }
@@ -454,6 +808,78 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("speed"), "{err}");
+    }
+
+    #[test]
+    fn folder_timing_from_times_txt_numbers_or_order() {
+        let d = tempfile::tempdir().unwrap();
+        let one = [Point::from_xyz(5.0, 0.0, 0.0, 0.0)];
+        for n in ["000000", "000001", "000003"] {
+            kitti_bin::write(&d.path().join(format!("{n}.bin")), &one).unwrap();
+        }
+        let src = FolderSource::open(
+            d.path(),
+            FrameTiming::Rate {
+                start_s: 0.0,
+                rate_hz: 10.0,
+            },
+        )
+        .unwrap();
+        let t = folder_timing(d.path(), src.files(), 10.0).unwrap();
+        assert_eq!(t.frames, FrameTiming::Times(vec![0.0, 0.1, 0.3]));
+        assert_eq!(t.gaps.len(), 1);
+        assert!(
+            t.gaps[0].message.contains("from 000001.bin to 000003.bin") && t.gaps[0].missing == 1,
+            "{:?}",
+            t.gaps
+        );
+        std::fs::write(d.path().join("times.txt"), "0.0\n0.11\n0.2\n0.33\n").unwrap();
+        let t = folder_timing(d.path(), src.files(), 10.0).unwrap();
+        assert_eq!(t.frames, FrameTiming::Times(vec![0.0, 0.11, 0.33]));
+        assert!(t.note.contains("times.txt"), "{}", t.note);
+        std::fs::write(d.path().join("times.txt"), "0.0\n0.1\n").unwrap();
+        let e = folder_timing(d.path(), src.files(), 10.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("times.txt") && e.contains("scan number 3"),
+            "{e}"
+        );
+        let e = parse_times("0\n0.1\n0.05\n", "times.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("times.txt: line 3") && e.contains("increase"),
+            "{e}"
+        );
+        let e = parse_times("0\nabc\n", "times.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("times.txt: line 2") && e.contains("abc"), "{e}");
+    }
+
+    #[test]
+    fn poses_that_cannot_be_right_are_refused_naming_the_line() {
+        let e = parse_poses("t,x,y,yaw\n0,0,0,0\n0.1,1e300,0,0\n", "p.csv", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("p.csv: line 3") && e.contains("x = 1e300"),
+            "{e}"
+        );
+        let e = parse_poses("0 0 0 1e300\n", "p.csv", None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("p.csv: line 1") && e.contains("yaw"), "{e}");
+        let text = "t,x,y,yaw\n0,0,0,0\n1,1,0,0\n1,2,0,0\n1,3,0,0\n";
+        let e = parse_poses(text, "p.csv", None).unwrap_err().to_string();
+        assert!(
+            e.contains("p.csv: line 4") && e.contains("line 3") && e.contains("time 1 s"),
+            "{e}"
+        );
+        // The same row twice is harmless, and kept.
+        let text = "t,x,y,yaw\n0,0,0,0\n1,1,0,0\n1,1,0,0\n";
+        assert_eq!(parse_poses(text, "p.csv", None).unwrap().len(), 3);
     }
 
     #[test]

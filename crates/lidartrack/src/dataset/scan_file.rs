@@ -30,9 +30,11 @@ pub fn read_scan_file(path: &Path, sensor: SensorModel) -> Result<ScanFile> {
     let (mut points, record_index, num_records, has_ring) = if is_bin {
         let pts = kitti_bin::read(path)?;
         let n = pts.len();
+        require_points(&path.display().to_string(), n, n)?;
         (pts, (0..n as u32).collect(), n, false)
     } else {
         let c = pcd::read_pcd(path)?;
+        require_points(&path.display().to_string(), c.points.len(), c.num_records)?;
         (c.points, c.record_index, c.num_records, c.has_ring)
     };
     let rings_inferred = !has_ring && crate::sensor::rings::infer_rings(&mut points, sensor);
@@ -47,6 +49,24 @@ pub fn read_scan_file(path: &Path, sensor: SensorModel) -> Result<ScanFile> {
         num_records,
         rings_inferred,
     })
+}
+
+/// Refuses a scan file (`name`) of which no point can be used: `points` finite points out of
+/// `records` records. An empty file or one whose every point is NaN or Inf held nothing, and a
+/// run of it would report "0 points, 0 segments" as if the scene were empty (issue 32).
+pub fn require_points(name: &str, points: usize, records: usize) -> Result<()> {
+    if points > 0 {
+        return Ok(());
+    }
+    let why = if records == 0 {
+        "the file holds no point record".to_string()
+    } else {
+        format!("all {records} records have a non-finite coordinate (NaN or Inf)")
+    };
+    Err(crate::error::Error::format(
+        name,
+        format!("no usable point: {why}"),
+    ))
 }
 
 /// A scan with about `factor` times the points: `factor < 1` keeps every k-th point
@@ -106,6 +126,31 @@ pub fn resample(points: &[Point], factor: f64) -> Vec<Point> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn files_without_a_usable_point_are_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let bin = d.path().join("empty.bin");
+        std::fs::write(&bin, []).unwrap();
+        let e = read_scan_file(&bin, SensorModel::Hdl64e)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("empty.bin") && e.contains("no point record"),
+            "{e}"
+        );
+        let nan = d.path().join("nan.pcd");
+        std::fs::write(
+            &nan,
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\n\
+             HEIGHT 1\nPOINTS 2\nDATA ascii\nnan 1 1\n1 inf 1\n",
+        )
+        .unwrap();
+        let e = read_scan_file(&nan, SensorModel::Hdl32e)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nan.pcd") && e.contains("all 2 records"), "{e}");
+    }
 
     #[test]
     fn resample_counts_and_midpoints() {
