@@ -8,6 +8,7 @@ mod cli;
 mod empty_scans;
 mod folders;
 mod poses;
+mod scenarios;
 
 pub(crate) fn lidartrack(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lidartrack"))

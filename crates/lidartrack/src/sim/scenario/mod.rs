@@ -160,6 +160,41 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(err.contains("f.toml") && err.contains("bogus"), "{err}");
+        // Issue 32: accepted without a word before.
+        let base_toml = "name = 'x'\nduration_s = 1\n";
+        for (text, want) in [
+            (
+                "[ego]\npath = [[0,0],[5,0]]\nspeeds_mps = []\n",
+                "speeds_mps = []",
+            ),
+            (
+                "[ego]\npath = [[0,0],[5,0],[9,0]]\nspeeds_mps = [1,1,1,1,1]\n",
+                "5 speeds_mps for 2 path segments",
+            ),
+            (
+                "[ego]\npath = [[0,0]]\n[[person]]\nheight_m = 1e30\nwidth_m = 0.5\n\
+                 depth_m = 0.3\npath = [[1,1]]\n",
+                "height_m = 1e30 m",
+            ),
+        ] {
+            let err = Scenario::from_toml_str(&format!("{base_toml}{text}"), "f.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("f.toml") && err.contains(want),
+                "{text}: {err}"
+            );
+        }
+        let err = Scenario::from_toml_str(
+            "name = 'x'\nduration_s = 0\n[ego]\npath = [[0,0]]\n",
+            "f.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("f.toml") && err.contains("duration_s"),
+            "{err}"
+        );
         let err = Scenario::load("no-such-scene").unwrap_err().to_string();
         assert!(
             err.contains("paper-crossing") && err.contains("no-such-scene"),

@@ -26,8 +26,13 @@ pub struct PathSpec {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub waits_s: Vec<f64>,
     /// Speed of each segment (waypoint i → i+1), metres per second; missing entries use
-    /// `speed_mps`.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// `speed_mps`. At most one per segment; an empty list in a file is refused (it gives no
+    /// speed, and was surely meant to give some).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "non_empty_speeds"
+    )]
     pub speeds_mps: Vec<f64>,
     /// Heading while standing still before the path starts (used when the path has one
     /// waypoint), radians.
@@ -37,6 +42,20 @@ pub struct PathSpec {
 
 pub(super) fn default_speed() -> f64 {
     1.4
+}
+
+/// `speeds_mps` as written in a file: a list with at least one speed.
+pub(super) fn non_empty_speeds<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<f64>, D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    if v.is_empty() {
+        return Err(serde::de::Error::custom(
+            "speeds_mps = [] gives no speed: leave it out to use speed_mps on every segment, \
+             or give one speed per segment",
+        ));
+    }
+    Ok(v)
 }
 
 /// A path prepared for evaluation: timed segments.
@@ -60,6 +79,19 @@ impl Path {
         }
         if spec.speeds_mps.iter().any(|v| !(*v > 0.0 && v.is_finite())) {
             return Err(Error::invalid(what, "speeds_mps must be positive"));
+        }
+        let segments = spec.path.len() - 1;
+        if spec.speeds_mps.len() > segments {
+            return Err(Error::invalid(
+                what,
+                format!(
+                    "{} speeds_mps for {segments} path segment{} ({} waypoints): one speed per \
+                     segment at most",
+                    spec.speeds_mps.len(),
+                    if segments == 1 { "" } else { "s" },
+                    spec.path.len()
+                ),
+            ));
         }
         if spec.waits_s.iter().any(|w| w.is_nan() || *w < 0.0) || !spec.start_s.is_finite() {
             return Err(Error::invalid(what, "waits_s and start_s must be ≥ 0"));

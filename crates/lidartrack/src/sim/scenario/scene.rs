@@ -123,6 +123,32 @@ pub struct Scene {
     pub objects: Vec<SceneObject>,
 }
 
+/// Tallest person a scenario may hold, metres (the tallest adult measured was 2.72 m): a person
+/// 10³⁰ m tall was simulated, and no detector is built for one.
+pub const MAX_PERSON_HEIGHT_M: f64 = 3.0;
+
+/// Widest shoulder width or chest depth of a person, metres.
+pub const MAX_PERSON_WIDTH_M: f64 = 1.5;
+
+/// `v` in (0, `max`].
+fn at_most(what: &str, field: &str, v: f64, max: f64) -> Result<()> {
+    positive(what, field, v)?;
+    if v > max {
+        return Err(Error::invalid(
+            what,
+            format!(
+                "{field} = {} m is more than a person's {max} m",
+                if v >= 1e6 {
+                    format!("{v:e}")
+                } else {
+                    format!("{v}")
+                }
+            ),
+        ));
+    }
+    Ok(())
+}
+
 fn positive(what: &str, field: &str, v: f64) -> Result<()> {
     if v > 0.0 && v.is_finite() {
         Ok(())
@@ -167,16 +193,20 @@ impl Scene {
                 "terrain steeper than 0.5 (27°) is not supported",
             ));
         }
-        if !(scenario.duration_s >= 0.0 && scenario.duration_s.is_finite()) {
-            return Err(Error::invalid("duration_s", "must be ≥ 0"));
+        // A run of 0 s has no frame (`simulate --frames 3` made three of a scene of no length).
+        if !(scenario.duration_s > 0.0 && scenario.duration_s.is_finite()) {
+            return Err(Error::invalid(
+                "duration_s",
+                format!("must be positive, got {} s", scenario.duration_s),
+            ));
         }
         let ego = Path::new(&scenario.ego, "ego")?;
         let mut objects = Vec::new();
         for (i, p) in scenario.people.iter().enumerate() {
             let what = format!("person {}", i + 1);
-            positive(&what, "height_m", p.height_m)?;
-            positive(&what, "width_m", p.width_m)?;
-            positive(&what, "depth_m", p.depth_m)?;
+            at_most(&what, "height_m", p.height_m, MAX_PERSON_HEIGHT_M)?;
+            at_most(&what, "width_m", p.width_m, MAX_PERSON_WIDTH_M)?;
+            at_most(&what, "depth_m", p.depth_m, MAX_PERSON_WIDTH_M)?;
             objects.push(SceneObject {
                 id: i as u32 + 1,
                 class: ObjectClass::Person,

@@ -84,8 +84,13 @@ pub struct PersonSpec {
     /// Wait at each waypoint on arrival, seconds.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub waits_s: Vec<f64>,
-    /// Speed of each segment, metres per second; missing entries use `speed_mps`.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// Speed of each segment, metres per second; missing entries use `speed_mps` (as for
+    /// [`PathSpec::speeds_mps`]).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "super::paths::non_empty_speeds"
+    )]
     pub speeds_mps: Vec<f64>,
 }
 
