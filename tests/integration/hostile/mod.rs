@@ -9,6 +9,7 @@ mod empty_scans;
 mod folders;
 mod poses;
 mod scenarios;
+mod simulation;
 
 pub(crate) fn lidartrack(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lidartrack"))

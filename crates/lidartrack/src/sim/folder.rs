@@ -302,8 +302,20 @@ fn read_scan_with_sidecar(path: &Path) -> Result<(Vec<Point>, Vec<SidecarRecord>
 fn parse_csv<T>(
     path: &Path,
     header: &str,
-    mut row: impl FnMut(&[&str]) -> Option<T>,
+    row: impl FnMut(&[&str]) -> Option<T>,
 ) -> Result<Vec<T>> {
+    Ok(parse_csv_lines(path, header, row)?
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect())
+}
+
+/// As [`parse_csv`], each row with its line number (1-based).
+fn parse_csv_lines<T>(
+    path: &Path,
+    header: &str,
+    mut row: impl FnMut(&[&str]) -> Option<T>,
+) -> Result<Vec<(usize, T)>> {
     let text = crate::error::read_regular_text(path)?;
     let mut lines = text.lines().enumerate();
     match lines.next() {
@@ -323,12 +335,15 @@ fn parse_csv<T>(
         }
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         let parsed = (fields.len() == n).then(|| row(&fields)).flatten();
-        out.push(parsed.ok_or_else(|| {
-            Error::format(
-                format!("{}: line {}", path.display(), i + 1),
-                format!("expected {n} fields '{header}', got '{line}'"),
-            )
-        })?);
+        out.push((
+            i + 1,
+            parsed.ok_or_else(|| {
+                Error::format(
+                    format!("{}: line {}", path.display(), i + 1),
+                    format!("expected {n} fields '{header}', got '{line}'"),
+                )
+            })?,
+        ));
     }
     Ok(out)
 }
@@ -347,8 +362,9 @@ pub fn read_folder(dir: &Path) -> Result<SimFolder> {
     } else {
         read_poses(&gps_path, None)?
     };
-    let ground_truth = parse_csv(
-        &dir.join("ground_truth.csv"),
+    let truth_path = dir.join("ground_truth.csv");
+    let ground_truth = parse_csv_lines(
+        &truth_path,
         "frame,time_s,id,class,x_m,y_m,z_m,visible_points",
         |f| {
             Some(GroundTruth {
@@ -363,6 +379,20 @@ pub fn read_folder(dir: &Path) -> Result<SimFolder> {
             })
         },
     )?;
+    // A (frame, id) twice was refused only when scored, as "row 7 occurs twice", naming no file.
+    let mut first_line = std::collections::HashMap::new();
+    for (line, g) in &ground_truth {
+        if let Some(first) = first_line.insert((g.frame, g.id), *line) {
+            return Err(Error::format(
+                format!("{}: line {line}", truth_path.display()),
+                format!(
+                    "frame {} id {} occurs twice (first on line {first})",
+                    g.frame, g.id
+                ),
+            ));
+        }
+    }
+    let ground_truth = ground_truth.into_iter().map(|(_, g)| g).collect();
     Ok(SimFolder {
         dir: dir.to_path_buf(),
         scenario,
