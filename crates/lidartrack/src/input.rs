@@ -317,6 +317,9 @@ fn open_bag(
 ) -> Result<OpenedInput> {
     let mut notes = Vec::new();
     let bag = Bag::open(path)?;
+    for w in &bag.metadata().warnings {
+        notes.push(format!("warning: {w}"));
+    }
     let options = DecodeOptions::from_config(&cfg.velodyne, &cfg.sensor)?;
     let source = bag.scan_source(spec.topic.as_deref(), sensor, options)?;
     let chosen = spec.bag_poses != crate::types::PoseSelector::default();

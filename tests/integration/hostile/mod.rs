@@ -4,6 +4,7 @@
 
 use std::process::{Command, Output};
 
+mod bags;
 mod cli;
 mod empty_scans;
 mod folders;

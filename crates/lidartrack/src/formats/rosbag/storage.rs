@@ -85,7 +85,14 @@ pub struct BagMetadata {
     pub topics: Vec<TopicInfo>,
     /// Storage files, in recording order.
     pub files: Vec<PathBuf>,
+    /// What in `metadata.yaml` was read with doubt (a newer version than this reader knows),
+    /// one line each naming the file.
+    pub warnings: Vec<String>,
 }
+
+/// The newest rosbag2 metadata version this reader was written against (Jazzy writes 9). A
+/// newer one is read with a warning: the fields read here have not changed since version 1.
+pub const NEWEST_METADATA_VERSION: u32 = 9;
 
 impl BagMetadata {
     /// Reads `DIR/metadata.yaml`. Also accepts the path of the `metadata.yaml` itself.
@@ -143,6 +150,15 @@ impl BagMetadata {
                 "relative_file_paths is empty: the bag lists no storage files",
             ));
         }
+        let mut warnings = Vec::new();
+        if info.version > NEWEST_METADATA_VERSION {
+            warnings.push(format!(
+                "{}: metadata version {} is newer than this reader knows (1–{NEWEST_METADATA_VERSION}); \
+                 read as version {NEWEST_METADATA_VERSION}",
+                meta_path.display(),
+                info.version
+            ));
+        }
         let topics = info
             .topics_with_message_count
             .into_iter()
@@ -164,6 +180,7 @@ impl BagMetadata {
             storage,
             topics,
             files,
+            warnings,
         })
     }
 
@@ -188,11 +205,15 @@ pub struct RawMessage {
 pub struct MessageReader {
     files: VecDeque<PathBuf>,
     topics: Vec<String>,
+    /// What `metadata.yaml` says of each topic, checked against each storage file.
+    expected: Vec<Option<TopicInfo>>,
     storage: StorageKind,
     current: Option<FileReader>,
     failed: bool,
 }
 
+// One per bag being read, so the size difference of the variants costs nothing worth a box.
+#[allow(clippy::large_enum_variant)]
 enum FileReader {
     Sqlite(SqliteReader),
     Mcap(McapReader),
@@ -204,6 +225,7 @@ impl MessageReader {
         Self {
             files: meta.files.iter().cloned().collect(),
             topics: topics.iter().map(|s| s.to_string()).collect(),
+            expected: topics.iter().map(|t| meta.topic(t).cloned()).collect(),
             storage: meta.storage,
             current: None,
             failed: false,
@@ -224,11 +246,10 @@ impl MessageReader {
             if self.current.is_none() {
                 let path = self.files.pop_front()?;
                 let reader = match self.storage {
-                    StorageKind::Sqlite => {
-                        SqliteReader::open(&path, &self.topics).map(FileReader::Sqlite)
-                    }
+                    StorageKind::Sqlite => SqliteReader::open(&path, &self.topics, &self.expected)
+                        .map(FileReader::Sqlite),
                     StorageKind::Mcap => {
-                        McapReader::open(&path, &self.topics).map(FileReader::Mcap)
+                        McapReader::open(&path, &self.topics, &self.expected).map(FileReader::Mcap)
                     }
                 };
                 match reader {
@@ -278,8 +299,54 @@ struct SqliteReader {
     done: bool,
 }
 
+/// Refuses a storage file (`path`) whose topic `name` has another message type or serialization
+/// format than `metadata.yaml` gives it: which one would the messages be? (A `.db3` with another
+/// type was read as the metadata's type before.)
+fn check_topic(
+    path: &Path,
+    name: &str,
+    type_name: &str,
+    format: &str,
+    expected: Option<&TopicInfo>,
+) -> Result<()> {
+    let Some(want) = expected else {
+        return Ok(());
+    };
+    if !want.type_name.is_empty() && type_name != want.type_name {
+        return Err(Error::format(
+            path.display().to_string(),
+            format!(
+                "topic {name} has type {type_name} in the storage file but {} in metadata.yaml",
+                want.type_name
+            ),
+        ));
+    }
+    if !format.is_empty()
+        && !want.serialization_format.is_empty()
+        && format != want.serialization_format
+    {
+        return Err(Error::format(
+            path.display().to_string(),
+            format!(
+                "topic {name} has serialization format '{format}' in the storage file but '{}' \
+                 in metadata.yaml",
+                want.serialization_format
+            ),
+        ));
+    }
+    if !format.is_empty() && format != "cdr" {
+        return Err(Error::format(
+            path.display().to_string(),
+            format!(
+                "topic {name}: serialization format '{format}' is not supported (expected cdr)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl SqliteReader {
-    fn open(path: &Path, topics: &[String]) -> Result<Self> {
+    fn open(path: &Path, topics: &[String], expected: &[Option<TopicInfo>]) -> Result<Self> {
         let loc = path.display().to_string();
         let sql_err = |e: rusqlite::Error| {
             Error::format(
@@ -303,14 +370,28 @@ impl SqliteReader {
         let mut topic_ids = HashMap::new();
         {
             let mut stmt = conn
-                .prepare("SELECT id, name FROM topics")
+                .prepare("SELECT id, name, type, serialization_format FROM topics")
                 .map_err(sql_err)?;
             let rows = stmt
-                .query_map([], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, String>(1)?)))
+                .query_map([], |r| {
+                    Ok((
+                        r.get::<_, i64>(0)?,
+                        r.get::<_, String>(1)?,
+                        r.get::<_, String>(2)?,
+                        r.get::<_, String>(3)?,
+                    ))
+                })
                 .map_err(sql_err)?;
             for row in rows {
-                let (id, name) = row.map_err(sql_err)?;
+                let (id, name, type_name, format) = row.map_err(sql_err)?;
                 if let Some(i) = topics.iter().position(|t| *t == name) {
+                    check_topic(
+                        path,
+                        &name,
+                        &type_name,
+                        &format,
+                        expected.get(i).and_then(Option::as_ref),
+                    )?;
                     topic_ids.insert(id, i);
                 }
             }
@@ -397,21 +478,26 @@ struct McapReader {
     reader: mcap::sans_io::LinearReader,
     /// MCAP channel id → index into the requested topic list (only channels we want).
     channels: HashMap<u16, usize>,
+    /// MCAP schema id → schema name (the ROS 2 message type).
+    schemas: HashMap<u16, String>,
     topics: Vec<String>,
+    expected: Vec<Option<TopicInfo>>,
     /// Bytes handed to the reader so far: the error position for a truncated file.
     bytes_read: u64,
     done: bool,
 }
 
 impl McapReader {
-    fn open(path: &Path, topics: &[String]) -> Result<Self> {
+    fn open(path: &Path, topics: &[String], expected: &[Option<TopicInfo>]) -> Result<Self> {
         let file = crate::error::open_regular_file(path)?;
         Ok(Self {
             path: path.to_path_buf(),
             file: BufReader::with_capacity(1 << 16, file),
             reader: mcap::sans_io::LinearReader::new(),
             channels: HashMap::new(),
+            schemas: HashMap::new(),
             topics: topics.to_vec(),
+            expected: expected.to_vec(),
             bytes_read: 0,
             done: false,
         })
@@ -462,8 +548,25 @@ impl McapReader {
                         }
                     };
                     match record {
+                        mcap::records::Record::Schema { header, .. } => {
+                            self.schemas.insert(header.id, header.name.clone());
+                        }
                         mcap::records::Record::Channel(ch) => {
                             if let Some(i) = self.topics.iter().position(|t| *t == ch.topic) {
+                                // A schema id the file has not defined (yet) is not checked.
+                                let type_name = self.schemas.get(&ch.schema_id);
+                                if let Some(type_name) = type_name {
+                                    if let Err(e) = check_topic(
+                                        &self.path,
+                                        &ch.topic,
+                                        type_name,
+                                        &ch.message_encoding,
+                                        self.expected.get(i).and_then(Option::as_ref),
+                                    ) {
+                                        self.done = true;
+                                        return Some(Err(e));
+                                    }
+                                }
                                 self.channels.insert(ch.id, i);
                             }
                         }
@@ -493,6 +596,8 @@ pub fn count_messages(meta: &BagMetadata) -> Result<Vec<u64>> {
     match meta.storage {
         StorageKind::Sqlite => {
             for path in &meta.files {
+                let expected: Vec<Option<TopicInfo>> =
+                    meta.topics.iter().cloned().map(Some).collect();
                 let r = SqliteReader::open(
                     path,
                     &meta
@@ -500,6 +605,7 @@ pub fn count_messages(meta: &BagMetadata) -> Result<Vec<u64>> {
                         .iter()
                         .map(|t| t.name.clone())
                         .collect::<Vec<_>>(),
+                    &expected,
                 )?;
                 let loc = path.display().to_string();
                 let sql_err = |e: rusqlite::Error| {
