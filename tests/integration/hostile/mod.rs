@@ -5,6 +5,7 @@
 use std::process::{Command, Output};
 
 mod bags;
+mod captures;
 mod cli;
 mod empty_scans;
 mod folders;

@@ -67,7 +67,19 @@ pub struct PcapReader {
     /// payload straight from the reader's buffer instead of a copy.
     unconsumed: usize,
     last_time: f64,
+    /// A record has been returned (so `last_time` is a record's time).
+    started: bool,
+    /// Record times seen going backwards / jumping forward, for the warnings' first few.
+    time_anomalies: [u64; 2],
 }
+
+/// A forward step between two record times longer than this, seconds, is warned about: a
+/// sensor sends several packets a millisecond, so it is a paused, joined or corrupt capture
+/// (a jump of 10⁶ s went unsaid before).
+pub const MAX_RECORD_GAP_S: f64 = 60.0;
+
+/// Record-time warnings named one by one, per kind; the rest are only counted.
+const MAX_TIME_WARNINGS: u64 = 3;
 
 enum Frame {
     Udp(f64, SocketAddrV4, SocketAddrV4, usize, usize),
@@ -157,6 +169,8 @@ impl PcapReader {
             done: false,
             unconsumed: 0,
             last_time: 0.0,
+            started: false,
+            time_anomalies: [0; 2],
         })
     }
 
@@ -168,6 +182,43 @@ impl PcapReader {
     /// Warnings (a truncated or corrupt tail, with its byte offset).
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+
+    /// Warns about (and counts) a record time `t` before the previous record's, or more than
+    /// [`MAX_RECORD_GAP_S`] after it. The record is kept: the sensor's own packet times, not the
+    /// capture's, time the points.
+    fn check_record_time(&mut self, t: f64) {
+        let dt = t - self.last_time;
+        let (kind, reason, detail) = if dt < 0.0 {
+            (
+                0,
+                "record time going backwards (record kept)",
+                format!(
+                    "record time {t:.6} s is {:.6} s before the previous record's",
+                    -dt
+                ),
+            )
+        } else if dt > MAX_RECORD_GAP_S {
+            (
+                1,
+                "record time jumping forward (record kept)",
+                format!(
+                    "record time jumps forward by {dt:.3} s (more than {MAX_RECORD_GAP_S} s) \
+                     from the previous record's"
+                ),
+            )
+        } else {
+            return;
+        };
+        self.skipped.add(reason);
+        self.time_anomalies[kind] += 1;
+        if self.time_anomalies[kind] <= MAX_TIME_WARNINGS {
+            self.warnings.push(format!(
+                "{}: byte {}: {detail}; the record is kept",
+                self.name,
+                self.reader.consumed()
+            ));
+        }
     }
 
     fn stop(&mut self, reason: &'static str, detail: String) {
@@ -245,6 +296,10 @@ impl PcapReader {
             }
         };
         let t = if t.is_finite() { t } else { self.last_time };
+        if self.started {
+            self.check_record_time(t);
+        }
+        self.started = true;
         self.last_time = t;
         // The record just parsed is still in the reader's buffer (it is consumed at the next
         // call), which has not moved since: its data start `data_at − buffer start` bytes in.
