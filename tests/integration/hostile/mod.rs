@@ -9,6 +9,7 @@ mod captures;
 mod cli;
 mod empty_scans;
 mod folders;
+mod kitti;
 mod poses;
 mod scenarios;
 mod simulation;

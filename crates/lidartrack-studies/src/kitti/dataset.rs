@@ -466,12 +466,21 @@ pub fn parse_detections(text: &str, name: &str) -> Result<Vec<Detection>> {
                 ))
             }
         };
+        let dims_hwl = [n(7, "h")?, n(8, "w")?, n(9, "l")?];
+        // A box of negative size was refused only later by the tracker, as "observation 3
+        // (source index 3)" with no file or line.
+        if let Some(k) = dims_hwl.iter().position(|v| *v < 0.0) {
+            return Err(Error::format(
+                loc(),
+                format!("box {} {} is negative", ["h", "w", "l"][k], dims_hwl[k]),
+            ));
+        }
         out.push(Detection {
             frame: parse_frame(f[0], &loc)?,
             class,
             bbox: [n(2, "x1")?, n(3, "y1")?, n(4, "x2")?, n(5, "y2")?],
             score: n(6, "score")?,
-            dims_hwl: [n(7, "h")?, n(8, "w")?, n(9, "l")?],
+            dims_hwl,
             loc_cam: [n(10, "x")?, n(11, "y")?, n(12, "z")?],
             rot_y: n(13, "rot_y")?,
             alpha: n(14, "alpha")?,
@@ -970,6 +979,16 @@ mod tests {
             .to_string();
         assert!(
             e.starts_with("d.txt: line 1:") && e.contains("type 9"),
+            "{e}"
+        );
+        let e = parse_detections(
+            "0,1,1,2,3,4,1,1,1,1,1,1,1,0,0\n3,1,1,2,3,4,1,1.7,-0.6,1,1,1,1,0,0\n",
+            "d.txt",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("d.txt: line 2:") && e.contains("box w -0.6 is negative"),
             "{e}"
         );
         let e = parse_calib("P0: 1 2\n", "c.txt").unwrap_err().to_string();

@@ -147,17 +147,25 @@ pub fn parse_sequences(data: &Path, specs: &[String]) -> Result<Vec<u32>> {
     if specs.iter().any(|s| s == "all") {
         return list_sequences(data);
     }
-    specs
-        .iter()
-        .map(|s| {
-            s.parse::<u32>().map_err(|_| {
-                Error::invalid(
-                    format!("sequence `{s}`"),
-                    "not a sequence number (or `all`)",
-                )
-            })
-        })
-        .collect()
+    let mut out: Vec<u32> = Vec::with_capacity(specs.len());
+    for s in specs {
+        let seq = s.parse::<u32>().map_err(|_| {
+            Error::invalid(
+                format!("sequence `{s}`"),
+                "not a sequence number (or `all`)",
+            )
+        })?;
+        // Twice the same sequence would be tracked twice and its ground truth rows counted
+        // twice, reported as a duplicated row of an internal frame key (frame 1700000).
+        if out.contains(&seq) {
+            return Err(Error::invalid(
+                format!("sequence `{s}`"),
+                format!("sequence {seq:04} is given twice"),
+            ));
+        }
+        out.push(seq);
+    }
+    Ok(out)
 }
 
 /// A frame range `FIRST..END` (END not included).
@@ -173,6 +181,15 @@ pub fn parse_frame_range(spec: &str) -> Result<Range<i64>> {
 mod tests {
     use super::*;
     use crate::kitti::{grid, preset, DetectionClass, Latency};
+
+    #[test]
+    fn a_sequence_given_twice_is_refused() {
+        let specs = ["0017".to_string(), "17".to_string()];
+        let e = parse_sequences(Path::new("."), &specs)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sequence 0017 is given twice"), "{e}");
+    }
 
     #[test]
     fn unset_overrides_leave_the_preset_and_grid_alone() {
