@@ -13,6 +13,7 @@ mod kitti;
 mod poses;
 mod scenarios;
 mod simulation;
+mod training;
 
 pub(crate) fn lidartrack(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lidartrack"))
