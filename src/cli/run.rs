@@ -25,7 +25,7 @@ use lidartrack::run::{run_input_with_progress, RunOptions};
     lidartrack run --input drive.pcap --foxglove-ws --realtime --out out/drive\n\n\
 Inputs: a folder written by `lidartrack simulate` (scans, GPS/INS poses and ground truth are\n\
 picked up by themselves); a folder of .pcd / .bin scans in name order with --poses\n\
-(CSV time,x,y,yaw or KITTI odometry 3x4 rows) and --rate; a Velodyne pcap/pcapng capture\n\
+(CSV time,x,y,yaw or KITTI odometry 3x4 rows), timed by its times.txt or else by --rate; a Velodyne pcap/pcapng capture\n\
 (ego poses from its GPRMC position packets, else --poses); a ROS 2 bag folder (PointCloud2\n\
 or VelodyneScan --topic; poses from --pose-topic or the tf chain --world-frame ->\n\
 --vehicle-frame, else the bag's first Odometry/PoseStamped/tf); or --udp for a live sensor\n\
@@ -90,7 +90,8 @@ pub struct RunArgs {
     /// odometry rows. Without poses the vehicle frame is taken as the world frame.
     #[arg(long, value_name = "FILE")]
     poses: Option<PathBuf>,
-    /// Frame rate of a folder of scans without times, hertz.
+    /// Frame rate of a folder of scans without a times.txt, hertz: numbered scans (000007.bin)
+    /// are at (number − first number) / rate, others at their position in name order / rate.
     #[arg(long, default_value_t = 10.0, value_name = "HZ")]
     rate: f64,
     #[command(flatten)]

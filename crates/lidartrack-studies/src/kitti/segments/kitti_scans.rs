@@ -3,8 +3,8 @@
 //! [`crate::kitti::Sequence::poses`]), tagged HDL-64E so that perception infers their rings
 //! ([`lidartrack::sensor::rings`]).
 //!
-//! Unlike [`lidartrack::dataset::folder::FolderSource`], which skips unreadable files and numbers
-//! frames by position, a frame here is its file name: every scan of the range must be there and
+//! Unlike [`lidartrack::dataset::folder::FolderSource`], which skips unreadable files (naming and
+//! counting them) and processes what is left, a frame here is its file name: every scan of the range must be there and
 //! readable, since a skipped scan would shift every later frame against the labels. Opening
 //! checks that the folder and every file exist, so a sequence without scans fails at once with
 //! the name of what is missing.
