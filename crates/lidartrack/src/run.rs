@@ -4,14 +4,15 @@
 //! does; a batch of recordings is a list of runs.
 //!
 //! Files written into [`RunOptions::out_dir`]: `tracks.csv` and `tracks.jsonl` (every
-//! non-tentative track in every frame, world frame, see [`crate::output::tracks`]) and, with
-//! ground truth, `metrics.json` (as `lidartrack eval --json`).
+//! non-tentative track in every frame, world frame, see [`crate::output::tracks`]), written as
+//! the frames come ([`TrackFileWriter`]: a run of any length, a live sensor's too, holds no
+//! rows), and, with ground truth, `metrics.json` (as `lidartrack eval --json`; only then are
+//! the rows kept, for the scoring at the end).
 //!
 //! With [`RunOptions::foxglove_ws`] the frames are also served live over the Foxglove WebSocket
 //! protocol (the MCAP's topics and schemas, [`crate::output::foxglove`]), optionally paced at
 //! the recording's own speed ([`RunOptions::realtime`]) so an offline input can be watched.
 
-use std::collections::BTreeSet;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -23,7 +24,7 @@ use crate::eval::{self, Metrics, MetricsOptions, Row};
 use crate::input::{open_input, InputKind, InputSpec};
 #[cfg(feature = "foxglove")]
 use crate::output::foxglove::{FoxgloveCounts, FoxgloveSink, FoxgloveWriter};
-use crate::output::tracks::{self, TrackRow, TrackRowSink};
+use crate::output::tracks::{self, TrackFileWriter, TrackRow, TrackRowSink};
 use crate::pipeline::{process_source, Frame, FrameLoopOptions, FrameSink, Pipeline};
 use crate::source::SkipCounts;
 use crate::types::{Pose, PoseTrack};
@@ -125,7 +126,9 @@ pub fn run_input_with_progress(
     std::fs::create_dir_all(&opts.out_dir).map_err(|e| Error::io(&opts.out_dir, e))?;
 
     let mut pipeline = Pipeline::new(cfg)?;
-    let mut rows = TrackRowSink::new(0);
+    // The track files are written as the frames come; rows are kept only to score them.
+    let mut files = TrackFileWriter::create(&opts.out_dir, 0)?;
+    let mut rows = input.truth.is_some().then(|| TrackRowSink::new(0));
     #[cfg(feature = "foxglove")]
     let mut fox = foxglove_sink(opts, cfg, stop, note)?;
     #[cfg(not(feature = "foxglove"))]
@@ -150,7 +153,10 @@ pub fn run_input_with_progress(
     };
     let started = Instant::now();
     let summary = {
-        let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut rows, &mut counter];
+        let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut files, &mut counter];
+        if let Some(r) = rows.as_mut() {
+            sinks.push(r);
+        }
         #[cfg(feature = "foxglove")]
         if let Some(f) = fox.as_mut() {
             sinks.push(f);
@@ -180,25 +186,18 @@ pub fn run_input_with_progress(
     #[cfg(feature = "foxglove")]
     let mcap = fox.map(FoxgloveSink::finish).transpose()?;
 
-    let rows = rows.rows;
-    tracks::write_csv(&opts.out_dir.join("tracks.csv"), &rows)?;
-    tracks::write_jsonl(&opts.out_dir.join("tracks.jsonl"), &rows)?;
-    let confirmed_tracks = rows.iter().map(|r| r.id).collect::<BTreeSet<u64>>().len();
-    let moving_tracks = rows
-        .iter()
-        .filter(|r| r.moving)
-        .map(|r| r.id)
-        .collect::<BTreeSet<u64>>()
-        .len();
-    let metrics = match &input.truth {
-        Some(truth) => Some(write_metrics(truth, &rows, input.moving_only, opts)?),
-        None => None,
+    let written = files.finish()?;
+    let metrics = match (&input.truth, rows) {
+        (Some(truth), Some(rows)) => {
+            Some(write_metrics(truth, &rows.rows, input.moving_only, opts)?)
+        }
+        _ => None,
     };
     Ok(RunReport {
         kind: input.kind,
         frames: summary.frames,
         segments: summary.segments,
-        confirmed_tracks,
+        confirmed_tracks: written.confirmed_tracks,
         elapsed_s,
         skipped,
         warnings: input.source.warnings(),
@@ -206,8 +205,8 @@ pub fn run_input_with_progress(
         #[cfg(feature = "foxglove")]
         mcap,
         metrics,
-        largest_step: tracks::largest_step(&rows),
-        moving_tracks,
+        largest_step: written.largest_step,
+        moving_tracks: written.moving_tracks,
     })
 }
 

@@ -190,50 +190,184 @@ pub fn largest_step(rows: &[TrackRow]) -> Option<LargestStep> {
     best
 }
 
+/// The header line of `tracks.csv`.
+const CSV_HEADER: &str = "frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s,class,class_p";
+
+/// One `tracks.csv` line, without its newline.
+fn write_csv_row(w: &mut impl Write, r: &TrackRow) -> std::io::Result<()> {
+    writeln!(
+        w,
+        "{},{},{:.4},{:.4},{:.6},{:.4},{:.4},{},{},{},{},{:.3},{},{:.3}",
+        r.frame,
+        r.id,
+        r.x_m,
+        r.y_m,
+        r.time_s,
+        r.vx_mps,
+        r.vy_mps,
+        status_str(r.status),
+        u8::from(r.moving),
+        r.motion.as_str(),
+        r.hits,
+        r.age_s,
+        r.class.as_str(),
+        r.class_probability
+    )
+}
+
 /// Writes `tracks.csv`.
 pub fn write_csv(path: &Path, rows: &[TrackRow]) -> Result<()> {
     let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
     let mut w = std::io::BufWriter::new(file);
     let io = |e| Error::io(path, e);
-    writeln!(
-        w,
-        "frame,id,x,y,time_s,vx,vy,status,moving,motion,hits,age_s,class,class_p"
-    )
-    .map_err(io)?;
+    writeln!(w, "{CSV_HEADER}").map_err(io)?;
     for r in rows {
-        writeln!(
-            w,
-            "{},{},{:.4},{:.4},{:.6},{:.4},{:.4},{},{},{},{},{:.3},{},{:.3}",
-            r.frame,
-            r.id,
-            r.x_m,
-            r.y_m,
-            r.time_s,
-            r.vx_mps,
-            r.vy_mps,
-            status_str(r.status),
-            u8::from(r.moving),
-            r.motion.as_str(),
-            r.hits,
-            r.age_s,
-            r.class.as_str(),
-            r.class_probability
-        )
-        .map_err(io)?;
+        write_csv_row(&mut w, r).map_err(io)?;
     }
     w.flush().map_err(io)
 }
 
-/// Writes `tracks.jsonl`, one object per row with the full state covariance.
+/// Writes `tracks.jsonl`.
 pub fn write_jsonl(path: &Path, rows: &[TrackRow]) -> Result<()> {
     let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
     let mut w = std::io::BufWriter::new(file);
     for r in rows {
-        serde_json::to_writer(&mut w, r)
-            .map_err(|e| Error::invalid(path.display().to_string(), e.to_string()))?;
-        w.write_all(b"\n").map_err(|e| Error::io(path, e))?;
+        write_jsonl_row(&mut w, path, r)?;
     }
     w.flush().map_err(|e| Error::io(path, e))
+}
+
+fn write_jsonl_row(w: &mut impl Write, path: &Path, r: &TrackRow) -> Result<()> {
+    serde_json::to_writer(&mut *w, r)
+        .map_err(|e| Error::invalid(path.display().to_string(), e.to_string()))?;
+    w.write_all(b"\n").map_err(|e| Error::io(path, e))
+}
+
+/// What a [`TrackFileWriter`] wrote, counted as it went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TrackFileSummary {
+    /// Rows written (to each file).
+    pub rows: u64,
+    /// Distinct non-tentative tracks written.
+    pub confirmed_tracks: usize,
+    /// Distinct tracks flagged moving in some frame.
+    pub moving_tracks: usize,
+    /// The largest step between two consecutive rows of one track, as [`largest_step`].
+    pub largest_step: Option<LargestStep>,
+}
+
+/// What the writer remembers of a live track between frames.
+#[derive(Debug, Clone, Copy)]
+struct LiveTrack {
+    last_m: [f64; 2],
+    moving_counted: bool,
+}
+
+/// A [`FrameSink`] that writes `tracks.csv` and `tracks.jsonl` as the frames come (the same
+/// rows, in the same format, as [`TrackRowSink`] + [`write_csv`] / [`write_jsonl`]), so a run
+/// of any length holds no rows in memory.
+///
+/// Memory is bounded by the live tracks: what it keeps per track (last position, whether it
+/// was counted as moving) is dropped in the first frame the tracker no longer has that track,
+/// and a track that has ended never comes back (ids are never reused), so the counts stay
+/// exact. The two files' buffers are fixed (8 KiB each).
+pub struct TrackFileWriter {
+    tracker: usize,
+    csv_path: std::path::PathBuf,
+    jsonl_path: std::path::PathBuf,
+    csv: std::io::BufWriter<std::fs::File>,
+    jsonl: std::io::BufWriter<std::fs::File>,
+    live: std::collections::HashMap<u64, LiveTrack>,
+    next_live: std::collections::HashMap<u64, LiveTrack>,
+    summary: TrackFileSummary,
+}
+
+impl TrackFileWriter {
+    /// Creates (or truncates) `tracks.csv` and `tracks.jsonl` in `dir` for tracker `tracker`
+    /// of the pipeline.
+    pub fn create(dir: &Path, tracker: usize) -> Result<Self> {
+        let csv_path = dir.join("tracks.csv");
+        let jsonl_path = dir.join("tracks.jsonl");
+        let open = |p: &Path| {
+            std::fs::File::create(p)
+                .map(std::io::BufWriter::new)
+                .map_err(|e| Error::io(p, e))
+        };
+        let mut csv = open(&csv_path)?;
+        let jsonl = open(&jsonl_path)?;
+        writeln!(csv, "{CSV_HEADER}").map_err(|e| Error::io(&csv_path, e))?;
+        Ok(Self {
+            tracker,
+            csv_path,
+            jsonl_path,
+            csv,
+            jsonl,
+            live: Default::default(),
+            next_live: Default::default(),
+            summary: TrackFileSummary::default(),
+        })
+    }
+
+    /// What was written so far.
+    pub fn summary(&self) -> TrackFileSummary {
+        self.summary
+    }
+
+    /// Tracks remembered now (the live ones; bounded by what the scene holds).
+    pub fn live_tracks(&self) -> usize {
+        self.live.len()
+    }
+
+    /// Flushes both files; returns what was written.
+    pub fn finish(mut self) -> Result<TrackFileSummary> {
+        self.csv.flush().map_err(|e| Error::io(&self.csv_path, e))?;
+        self.jsonl
+            .flush()
+            .map_err(|e| Error::io(&self.jsonl_path, e))?;
+        Ok(self.summary)
+    }
+}
+
+impl FrameSink for TrackFileWriter {
+    fn frame(&mut self, frame: &Frame) -> Result<()> {
+        self.next_live.clear();
+        for t in frame.tracks_of(self.tracker) {
+            if t.status == TrackStatus::Tentative {
+                continue;
+            }
+            let r = TrackRow::new(frame.index, frame.time_s, t);
+            write_csv_row(&mut self.csv, &r).map_err(|e| Error::io(&self.csv_path, e))?;
+            write_jsonl_row(&mut self.jsonl, &self.jsonl_path, &r)?;
+            self.summary.rows += 1;
+            let mut entry = LiveTrack {
+                last_m: [r.x_m, r.y_m],
+                moving_counted: false,
+            };
+            match self.live.get(&r.id) {
+                Some(prev) => {
+                    let step_m = (r.x_m - prev.last_m[0]).hypot(r.y_m - prev.last_m[1]);
+                    if self.summary.largest_step.is_none_or(|b| step_m > b.step_m) {
+                        self.summary.largest_step = Some(LargestStep {
+                            id: r.id,
+                            frame: r.frame,
+                            step_m,
+                        });
+                    }
+                    entry.moving_counted = prev.moving_counted;
+                }
+                None => self.summary.confirmed_tracks += 1,
+            }
+            if r.moving && !entry.moving_counted {
+                entry.moving_counted = true;
+                self.summary.moving_tracks += 1;
+            }
+            self.next_live.insert(r.id, entry);
+        }
+        // A track absent from this frame has ended (a track is tentative only before its
+        // first confirmation): forgotten, so only the live tracks are kept.
+        std::mem::swap(&mut self.live, &mut self.next_live);
+        Ok(())
+    }
 }
 
 #[cfg(test)]
