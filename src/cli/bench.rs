@@ -21,6 +21,38 @@ pub struct BenchArgs {
 enum BenchCommand {
     /// Ground removal, clustering, segmentation and features on one scan.
     Detect(BenchDetectArgs),
+    /// An hour (or --minutes) of simulated scans at 10 Hz through the whole pipeline with its
+    /// outputs on: resident memory and per-frame time every simulated minute.
+    Soak(BenchSoakArgs),
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  \
+    lidartrack bench soak --out out/soak\n  \
+    lidartrack bench soak --minutes 5 --mcap out/soak/soak.mcap --out out/soak\n  \
+    lidartrack bench soak --mcap /dev/null --out out/soak\n\n\
+    The scenario is simulated again and again (another seed each pass, 1 km further east), as\n\
+    fast as the machine allows, not in real time. Writes tracks.csv, tracks.jsonl and\n\
+    soak.json into --out; the table is printed as it goes. An hour of crowd MCAP is about\n\
+    40 GB: --mcap /dev/null does all the MCAP work without the disk.")]
+struct BenchSoakArgs {
+    /// Simulated minutes, 600 scans each.
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    minutes: u64,
+    /// Built-in scenario to loop.
+    #[arg(long, default_value = "crowd")]
+    scenario: String,
+    /// Seed of the first pass (each pass takes the next).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also write the Foxglove MCAP here.
+    #[arg(long, value_name = "FILE.mcap")]
+    mcap: Option<PathBuf>,
+    #[command(flatten)]
+    config: super::flags::ConfigFlag,
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
 }
 
 #[derive(Debug, Args)]
@@ -61,6 +93,7 @@ fn parse_scale(s: &str) -> Result<f64, String> {
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     match args.what {
         BenchCommand::Detect(a) => bench_detect(a),
+        BenchCommand::Soak(a) => bench_soak(a),
     }
 }
 
@@ -236,4 +269,57 @@ fn motion_stage(scan: &Scan, cfg: &Config, repeat: usize) -> anyhow::Result<(f64
         }
     }
     Ok((median(&mut wall), median(&mut cpu), segments.len()))
+}
+
+fn bench_soak(args: BenchSoakArgs) -> anyhow::Result<()> {
+    use lidartrack::soak::{soak, SoakOptions};
+    let cfg = args.config.resolve(Config::default, None, None)?;
+    let opts = SoakOptions {
+        minutes: args.minutes as usize,
+        scenario: args.scenario,
+        seed: args.seed,
+        out_dir: args.out,
+        mcap: args.mcap,
+    };
+    println!(
+        "soak: {} min of the {} scenario at 10 Hz, outputs in {}{}",
+        opts.minutes,
+        opts.scenario,
+        opts.out_dir.display(),
+        if opts.mcap.is_some() {
+            " (and the MCAP)"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "| minute | resident MB | frame p50 ms | frame p99 ms | frame max ms | live tracks | largest id | tracks written | rows |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let report = soak(&opts, &cfg, &mut |s| {
+        println!(
+            "| {} | {:.1} | {:.2} | {:.2} | {:.1} | {} | {} | {} | {} |",
+            s.minute,
+            s.resident_mb,
+            s.frame_p50_ms,
+            s.frame_p99_ms,
+            s.frame_max_ms,
+            s.live_tracks,
+            s.largest_id,
+            s.confirmed_tracks,
+            s.rows
+        );
+    })?;
+    println!(
+        "{} frames ({:.0} points a scan) in {:.0} s; resident memory at the end {} the first \
+         minute's; wrote {}",
+        report.frames,
+        report.points_per_scan,
+        report.elapsed_s,
+        report
+            .memory_ratio()
+            .map_or("(unknown)".to_string(), |r| format!("{:.3} ×", r)),
+        opts.out_dir.join("soak.json").display()
+    );
+    Ok(())
 }

@@ -50,7 +50,7 @@
 //! | pipeline | [`pipeline`] | scan (or external boxes) + ego poses → segments, observations, tracks; the frame loop |
 //! | output | [`output`] | frames → track files, Foxglove MCAP and live view (WebSocket) |
 //! | inputs | [`input`] | whatever the user names (file, folder, bag, socket) → a scan source and its poses |
-//! | application | [`run`] | one input → track files (what `lidartrack run` does) |
+//! | application | [`run`], [`soak`] | one input → track files (what `lidartrack run` does); an hour of simulated scans → memory and frame time per minute |
 //!
 
 pub use lidartrack_core::{classify, detect, error, eval, motion, resegment, text, track, types};
@@ -64,6 +64,7 @@ pub mod pipeline;
 pub mod run;
 pub mod sensor;
 pub mod sim;
+pub mod soak;
 pub mod source;
 
 pub use error::{Error, Result};
