@@ -222,6 +222,9 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         report.frames as f64 / report.elapsed_s.max(1e-9),
         report.skipped
     );
+    if let Some(l) = &report.live {
+        println!("live input: {l}");
+    }
     if let Some(s) = report.largest_step {
         println!(
             "{} of them flagged moving at some time; largest step between two rows of a track: \

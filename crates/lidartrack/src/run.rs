@@ -26,7 +26,7 @@ use crate::input::{open_input, InputKind, InputSpec};
 use crate::output::foxglove::{FoxgloveCounts, FoxgloveSink, FoxgloveWriter};
 use crate::output::tracks::{self, TrackFileWriter, TrackRow, TrackRowSink};
 use crate::pipeline::{process_source, Frame, FrameLoopOptions, FrameSink, Pipeline};
-use crate::source::SkipCounts;
+use crate::source::{LiveStats, SkipCounts};
 use crate::types::{Pose, PoseTrack};
 
 /// What to run and where to write it.
@@ -84,6 +84,9 @@ pub struct RunReport {
     pub largest_step: Option<tracks::LargestStep>,
     /// Distinct tracks flagged moving in some frame.
     pub moving_tracks: usize,
+    /// A live input's account of its packet stream (lost, reordered, late packets, sender
+    /// restarts); `None` for files.
+    pub live: Option<LiveStats>,
 }
 
 /// Runs one input. `note` receives what the run chose or noticed (pose source, listening address,
@@ -207,6 +210,7 @@ pub fn run_input_with_progress(
         metrics,
         largest_step: written.largest_step,
         moving_tracks: written.moving_tracks,
+        live: input.source.live_stats(),
     })
 }
 

@@ -9,6 +9,34 @@ use std::sync::atomic::AtomicBool;
 use crate::error::Result;
 use crate::types::{PoseTrack, Scan};
 
+/// What a live source saw of its packet stream, counted as it ran.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LiveStats {
+    /// Data packets received (before any filter).
+    pub received: u64,
+    /// Packets found missing from the sensor's timestamp sequence (lost on the way).
+    pub lost: u64,
+    /// Packets that arrived after a later one and were put back in order (within the reorder
+    /// window).
+    pub reordered: u64,
+    /// Packets that arrived after the window had already passed their time: dropped.
+    pub late: u64,
+    /// Times the sender restarted: its packets came from another source address (port), or
+    /// after a silence of more than a second.
+    pub restarts: u64,
+}
+
+impl std::fmt::Display for LiveStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} packets received, {} lost, {} reordered (put back in order), {} late (dropped), \
+             {} sender restarts",
+            self.received, self.lost, self.reordered, self.late, self.restarts
+        )
+    }
+}
+
 /// Counts of input the reader skipped, by reason (for example `"truncated record"`), so a run
 /// can report what it could not use instead of dropping it silently.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -100,6 +128,12 @@ pub trait ScanSource {
     /// Ego poses the source itself receives while it runs (a live sensor's GPS), for the scans
     /// it has delivered so far: `None` when it has none, so the caller keeps its own poses.
     fn live_poses(&self) -> Option<PoseTrack> {
+        None
+    }
+
+    /// What a live source saw of its packet stream (losses, reordering, sender restarts);
+    /// `None` for files.
+    fn live_stats(&self) -> Option<LiveStats> {
         None
     }
 
