@@ -2,4 +2,5 @@
 
 mod data;
 mod inputs;
+mod live_loss;
 mod live_stop;
