@@ -181,6 +181,10 @@ const POLL: Duration = Duration::from_millis(100);
 /// hands out: enough to interpolate at the newest scans, without copying hours of them.
 const LIVE_POSE_WINDOW: usize = 16;
 
+/// Poses kept for [`UdpSource::pose_track`]: an hour of 1 Hz fixes (at most twice that is held;
+/// the live track needs only [`LIVE_POSE_WINDOW`]).
+const MAX_KEPT_POSES: usize = 3600;
+
 /// Position fixes kept for [`UdpSource::positions`] (the sensor sends a few hundred a second
 /// for hours; the poses are built as they arrive, so older fixes are not needed).
 const MAX_KEPT_FIXES: usize = 4096;
@@ -269,8 +273,8 @@ impl UdpSource {
         &self.fixes
     }
 
-    /// A coarse ego pose track from the valid `$GPRMC` fixes received so far (all of them,
-    /// projected around the first, dead-reckoned past the newest): the file rule
+    /// A coarse ego pose track from the valid `$GPRMC` fixes received so far (the last hour's
+    /// at least, 3,600 fixes, projected around the first, dead-reckoned past the newest): the file rule
     /// ([`crate::sensor::velodyne::position::pose_track`]) on what has arrived.
     pub fn pose_track(&self) -> Option<PoseTrack> {
         self.live_poses.recent_track(usize::MAX)
@@ -297,6 +301,7 @@ impl UdpSource {
                     match parse_position_packet(&self.buf[..n], unix_now_s()) {
                         Ok(fix) => {
                             self.live_poses.push(&fix);
+                            self.live_poses.keep_recent(MAX_KEPT_POSES);
                             if self.fixes.len() == MAX_KEPT_FIXES {
                                 self.fixes.drain(..MAX_KEPT_FIXES / 2);
                             }

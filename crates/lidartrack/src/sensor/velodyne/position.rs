@@ -306,6 +306,15 @@ impl PoseBuilder {
         &self.poses
     }
 
+    /// Forgets all but the newest `n` poses once more than `2 n` are held (a live source that
+    /// runs for days needs only the recent ones; the projection origin stays).
+    pub fn keep_recent(&mut self, n: usize) {
+        if self.poses.len() > 2 * n.max(1) {
+            let drop = self.poses.len() - n.max(1);
+            self.poses.drain(..drop);
+        }
+    }
+
     /// A live track: the last `n` poses (all projected around the same first fix) plus one
     /// dead-reckoned 2 s (`DEAD_RECKONING_S`) ahead from the last fix's speed and course and the
     /// heading rate of the last two fixes, so a scan after the last fix gets the pose the vehicle
