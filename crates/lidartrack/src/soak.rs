@@ -19,6 +19,9 @@
 //! motion evidence, re-segmentation, tracking) and of every output's writing, not the wait
 //! for the simulator. Resident memory is the process's (`VmRSS` of `/proc/self/status`,
 //! Linux; 0 elsewhere), all threads, the simulator's included.
+//!
+//! Measured (`docs/soak.md`): 24.6 MB at 1 min, 22.6 MB at 60 min; every store that lives as
+//! long as the run is bounded, and that page lists each bound.
 
 use std::path::PathBuf;
 use std::time::Instant;

@@ -22,6 +22,11 @@ use crate::motion::{FrameMotion, MotionEvidence};
 use crate::types::Pose;
 
 /// Kalman-filter GNN tracker with the paper's enhanced association.
+///
+/// Memory over a long run (`docs/soak.md`): only live tracks are held (a deleted track leaves
+/// nothing behind), each with bounded memories (the geometric window, 64 frames of motion
+/// sources); ids come from a `u64` counter and are never reused (an hour of a 20-person scene
+/// uses about 5,000).
 #[derive(Debug, Clone)]
 pub struct Tracker {
     cfg: TrackingConfig,
