@@ -753,3 +753,47 @@ pub fn replay_with_faults(
     stats.duration_s = start.elapsed().as_secs_f64();
     Ok(stats)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn order(window: usize, tohs: &[u32]) -> (Vec<u32>, u64, u64) {
+        let mut r = Reorder::new(window);
+        let mut out = Vec::new();
+        for &t in tohs {
+            r.push(t, 0.0, &t.to_le_bytes());
+            while let Some(h) = r.pop(false) {
+                out.push(u32::from_le_bytes(h.bytes[..4].try_into().unwrap()));
+                r.recycle(h.bytes);
+            }
+        }
+        while let Some(h) = r.pop(true) {
+            out.push(u32::from_le_bytes(h.bytes[..4].try_into().unwrap()));
+        }
+        (out, r.reordered, r.late)
+    }
+
+    #[test]
+    fn packets_out_of_order_within_the_window_come_out_sorted() {
+        let (out, reordered, late) = order(4, &[10, 30, 20, 50, 40, 60, 70]);
+        assert_eq!(out, [10, 20, 30, 40, 50, 60, 70]);
+        assert_eq!((reordered, late), (2, 0));
+    }
+
+    #[test]
+    fn a_packet_later_than_the_window_is_dropped_as_late() {
+        // 10 comes after 20, 30 and 40 were held and 20 handed on (window 2).
+        let (out, reordered, late) = order(2, &[20, 30, 40, 10, 50]);
+        assert_eq!(out, [20, 30, 40, 50]);
+        assert_eq!((reordered, late), (0, 1));
+    }
+
+    #[test]
+    fn order_holds_across_the_hour() {
+        let h = HOUR_US;
+        let (out, reordered, late) = order(4, &[h - 20, h - 10, 5, h - 5, 15]);
+        assert_eq!(out, [h - 20, h - 10, h - 5, 5, 15]);
+        assert_eq!((reordered, late), (1, 0));
+    }
+}
