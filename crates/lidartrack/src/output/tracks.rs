@@ -280,6 +280,10 @@ pub struct TrackFileWriter {
     live: std::collections::HashMap<u64, LiveTrack>,
     next_live: std::collections::HashMap<u64, LiveTrack>,
     summary: TrackFileSummary,
+    /// Added to every frame index and track id (a run that restarts its tracker continues
+    /// numbering after the old one's: [`TrackFileWriter::continue_after`]).
+    frame_offset: usize,
+    id_offset: u64,
 }
 
 impl TrackFileWriter {
@@ -305,7 +309,17 @@ impl TrackFileWriter {
             live: Default::default(),
             next_live: Default::default(),
             summary: TrackFileSummary::default(),
+            frame_offset: 0,
+            id_offset: 0,
         })
+    }
+
+    /// From now on, frames come from a new pipeline: its frame `k` is written as
+    /// `frame_offset + k` and its track `i` as `id_offset + i`, so numbers stay unique in
+    /// one pair of files (the ROS 2 node restarts its tracker when the input's time jumps back).
+    pub fn continue_after(&mut self, frame_offset: usize, id_offset: u64) {
+        self.frame_offset = frame_offset;
+        self.id_offset = id_offset;
     }
 
     /// What was written so far.
@@ -335,7 +349,9 @@ impl FrameSink for TrackFileWriter {
             if t.status == TrackStatus::Tentative {
                 continue;
             }
-            let r = TrackRow::new(frame.index, frame.time_s, t);
+            let mut r = TrackRow::new(frame.index, frame.time_s, t);
+            r.frame += self.frame_offset;
+            r.id += self.id_offset;
             write_csv_row(&mut self.csv, &r).map_err(|e| Error::io(&self.csv_path, e))?;
             write_jsonl_row(&mut self.jsonl, &self.jsonl_path, &r)?;
             self.summary.rows += 1;

@@ -15,8 +15,8 @@ use super::source::{NodeStats, Ros2Source};
 use super::NodeOptions;
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::output::tracks::{self, TrackRow, TrackRowSink};
-use crate::pipeline::{process_source, FrameLoopOptions, FrameSink, Pipeline};
+use crate::output::tracks::TrackFileWriter;
+use crate::pipeline::{process_source, Frame, FrameLoopOptions, FrameSink, Pipeline};
 use crate::sensor::velodyne::DecodeOptions;
 use crate::types::{Pose, PoseTrack};
 
@@ -34,6 +34,19 @@ pub struct NodeReport {
     pub confirmed_tracks: usize,
     /// True when the stop flag ended it (not the idle timeout).
     pub interrupted: bool,
+}
+
+/// The largest id of any track a pipeline had (tentative ones included: their ids are taken).
+#[derive(Default)]
+struct MaxId(Option<u64>);
+
+impl FrameSink for MaxId {
+    fn frame(&mut self, frame: &Frame) -> Result<()> {
+        if let Some(m) = frame.tracks().iter().map(|t| t.id).max() {
+            self.0 = Some(self.0.map_or(m, |x| x.max(m)));
+        }
+        Ok(())
+    }
 }
 
 fn unix_now_s() -> f64 {
@@ -111,13 +124,23 @@ pub fn run_node(
     ));
 
     let identity = PoseTrack::new(vec![Pose::default()])?;
-    let mut all_rows: Vec<TrackRow> = Vec::new();
+    // Track files as the frames come, so a node that runs for days holds no rows.
+    let mut files = match &opts.out_dir {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+            Some(TrackFileWriter::create(dir, 0)?)
+        }
+        None => None,
+    };
     let (mut frames, mut id_offset) = (0usize, 0u64);
     let interrupted = loop {
         let mut pipeline = Pipeline::new(cfg)?;
-        let mut rows = TrackRowSink::new(0);
+        let mut ids = MaxId::default();
         let result = {
-            let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut rows, &mut publisher];
+            let mut sinks: Vec<&mut dyn FrameSink> = vec![&mut ids, &mut publisher];
+            if let Some(f) = files.as_mut() {
+                sinks.push(f);
+            }
             process_source(
                 &mut source,
                 &identity,
@@ -129,23 +152,9 @@ pub fn run_node(
                 },
             )
         };
-        let this_frames = pipeline.frames();
+        frames += pipeline.frames();
         // Ids of the next tracker start above every id this one gave out.
-        let next_offset = id_offset
-            + pipeline
-                .tracker()
-                .tracks()
-                .iter()
-                .map(|t| t.id)
-                .chain(rows.rows.iter().map(|r| r.id))
-                .max()
-                .map_or(0, |m| m + 1);
-        for mut r in rows.rows {
-            r.id += id_offset;
-            r.frame += frames;
-            all_rows.push(r);
-        }
-        frames += this_frames;
+        let next_offset = id_offset + ids.0.map_or(0, |m| m + 1);
         let restart = match result {
             Ok(summary) if summary.interrupted => break true,
             Ok(_) => source.take_reset(),
@@ -163,6 +172,9 @@ pub fn run_node(
         }
         id_offset = next_offset;
         publisher.restart(id_offset);
+        if let Some(f) = files.as_mut() {
+            f.continue_after(frames, id_offset);
+        }
         (status.borrow_mut())(&format!(
             "tracker restarted ({}); ids continue from {id_offset}",
             stats.borrow().last_problem.clone().unwrap_or_default()
@@ -173,16 +185,10 @@ pub fn run_node(
     // The last frame's messages (the flushed revolution's, at Ctrl-C) are reliable: give them
     // a moment to be delivered (and resent once) before the participant goes.
     std::thread::sleep(LINGER);
-    if let Some(dir) = &opts.out_dir {
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        tracks::write_csv(&dir.join("tracks.csv"), &all_rows)?;
-        tracks::write_jsonl(&dir.join("tracks.jsonl"), &all_rows)?;
-    }
-    let confirmed_tracks = all_rows
-        .iter()
-        .map(|r| r.id)
-        .collect::<std::collections::BTreeSet<_>>()
-        .len();
+    let confirmed_tracks = match files {
+        Some(f) => f.finish()?.confirmed_tracks,
+        None => publisher.confirmed_tracks(),
+    };
     let stats = stats.borrow().clone();
     Ok(NodeReport {
         stats,

@@ -41,6 +41,9 @@ pub(crate) struct TrackPublisher {
     pub(crate) id_offset: u64,
     stamps: Rc<RefCell<VecDeque<Time>>>,
     stats: Rc<RefCell<NodeStats>>,
+    /// Distinct confirmed tracks published (ids are never reused, so a running count).
+    confirmed: usize,
+    last_ids: std::collections::HashSet<u64>,
 }
 
 impl TrackPublisher {
@@ -68,7 +71,14 @@ impl TrackPublisher {
             id_offset: 0,
             stamps,
             stats,
+            confirmed: 0,
+            last_ids: Default::default(),
         })
+    }
+
+    /// Distinct confirmed tracks published so far.
+    pub(crate) fn confirmed_tracks(&self) -> usize {
+        self.confirmed
     }
 
     /// Forgets the boxes of the tracker that ended (a reset).
@@ -89,6 +99,10 @@ impl FrameSink for TrackPublisher {
         let boxes = self
             .boxes
             .update(tracks, frame.segments, &frame.ego, self.sensor_height_m);
+        let ids: std::collections::HashSet<u64> =
+            boxes.iter().map(|b| b.id + self.id_offset).collect();
+        self.confirmed += ids.difference(&self.last_ids).count();
+        self.last_ids = ids;
         let objects =
             convert::tracked_objects(tracks, &boxes, stamp, &self.world_frame, self.id_offset);
         let markers = convert::markers(&boxes, stamp, &self.world_frame, self.id_offset);
