@@ -69,6 +69,33 @@ fn a_gap_in_the_numbering_is_warned_about_and_does_not_shift_later_scans() {
 }
 
 #[test]
+fn stamps_in_the_file_names_time_the_scans_and_a_gap_is_warned_about() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = folder(
+        tmp.path(),
+        &[
+            "1355263364.100000000",
+            "1355263364.200000000",
+            "1355263364.300000000",
+            "1355263364.500000000",
+        ],
+    );
+    let out = tmp.path().join("out");
+    let (stdout, stderr) = succeeds(&["run", "--input", s(&dir), "--out", s(&out)]);
+    assert!(
+        stderr.contains("frame times: the stamps in the file names"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("warning")
+            && stderr.contains("between 1355263364.300000000.bin and 1355263364.500000000.bin")
+            && stderr.contains("about 1 scan missing"),
+        "{stderr}"
+    );
+    assert!(stdout.contains("4 frames"), "{stdout}");
+}
+
+#[test]
 fn times_txt_is_read_and_a_bad_one_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = folder(tmp.path(), &["000000", "000001", "000002"]);

@@ -135,6 +135,72 @@ fn scan_numbers(files: &[PathBuf]) -> Option<Vec<u64>> {
     Some(out)
 }
 
+/// The acquisition stamps in the scan files' names, seconds, when every name is one and they
+/// increase: `SEC.FRAC` with at least nine digits of seconds (Unix time; what `bag_to_pcd`-style
+/// exporters write, e.g. `1355263364.473090000.pcd`), or an integer of 16 to 19 digits
+/// (microseconds or nanoseconds since 1970, by its length). `None` otherwise.
+fn scan_stamps(files: &[PathBuf]) -> Option<Vec<f64>> {
+    let mut out: Vec<f64> = Vec::with_capacity(files.len());
+    for f in files {
+        let stem = f.file_stem()?.to_str()?;
+        let t = match stem.split_once('.') {
+            Some((sec, frac)) => {
+                let digits = |x: &str| !x.is_empty() && x.bytes().all(|b| b.is_ascii_digit());
+                if !(digits(sec) && digits(frac) && (9..=11).contains(&sec.len())) {
+                    return None;
+                }
+                stem.parse::<f64>().ok()?
+            }
+            None => {
+                if !(16..=19).contains(&stem.len()) || !stem.bytes().all(|b| b.is_ascii_digit()) {
+                    return None;
+                }
+                let n: u64 = stem.parse().ok()?;
+                if stem.len() >= 19 {
+                    n as f64 * 1e-9
+                } else {
+                    n as f64 * 1e-6
+                }
+            }
+        };
+        if out.last().is_some_and(|&last| last >= t) {
+            return None;
+        }
+        out.push(t);
+    }
+    (!out.is_empty()).then_some(out)
+}
+
+/// Gaps in stamped scans: an interval over 1.8 × the median interval is a missing scan.
+fn stamp_gaps(dir: &Path, files: &[PathBuf], stamps: &[f64]) -> Vec<NumberingGap> {
+    let mut dts: Vec<f64> = stamps.windows(2).map(|w| w[1] - w[0]).collect();
+    if dts.len() < 2 {
+        return Vec::new();
+    }
+    dts.sort_by(f64::total_cmp);
+    let median = dts[dts.len() / 2];
+    stamps
+        .windows(2)
+        .enumerate()
+        .filter(|(_, w)| w[1] - w[0] > 1.8 * median)
+        .map(|(k, w)| {
+            let missing = (((w[1] - w[0]) / median).round() as u64).saturating_sub(1).max(1);
+            NumberingGap {
+                missing,
+                message: format!(
+                    "{}: {:.3} s between {} and {} where scans come every {:.3} s: about {missing} scan{} missing (the later scans keep their stamps)",
+                    dir.display(),
+                    w[1] - w[0],
+                    file_name(&files[k]),
+                    file_name(&files[k + 1]),
+                    median,
+                    if missing == 1 { "" } else { "s" }
+                ),
+            }
+        })
+        .collect()
+}
+
 /// Where the `times.txt` of scan folder `dir` is: in it, or beside it when it is a KITTI
 /// `velodyne` folder (`sequences/00/times.txt` beside `sequences/00/velodyne/`).
 fn times_file(dir: &Path) -> Option<PathBuf> {
@@ -197,13 +263,20 @@ pub fn parse_times(text: &str, name: &str) -> Result<Vec<f64>> {
 /// The frame times of the scan `files` of folder `dir` (see [`FolderSource::with_folder_timing`]).
 /// With a `times.txt` (see [`TIMES_FILE`]) its times are used, by scan number when the files
 /// are numbered; it must have a time for every scan. Without one, numbered scans are at
-/// `(number − first number) / rate_hz`, so a missing scan does not move the later ones, and
-/// others at `index / rate_hz`.
+/// `(number − first number) / rate_hz`, so a missing scan does not move the later ones; files
+/// named by their stamps (`SEC.FRAC`, or micro/nanoseconds) at those stamps, an interval over
+/// 1.8 × the median one reported as a gap; others at `index / rate_hz`.
 pub fn folder_timing(dir: &Path, files: &[PathBuf], rate_hz: f64) -> Result<FolderTiming> {
     if !(rate_hz > 0.0 && rate_hz.is_finite()) {
         return Err(Error::invalid("frame rate", "must be positive"));
     }
-    let numbers = scan_numbers(files);
+    let stamps = scan_stamps(files);
+    // Stamps of 16 digits and more would also read as (huge) scan numbers.
+    let numbers = if stamps.is_some() {
+        None
+    } else {
+        scan_numbers(files)
+    };
     let mut gaps = Vec::new();
     if let Some(nums) = &numbers {
         for (k, w) in nums.windows(2).enumerate() {
@@ -270,6 +343,18 @@ pub fn folder_timing(dir: &Path, files: &[PathBuf], rate_hz: f64) -> Result<Fold
             frames: FrameTiming::Times(frames),
             rows: FrameTiming::Times(times),
             note: format!("frame times: {name} ({how})"),
+            gaps,
+        });
+    }
+    if let Some(stamps) = stamps {
+        let gaps = stamp_gaps(dir, files, &stamps);
+        return Ok(FolderTiming {
+            frames: FrameTiming::Times(stamps.clone()),
+            rows: FrameTiming::Times(stamps),
+            note: format!(
+                "frame times: the stamps in the file names (no {TIMES_FILE} in {})",
+                dir.display()
+            ),
             gaps,
         });
     }
@@ -808,6 +893,59 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("speed"), "{err}");
+    }
+
+    #[test]
+    fn folder_timing_from_stamps_in_the_file_names() {
+        let d = tempfile::tempdir().unwrap();
+        let one = [Point::from_xyz(5.0, 0.0, 0.0, 0.0)];
+        // 10 Hz with the fourth scan missing; names as a bag exporter writes them.
+        for n in [
+            "1355263364.100000000",
+            "1355263364.200000000",
+            "1355263364.300000000",
+            "1355263364.500000000",
+        ] {
+            kitti_bin::write(&d.path().join(format!("{n}.bin")), &one).unwrap();
+        }
+        let src = FolderSource::open(
+            d.path(),
+            FrameTiming::Rate {
+                start_s: 0.0,
+                rate_hz: 10.0,
+            },
+        )
+        .unwrap();
+        let t = folder_timing(d.path(), src.files(), 10.0).unwrap();
+        let FrameTiming::Times(times) = &t.frames else {
+            panic!("{:?}", t.frames)
+        };
+        let want = [1355263364.1, 1355263364.2, 1355263364.3, 1355263364.5];
+        assert!(
+            times.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),
+            "{times:?}"
+        );
+        assert!(t.note.contains("stamps in the file names"), "{}", t.note);
+        assert_eq!(t.gaps.len(), 1, "{:?}", t.gaps);
+        assert_eq!(t.gaps[0].missing, 1);
+        assert!(
+            t.gaps[0].message.contains("1355263364.300000000.bin"),
+            "{}",
+            t.gaps[0].message
+        );
+        // Nanosecond integers read the same; 16 digits are microseconds.
+        let names = |v: &[&str]| {
+            v.iter()
+                .map(|n| PathBuf::from(format!("{n}.pcd")))
+                .collect::<Vec<_>>()
+        };
+        let ns = scan_stamps(&names(&["1355263364100000000", "1355263364200000000"])).unwrap();
+        assert!((ns[1] - 1355263364.2).abs() < 1e-6);
+        let us = scan_stamps(&names(&["1355263364100000", "1355263364200000"])).unwrap();
+        assert!((us[0] - 1355263364.1).abs() < 1e-6);
+        // Scan numbers and short decimals are not stamps.
+        assert!(scan_stamps(&names(&["000000", "000001"])).is_none());
+        assert!(scan_stamps(&names(&["1.5", "2.5"])).is_none());
     }
 
     #[test]
