@@ -230,6 +230,76 @@ fn simulated_pcap_decodes_to_the_simulated_points_and_tracks() {
 }
 
 /// A free loopback port (released just before the run binds it).
+/// A live `run` started with its stderr read on a thread (so a full pipe never blocks it),
+/// told when it says it listens on UDP.
+pub(super) struct LiveRun {
+    pub child: std::process::Child,
+    pub stderr: std::thread::JoinHandle<String>,
+    listening: std::sync::mpsc::Receiver<()>,
+}
+
+impl LiveRun {
+    /// Spawns `cmd` (a `run --udp …`), stdout and stderr piped.
+    pub fn spawn(cmd: &mut Command) -> Self {
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let (tx, listening) = std::sync::mpsc::channel();
+        let stderr = child.stderr.take().unwrap();
+        let stderr = std::thread::spawn(move || {
+            let mut all = String::new();
+            for line in BufReader::new(stderr).lines().map_while(|l| l.ok()) {
+                if line.contains("listening on udp") {
+                    let _ = tx.send(());
+                }
+                all.push_str(&line);
+                all.push('\n');
+            }
+            all
+        });
+        Self {
+            child,
+            stderr,
+            listening,
+        }
+    }
+
+    /// Waits until the run listens; `Err(its stderr)`, after stopping it, when it did not
+    /// within 30 s (a port taken meanwhile says "in use").
+    pub fn wait_listening(&mut self) -> Result<(), String> {
+        if self.listening.recv_timeout(Duration::from_secs(30)).is_ok() {
+            return Ok(());
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        Err(
+            std::mem::replace(&mut self.stderr, std::thread::spawn(String::new))
+                .join()
+                .unwrap_or_default(),
+        )
+    }
+
+    /// Waits (up to `limit`) for the run to end; its status, stdout and stderr.
+    pub fn finish(mut self, limit: Duration) -> (std::process::ExitStatus, String, String) {
+        let started = Instant::now();
+        let status = loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                break s;
+            }
+            if started.elapsed() > limit {
+                self.child.kill().unwrap();
+                panic!("run did not end within {limit:?}");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        let mut stdout = String::new();
+        std::io::Read::read_to_string(&mut self.child.stdout.take().unwrap(), &mut stdout).unwrap();
+        (status, stdout, self.stderr.join().unwrap())
+    }
+}
+
 pub(super) fn free_port() -> u16 {
     free_ports::<1>()[0]
 }
@@ -263,32 +333,14 @@ fn try_run_live(
     pcap: &Path,
     replay_args: &[&str],
 ) -> Result<(String, String), String> {
-    let mut child = bin()
-        .arg("run")
-        .args(run_args)
-        .args(["--idle-timeout", "3", "--out"])
-        .arg(out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    let stderr = child.stderr.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut all = String::new();
-        for line in BufReader::new(stderr).lines().map_while(|l| l.ok()) {
-            if line.contains("listening on udp") {
-                let _ = tx.send(());
-            }
-            all.push_str(&line);
-            all.push('\n');
-        }
-        all
-    });
-    if rx.recv_timeout(Duration::from_secs(30)).is_err() {
-        let _ = child.kill();
-        let _ = child.wait();
-        let stderr = reader.join().unwrap_or_default();
+    let mut run = LiveRun::spawn(
+        bin()
+            .arg("run")
+            .args(run_args)
+            .args(["--idle-timeout", "3", "--out"])
+            .arg(out),
+    );
+    if let Err(stderr) = run.wait_listening() {
         if stderr.contains("in use") {
             return Err(stderr);
         }
@@ -299,20 +351,7 @@ fn try_run_live(
         .arg(pcap)
         .args(replay_args)
         .args(["--rate", "1"]));
-    let started = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if started.elapsed() > Duration::from_secs(60) {
-            child.kill().unwrap();
-            panic!("run did not stop after its idle timeout");
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let mut stdout = String::new();
-    std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut stdout).unwrap();
-    let stderr = reader.join().unwrap();
+    let (status, stdout, stderr) = run.finish(Duration::from_secs(60));
     assert!(status.success(), "{stdout}\n{stderr}");
     Ok((stdout, stderr))
 }

@@ -5,12 +5,10 @@
 //! tracks that span it. The capture: the real HDL-32E drive (7 revolutions, 876 data packets),
 //! so it needs `LIDARTRACK_TEST_DATA`.
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::Stdio;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use super::inputs::{bin, free_port, ok, track_rows};
+use super::inputs::{bin, free_port, ok, track_rows, LiveRun};
 
 type Rows = Vec<(usize, u64, f64, f64)>;
 
@@ -65,30 +63,12 @@ fn live(tmp: &Path, name: &str, pcap: &Path, replays: &[&[&str]]) -> (String, Ro
     let out = tmp.join(name);
     for attempt in 0.. {
         let addr = format!("127.0.0.1:{}", free_port());
-        let mut child = bin()
-            .args(["run", "--udp", &addr, "--idle-timeout", "2", "--out"])
-            .arg(&out)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
-        let stderr = child.stderr.take().unwrap();
-        let reader = std::thread::spawn(move || {
-            let mut all = String::new();
-            for line in BufReader::new(stderr).lines().map_while(|l| l.ok()) {
-                if line.contains("listening on udp") {
-                    let _ = tx.send(());
-                }
-                all.push_str(&line);
-                all.push('\n');
-            }
-            all
-        });
-        if rx.recv_timeout(Duration::from_secs(30)).is_err() {
-            let _ = child.kill();
-            let _ = child.wait();
-            let stderr = reader.join().unwrap_or_default();
+        let mut run = LiveRun::spawn(
+            bin()
+                .args(["run", "--udp", &addr, "--idle-timeout", "2", "--out"])
+                .arg(&out),
+        );
+        if let Err(stderr) = run.wait_listening() {
             if stderr.contains("in use") && attempt < 3 {
                 eprintln!("port taken, trying another: {stderr}");
                 continue;
@@ -106,20 +86,7 @@ fn live(tmp: &Path, name: &str, pcap: &Path, replays: &[&[&str]]) -> (String, Ro
                 .args(["--to", &addr, "--rate", "1"])
                 .args(*extra)));
         }
-        let started = Instant::now();
-        let status = loop {
-            if let Some(s) = child.try_wait().unwrap() {
-                break s;
-            }
-            if started.elapsed() > Duration::from_secs(30) {
-                child.kill().unwrap();
-                panic!("run did not stop after its idle timeout");
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        };
-        let mut stdout = String::new();
-        std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut stdout).unwrap();
-        let stderr = reader.join().unwrap();
+        let (status, stdout, stderr) = run.finish(Duration::from_secs(30));
         assert!(status.success(), "{stdout}\n{stderr}");
         let rows = track_rows(&out.join("tracks.csv"));
         return (stdout, rows, logs);

@@ -7,7 +7,7 @@ use std::io::{BufRead, BufReader};
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use super::inputs::{bin, free_port, ok, simulate, track_rows};
+use super::inputs::{bin, free_port, ok, simulate, track_rows, LiveRun};
 
 /// Replays a simulated capture into `run --udp --idle-timeout 0`, waits until the sensor has
 /// been quiet for a second, sends `signal` and checks that `run` exits 0 within a few seconds
@@ -24,28 +24,13 @@ fn stops_cleanly_on(signal: libc::c_int) {
 
     let addr = format!("127.0.0.1:{}", free_port());
     let live_out = tmp.path().join("live");
-    let mut child = bin()
-        .args(["run", "--udp", &addr, "--idle-timeout", "0", "--out"])
-        .arg(&live_out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    let stderr = child.stderr.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut all = String::new();
-        for line in BufReader::new(stderr).lines().map_while(|l| l.ok()) {
-            if line.contains("listening on udp") {
-                let _ = tx.send(());
-            }
-            all.push_str(&line);
-            all.push('\n');
-        }
-        all
-    });
-    rx.recv_timeout(Duration::from_secs(30))
-        .expect("run did not start listening");
+    let mut run = LiveRun::spawn(
+        bin()
+            .args(["run", "--udp", &addr, "--idle-timeout", "0", "--out"])
+            .arg(&live_out),
+    );
+    run.wait_listening()
+        .unwrap_or_else(|e| panic!("run did not start listening: {e}"));
     ok(bin()
         .arg("replay")
         .arg(&pcap)
@@ -53,26 +38,13 @@ fn stops_cleanly_on(signal: libc::c_int) {
     // The sensor is now quiet: `run` is blocked waiting for packets that never come.
     std::thread::sleep(Duration::from_secs(1));
     assert!(
-        child.try_wait().unwrap().is_none(),
+        run.child.try_wait().unwrap().is_none(),
         "run ended by itself with --idle-timeout 0"
     );
-    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    let pid = libc::pid_t::try_from(run.child.id()).unwrap();
     // SAFETY: kill(2) on the child this test spawned and has not yet reaped.
     assert_eq!(unsafe { libc::kill(pid, signal) }, 0);
-    let sent = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if sent.elapsed() > Duration::from_secs(10) {
-            child.kill().unwrap();
-            panic!("run did not end within 10 s of signal {signal} while the sensor was quiet");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    let mut stdout = String::new();
-    std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut stdout).unwrap();
-    let stderr = reader.join().unwrap();
+    let (status, stdout, stderr) = run.finish(Duration::from_secs(10));
     assert!(status.success(), "exit {status}\n{stdout}\n{stderr}");
     assert!(
         stderr.contains("interrupted, wrote what was tracked"),

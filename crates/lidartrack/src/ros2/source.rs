@@ -288,6 +288,13 @@ impl Ros2Source {
         }
     }
 
+    /// Counts a points message that arrived but does not decode as `type_name`.
+    fn undecodable(&self, type_name: &str, e: impl std::fmt::Debug) {
+        let mut st = self.stats.borrow_mut();
+        st.clouds_received += 1;
+        st.skip("undecodable points message", format!("{type_name}: {e:?}"));
+    }
+
     /// The next decodable points message as a scan (without its pose), or `None` when nothing
     /// has arrived. Undecodable or inconsistent messages are counted and skipped.
     fn take_scan(&mut self) -> Option<(Scan, Time)> {
@@ -298,10 +305,7 @@ impl Ros2Source {
                         Ok(Some((m, _))) => m,
                         Ok(None) => return None,
                         Err(e) => {
-                            self.stats.borrow_mut().clouds_received += 1;
-                            self.stats
-                                .borrow_mut()
-                                .skip("undecodable points message", format!("PointCloud2: {e:?}"));
+                            self.undecodable("PointCloud2", e);
                             continue;
                         }
                     };
@@ -351,10 +355,7 @@ impl Ros2Source {
                         Ok(Some((m, _))) => m,
                         Ok(None) => return None,
                         Err(e) => {
-                            self.stats.borrow_mut().clouds_received += 1;
-                            self.stats
-                                .borrow_mut()
-                                .skip("undecodable points message", format!("VelodyneScan: {e:?}"));
+                            self.undecodable("VelodyneScan", e);
                             continue;
                         }
                     };
