@@ -39,7 +39,7 @@ pub(crate) struct TrackPublisher {
     world_frame: String,
     /// Added to every id (after a tracker reset, ids continue above the earlier ones).
     pub(crate) id_offset: u64,
-    stamps: Rc<RefCell<VecDeque<Time>>>,
+    stamps: Rc<RefCell<VecDeque<(Time, std::time::Instant)>>>,
     stats: Rc<RefCell<NodeStats>>,
     /// Distinct confirmed tracks published (ids are never reused, so a running count).
     confirmed: usize,
@@ -51,7 +51,7 @@ impl TrackPublisher {
         node: &mut Node,
         opts: &NodeOptions,
         sensor_height_m: f64,
-        stamps: Rc<RefCell<VecDeque<Time>>>,
+        stamps: Rc<RefCell<VecDeque<(Time, std::time::Instant)>>>,
         stats: Rc<RefCell<NodeStats>>,
     ) -> Result<Self> {
         Ok(Self {
@@ -90,11 +90,13 @@ impl TrackPublisher {
 
 impl FrameSink for TrackPublisher {
     fn frame(&mut self, frame: &Frame) -> Result<()> {
-        let stamp = self
+        let (stamp, taken) = self
             .stamps
             .borrow_mut()
             .pop_front()
-            .unwrap_or_else(|| Time::from_secs_f64(frame.time_s));
+            .map_or((Time::from_secs_f64(frame.time_s), None), |(s, t)| {
+                (s, Some(t))
+            });
         let tracks = frame.tracks();
         let boxes = self
             .boxes
@@ -117,6 +119,9 @@ impl FrameSink for TrackPublisher {
         if let Err(e) = self.markers.publish(markers) {
             st.publish_errors += 1;
             st.last_problem = Some(format!("publishing MarkerArray: {e:?}"));
+        }
+        if let Some(t) = taken {
+            st.processed(t.elapsed().as_secs_f64() * 1e3);
         }
         Ok(())
     }
@@ -166,6 +171,12 @@ pub(crate) fn diagnostic_array(name: &str, st: &NodeStats, now_s: f64) -> Diagno
         kv("objects messages published", st.objects_published),
         kv("publish errors", st.publish_errors),
     ];
+    if let Some(ms) = st.processing_ms_median() {
+        values.push(KeyValue {
+            key: "processing ms (median of the last 100 scans)".into(),
+            value: format!("{ms:.1}"),
+        });
+    }
     values.extend(
         st.skipped
             .iter()
@@ -202,6 +213,9 @@ pub(crate) fn status_line(st: &NodeStats) -> String {
         st.poses_received,
         st.objects_published
     );
+    if let Some(ms) = st.processing_ms_median() {
+        s.push_str(&format!(", {ms:.1} ms a scan"));
+    }
     if st.resets > 0 {
         s.push_str(&format!(", resets {}", st.resets));
     }
@@ -209,4 +223,39 @@ pub(crate) fn status_line(st: &NodeStats) -> String {
         s.push_str(&format!(", held poses {}", st.pose_held));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn processing_time_is_the_median_of_a_bounded_window() {
+        let mut st = NodeStats::default();
+        assert_eq!(st.processing_ms_median(), None);
+        // 150 scans: the first 50 (slow, 100 ms) fall out of the 100-scan window.
+        for k in 0..150 {
+            st.processed(if k < 50 { 100.0 } else { (k % 10) as f64 });
+        }
+        assert_eq!(
+            st.recent_processing_ms.len(),
+            super::super::source::PROCESSING_WINDOW
+        );
+        assert_eq!(st.processing_ms_median(), Some(5.0));
+        let d = diagnostic_array("n", &st, 0.0);
+        let kv = d.status[0]
+            .values
+            .iter()
+            .find(|kv| kv.key.starts_with("processing ms"))
+            .expect("a processing-time key");
+        assert_eq!(kv.value, "5.0");
+        assert!(status_line(&st).contains("5.0 ms a scan"));
+        // Nothing skipped: level OK.
+        assert_eq!(d.status[0].level, DiagnosticStatus::OK);
+        st.skip("cloud without usable x/y/z fields", "x".into());
+        assert_eq!(
+            diagnostic_array("n", &st, 0.0).status[0].level,
+            DiagnosticStatus::WARN
+        );
+    }
 }

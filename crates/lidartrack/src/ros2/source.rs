@@ -46,12 +46,36 @@ pub struct NodeStats {
     pub publish_errors: u64,
     /// The most recent problem, with what it was about.
     pub last_problem: Option<String>,
+    /// Milliseconds from taking each of the last 100 scans' message off the
+    /// subscription to publishing its tracks (decoding, waiting for its pose, the pipeline),
+    /// oldest first.
+    pub recent_processing_ms: VecDeque<f64>,
 }
+
+/// Scans over which [`NodeStats::processing_ms_median`] is taken.
+pub const PROCESSING_WINDOW: usize = 100;
 
 impl NodeStats {
     pub(crate) fn skip(&mut self, reason: &str, detail: String) {
         self.skipped.add(reason);
         self.last_problem = Some(detail);
+    }
+
+    pub(crate) fn processed(&mut self, ms: f64) {
+        if self.recent_processing_ms.len() == PROCESSING_WINDOW {
+            self.recent_processing_ms.pop_front();
+        }
+        self.recent_processing_ms.push_back(ms);
+    }
+
+    /// The median of [`NodeStats::recent_processing_ms`], `None` before the first scan.
+    pub fn processing_ms_median(&self) -> Option<f64> {
+        let mut v: Vec<f64> = self.recent_processing_ms.iter().copied().collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        Some(v[v.len() / 2])
     }
 }
 
@@ -84,12 +108,13 @@ pub(crate) struct Ros2Source {
     last_stamp_s: Option<f64>,
     reset_pending: bool,
     /// The scan that revealed a reset, handed out first to the new tracker.
-    held: Option<(Scan, Time)>,
+    held: Option<(Scan, Time, Instant)>,
     /// True once the assembler's last revolution was handed out at the end.
     flushed: bool,
     stats: Rc<RefCell<NodeStats>>,
-    /// The header stamps of the scans handed out and not yet published, oldest first.
-    pub(crate) stamps: Rc<RefCell<VecDeque<Time>>>,
+    /// The header stamps of the scans handed out and not yet published, oldest first, with
+    /// when each message was taken off its subscription.
+    pub(crate) stamps: Rc<RefCell<VecDeque<(Time, Instant)>>>,
     /// Called while waiting and after each scan, at most every status period.
     tick: Box<dyn FnMut(&NodeStats)>,
     buffer: Vec<Point>,
@@ -297,7 +322,7 @@ impl Ros2Source {
 
     /// The next decodable points message as a scan (without its pose), or `None` when nothing
     /// has arrived. Undecodable or inconsistent messages are counted and skipped.
-    fn take_scan(&mut self) -> Option<(Scan, Time)> {
+    fn take_scan(&mut self) -> Option<(Scan, Time, Instant)> {
         loop {
             match &mut self.points {
                 Points::Cloud(sub) => {
@@ -310,6 +335,7 @@ impl Ros2Source {
                         }
                     };
                     self.stats.borrow_mut().clouds_received += 1;
+                    let taken = Instant::now();
                     let pc = msg.borrowed();
                     let layout = match pointcloud::CloudLayout::new(&pc) {
                         Ok(l) => l,
@@ -332,7 +358,7 @@ impl Ros2Source {
                                 points,
                                 partial: false,
                             };
-                            return Some((scan, msg.header.stamp));
+                            return Some((scan, msg.header.stamp, taken));
                         }
                         Err(e) => {
                             self.buffer = points;
@@ -349,7 +375,7 @@ impl Ros2Source {
                             scan.sensor = model;
                         }
                         let stamp = Time::from_secs_f64(scan.timestamp_s);
-                        return Some((scan, stamp));
+                        return Some((scan, stamp, Instant::now()));
                     }
                     let msg = match sub.take() {
                         Ok(Some((m, _))) => m,
@@ -461,13 +487,13 @@ impl Ros2Source {
             self.drain_poses();
             let next = match self.held.take() {
                 Some(held) => Some(held),
-                None => self.take_scan().and_then(|(scan, stamp)| {
+                None => self.take_scan().and_then(|(scan, stamp, taken)| {
                     self.last_cloud = Instant::now();
                     if !self.admit(scan.timestamp_s) {
                         self.buffer = scan.points;
                         return None;
                     }
-                    Some((scan, stamp))
+                    Some((scan, stamp, taken))
                 }),
             };
             if self.reset_pending {
@@ -475,7 +501,7 @@ impl Ros2Source {
                 self.held = next;
                 return None;
             }
-            if let Some((scan, stamp)) = next {
+            if let Some((scan, stamp, taken)) = next {
                 self.wait_for_pose(scan.timestamp_s, stop);
                 if !matches!(self.poses, Poses::None) && self.pose_history.is_empty() {
                     self.stats.borrow_mut().skip(
@@ -486,7 +512,7 @@ impl Ros2Source {
                     continue;
                 }
                 self.stats.borrow_mut().scans_tracked += 1;
-                self.stamps.borrow_mut().push_back(stamp);
+                self.stamps.borrow_mut().push_back((stamp, taken));
                 (self.tick)(&self.stats.borrow());
                 return Some(Ok(scan));
             }
