@@ -118,29 +118,16 @@ fn parse_period(s: &str) -> Result<f64, String> {
     )
 }
 
-/// The domain id: the flag, else `ROS_DOMAIN_ID` as ROS 2 reads it.
-fn domain_id(flag: Option<u16>) -> anyhow::Result<u16> {
-    if let Some(d) = flag {
-        return Ok(d);
-    }
-    match std::env::var("ROS_DOMAIN_ID") {
-        Ok(v) if !v.trim().is_empty() => v
-            .trim()
-            .parse::<u16>()
-            .ok()
-            .filter(|d| *d <= 232)
-            .with_context(|| format!("ROS_DOMAIN_ID={v} is not a domain id in [0, 232]")),
-        _ => Ok(0),
-    }
-}
-
 pub fn run(args: Ros2Args) -> anyhow::Result<()> {
     let cfg = args
         .config
         .resolve(Config::default, Some(&args.sensor), Some(&args.mode))?;
     let opts = NodeOptions {
         node_name: args.node_name.clone(),
-        domain_id: domain_id(args.domain_id)?,
+        domain_id: match args.domain_id {
+            Some(d) => d,
+            None => lidartrack::ros2::domain_id_from_env()?,
+        },
         only_networks: args.only_network.clone(),
         points_topic: args.points_topic.clone(),
         points_type: match args.points_type {

@@ -2,7 +2,7 @@
 //! NaN or Inf. Alone they are refused; in a folder of scans they are skipped, named and counted
 //! (as a truncated scan is, naming the file and the byte).
 
-use super::{fails, s, succeeds};
+use super::{bin_points, fails, s, succeeds};
 
 /// A PCD (ASCII) of the given `x y z` rows.
 fn pcd(rows: &[&str]) -> String {
@@ -12,17 +12,6 @@ fn pcd(rows: &[&str]) -> String {
         rows.join("\n"),
         n = rows.len()
     )
-}
-
-/// `.bin` bytes of `n` points on a line in front of the sensor.
-fn bin_points(n: usize) -> Vec<u8> {
-    let mut out = Vec::new();
-    for i in 0..n {
-        for v in [5.0 + 0.1 * i as f32, 0.0, -1.0, 0.5] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    out
 }
 
 #[test]

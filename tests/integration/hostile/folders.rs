@@ -2,17 +2,7 @@
 //! times come from `times.txt` when it is there, else from the file numbers, and a gap in the
 //! numbering is warned about and counted. The run says which timing it used.
 
-use super::{fails, s, succeeds};
-
-fn bin_points(n: usize) -> Vec<u8> {
-    let mut out = Vec::new();
-    for i in 0..n {
-        for v in [5.0 + 0.1 * i as f32, 0.0, -1.0, 0.5] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    out
-}
+use super::{bin_points, fails, s, succeeds};
 
 fn folder(root: &std::path::Path, numbers: &[&str]) -> std::path::PathBuf {
     let dir = root.join("scans");

@@ -75,3 +75,14 @@ pub(crate) fn succeeds(args: &[&str]) -> (String, String) {
 pub(crate) fn s(p: &std::path::Path) -> &str {
     p.to_str().expect("UTF-8 temp path")
 }
+
+/// `.bin` bytes of `n` points on a line in front of the sensor.
+pub fn bin_points(n: usize) -> Vec<u8> {
+    let mut out = Vec::new();
+    for i in 0..n {
+        for v in [5.0 + 0.1 * i as f32, 0.0, -1.0, 0.5] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    out
+}

@@ -64,8 +64,8 @@ fn covariance6(xy: [[f64; 2]; 2]) -> [f64; 36] {
     c
 }
 
-/// The objects of one frame: every box in `boxes` (confirmed tracks, world frame) with the
-/// track it came from, stamped `stamp` in `world_frame`. Ids are offset by `id_offset` (zero
+/// The objects of one frame: every box in `boxes` (one per confirmed track of `tracks`, in
+/// their order, as `TrackBoxes::update` gives them; world frame) with its track, stamped `stamp` in `world_frame`. Ids are offset by `id_offset` (zero
 /// until the node restarts its tracker). Velocity is given in the object's frame, as Autoware
 /// expects: x along the box heading.
 pub fn tracked_objects(
@@ -75,9 +75,12 @@ pub fn tracked_objects(
     world_frame: &str,
     id_offset: u64,
 ) -> TrackedObjects {
-    let objects = boxes
+    // `TrackBoxes::update` gives one box per confirmed track, in the tracks' order.
+    let objects = tracks
         .iter()
-        .filter_map(|b| tracks.iter().find(|t| t.id == b.id).map(|t| (t, b)))
+        .filter(|t| t.is_confirmed())
+        .zip(boxes)
+        .filter(|(t, b)| t.id == b.id)
         .map(|(t, b)| {
             let (class, p) = t.class.most_likely();
             let yaw = b.yaw_rad;

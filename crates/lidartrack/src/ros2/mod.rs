@@ -35,6 +35,25 @@ use std::path::PathBuf;
 /// the tracker starts again instead of skipping every scan until time catches up.
 pub const RESET_JUMP_S: f64 = 1.0;
 
+/// The DDS domain a ROS 2 node joins when none is given: `ROS_DOMAIN_ID` as ROS 2 reads it
+/// (unset or empty: 0). An error names the variable when its value is not a domain id.
+pub fn domain_id_from_env() -> crate::error::Result<u16> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Ok(v) if !v.trim().is_empty() => v
+            .trim()
+            .parse::<u16>()
+            .ok()
+            .filter(|d| *d <= 232)
+            .ok_or_else(|| {
+                crate::error::Error::invalid(
+                    "ROS_DOMAIN_ID",
+                    format!("'{v}' is not a domain id in [0, 232]"),
+                )
+            }),
+        _ => Ok(0),
+    }
+}
+
 /// What the node subscribes to for its points.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PointsType {
